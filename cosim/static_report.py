@@ -1,0 +1,148 @@
+"""``drillstring static`` and ``drillstring examples``: quasi-static state to JSON and PNG.
+
+``static.json`` keys (SI units; documented in docs/outputs.md):
+nodes: md [m], xyz [m] (global X north, Y east, Z down), u, v, w [m] and theta_x, theta_y,
+theta_z [rad] (nodal frames), radial_displacement [m], clearance [m], in_contact [bool],
+normal_force [N], friction_force [N], friction_torque [N m];
+elements: md_start, md_end [m], axial_force [N] (tension positive), torque [N m];
+reactions: hook_load [N], surface_torque [N m];
+solver: converged, iterations, residual, history.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from model.case import list_examples, load_case
+from model.mesh import DOF
+from model.pipeline import Model, build_model, solve_model_static
+from model.static import StaticState
+
+
+def static_to_dict(model: Model, state: StaticState) -> dict:
+    """The documented ``static.json`` content."""
+    m = model.mesh
+    d = state.delta.reshape(-1, 6)
+    nodes = {"md": m.md, "xyz": m.xyz}
+    nodes.update({name: d[:, k] for k, name in enumerate(DOF)})
+    nodes.update(
+        radial_displacement=state.radial_displacement, clearance=m.clearance, in_contact=state.in_contact,
+        normal_force=state.normal_force, friction_force=state.friction_force, friction_torque=state.friction_torque,
+    )
+    out = {
+        "case": model.case.name,
+        "rpm": state.Omega * 60 / (2 * np.pi),
+        "friction": state.friction,
+        "nodes": {k: np.asarray(v).tolist() for k, v in nodes.items()},
+        "elements": {
+            "md_start": m.md[:-1].tolist(), "md_end": m.md[1:].tolist(),
+            "axial_force": state.axial_force.tolist(), "torque": state.torque.tolist(),
+        },
+        "reactions": {"hook_load": state.hook_load, "surface_torque": state.surface_torque},
+        "solver": {
+            "converged": state.converged, "iterations": state.iterations, "residual": state.residual,
+            "history": [dict(zip(("residual", "step", "alpha", "n_contact"), h)) for h in state.history],
+        },
+    }
+    return out
+
+
+def plot_static(model: Model, state: StaticState, static0: StaticState | None, out: Path) -> list[Path]:
+    """PNG plots like the paper's Figs. 6 and 11-14."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = model.mesh
+    md = m.md
+    files = []
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(md, m.clearance, ".", color="0.6", ms=3, label="clearance $j_0$")
+    if static0 is not None:
+        ax.plot(md, static0.radial_displacement, "--", lw=1, label="static (no friction)")
+    ax.plot(md, state.radial_displacement, "-", lw=1.2, label="quasi-static")
+    ax.set(xlabel="MD [m]", ylabel="radial displacement r [m]", title=f"{model.case.name}: radial displacement")
+    ax.legend()
+    files.append(_save(fig, out / "radial_displacement.png"))
+
+    d = state.delta.reshape(-1, 6)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(md, d[:, 0], label="u (nodal x)")
+    ax.plot(md, d[:, 1], label="v (nodal y)")
+    ax.set(xlabel="MD [m]", ylabel="displacement [m]", title="lateral displacements")
+    ax.legend()
+    files.append(_save(fig, out / "lateral_displacement.png"))
+
+    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    axs[0].stem(md, state.normal_force, markerfmt=".", basefmt=" ")
+    axs[0].set(ylabel="normal force [N]", title="contact forces and torques")
+    axs[1].stem(md, state.friction_force, markerfmt=".", basefmt=" ")
+    axs[1].set(ylabel="friction force [N]")
+    axs[2].stem(md, np.abs(state.friction_torque), markerfmt=".", basefmt=" ")
+    axs[2].set(ylabel="|friction torque| [N m]", xlabel="MD [m]")
+    files.append(_save(fig, out / "contact_forces.png"))
+
+    mid = 0.5 * (md[:-1] + md[1:])
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(mid, state.axial_force, "--", label="axial force [N] (tension +)")
+    ax.plot(mid, state.torque, "-", label="torque [N m]")
+    ax.axhline(0, color="0.7", lw=0.8)
+    ax.set(xlabel="MD [m]", title="element axial force and torque")
+    ax.legend()
+    files.append(_save(fig, out / "axial_force_torque.png"))
+    return files
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path
+
+
+def run_static(case: str, out_dir: str | Path, plots: bool = True) -> dict:
+    """Build and solve ``case``, write ``static.json`` and the PNGs into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    model = build_model(load_case(case))
+    state = solve_model_static(model, friction=True)
+    data = static_to_dict(model, state)
+    data["solver"]["seconds"] = time.perf_counter() - t0
+    (out / "static.json").write_text(json.dumps(data))
+    if plots:
+        static0 = solve_model_static(model, friction=False) if state.friction else None
+        plot_static(model, state, static0, out)
+    return data
+
+
+def _static_cmd(args) -> int:
+    data = run_static(args.case, args.out, plots=not args.no_plots)
+    s = data["solver"]
+    n_contact = int(np.sum(data["nodes"]["in_contact"]))
+    print(
+        f"{data['case']}: {len(data['nodes']['md'])} nodes, {n_contact} in contact, "
+        f"hook load {data['reactions']['hook_load']:.6g} N, surface torque {data['reactions']['surface_torque']:.6g} N m, "
+        f"Newton {s['iterations']} iterations, residual {s['residual']:.2e} -> {Path(args.out) / 'static.json'}"
+    )
+    return 0
+
+
+def add_static_parser(sub) -> None:
+    p = sub.add_parser("static", help="quasi-static state of the string in the well")
+    p.add_argument("case", help="case TOML file or built-in example name (see `drillstring examples`)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=_static_cmd)
+
+
+def add_examples_parser(sub) -> None:
+    p = sub.add_parser("examples", help="list the built-in example cases")
+    p.set_defaults(func=lambda args: print("\n".join(list_examples())) or 0)

@@ -1,0 +1,241 @@
+"""Sparse assembly of the element matrices in nodal frames, boundary conditions by condensation.
+
+Global dofs are ``6*i + k`` (``k`` in ``model.mesh.DOF``), expressed in the NODAL frame of node
+``i`` (the frame of element ``i-1``; node 0 uses element 0's frame, see docs/architecture.md).
+Element ``e`` joins nodes ``e`` and ``e+1``; its dofs in its own frame are ``T_e`` times the
+nodal dofs, ``T_e = blockdiag(R_a, R_a, R_b, R_b)`` with ``R_a = frames[e] @ node_frames[e].T``
+and ``R_b = frames[e] @ node_frames[e+1].T`` (the identity for the standard node frames). The
+global matrix is ``sum_e P_e^T T_e^T A_e T_e P_e``, built for all elements at once in
+block-sparse (6x6 node blocks) form and converted to CSR once.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from model import elements as el
+from model.mesh import DOF, N_DOF_NODE, Mesh
+
+
+def element_rotations(mesh: Mesh) -> np.ndarray:
+    """Nodal-to-element rotations ``T_e`` ``(n_el, 12, 12)``: element dofs = ``T_e`` @ nodal dofs."""
+    Ra = mesh.frames @ np.transpose(mesh.node_frames[:-1], (0, 2, 1))
+    Rb = mesh.frames @ np.transpose(mesh.node_frames[1:], (0, 2, 1))
+    T = np.zeros((mesh.n_el, 12, 12))
+    for k, R in enumerate((Ra, Ra, Rb, Rb)):
+        T[:, 3 * k:3 * k + 3, 3 * k:3 * k + 3] = R
+    return T
+
+
+@lru_cache(maxsize=8)
+def _block_pattern(n_nodes: int):
+    """Block-tridiagonal (6x6 blocks) BSR structure of a chain of nodes.
+
+    Row ``i`` holds the blocks of columns ``i-1, i, i+1`` (those that exist). Returns
+    ``indices``, ``indptr`` and the positions of the diagonal, upper and lower blocks.
+    """
+    counts = np.full(n_nodes, 3)
+    counts[[0, -1]] = 2
+    indptr = np.r_[0, np.cumsum(counts)].astype(np.int32)
+    i = np.arange(n_nodes)
+    diag = indptr[:-1] + (i > 0)
+    upper, lower = diag[:-1] + 1, indptr[1:-1]  # blocks (e, e+1) and (e+1, e)
+    indices = np.empty(indptr[-1], dtype=np.int32)
+    indices[diag], indices[upper], indices[lower] = i, i[1:], i[:-1]
+    out = (indices, indptr, diag, upper, lower)
+    for arr in out:
+        arr.flags.writeable = False
+    return out
+
+
+def _assemble(T: np.ndarray, blocks: np.ndarray) -> sp.csr_matrix:
+    """Rotate to nodal frames and sum the element blocks (block-tridiagonal BSR -> CSR)."""
+    glob = np.transpose(T, (0, 2, 1)) @ blocks @ T
+    n_nodes = blocks.shape[0] + 1
+    indices, indptr, diag, upper, lower = _block_pattern(n_nodes)
+    data = np.zeros((indptr[-1], N_DOF_NODE, N_DOF_NODE))
+    data[diag[:-1]] += glob[:, :6, :6]
+    data[diag[1:]] += glob[:, 6:, 6:]
+    data[upper] = glob[:, :6, 6:]
+    data[lower] = glob[:, 6:, :6]
+    n = N_DOF_NODE * n_nodes
+    return sp.bsr_matrix((data, indices.copy(), indptr.copy()), shape=(n, n)).tocsr()
+
+
+def assemble(mesh: Mesh, blocks: np.ndarray) -> sp.csr_matrix:
+    """Assemble element blocks (element frames) into a global CSR matrix in nodal frames.
+
+    ``A = sum_e P_e^T T_e^T A_e T_e P_e`` (``P_e`` picks the dofs ``6e .. 6e+11``), summed for
+    all elements at once: element ``e`` adds its four 6x6 blocks to the node blocks
+    ``(e, e), (e, e+1), (e+1, e), (e+1, e+1)`` of a block-tridiagonal BSR matrix, converted to
+    CSR once (the block form of COO -> CSR; no loop over elements).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Provides ``frames``, ``node_frames`` and the sizes.
+    blocks : (n_el, 12, 12) array
+        Element matrices in the element frames (any of ``model.elements``).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (n_dofs, n_dofs)
+
+    Raises
+    ------
+    ValueError
+        If ``blocks`` does not have shape ``(n_el, 12, 12)``.
+    """
+    blocks = np.asarray(blocks, dtype=float)
+    if blocks.shape != (mesh.n_el, 12, 12):
+        raise ValueError(f"blocks: got shape {blocks.shape}; expected {(mesh.n_el, 12, 12)}")
+    return _assemble(element_rotations(mesh), blocks)
+
+
+@dataclass(frozen=True, eq=False)
+class Matrices:
+    """Global matrices (scipy.sparse CSR, ``n_dofs x n_dofs``, nodal frames, SI units).
+
+    Attributes
+    ----------
+    M_a : structural mass (translation + rotary inertia) [kg, kg m, kg m^2]
+    K_a : elastic stiffness [N/m, N, N m]
+    G : skew gyroscopic matrix ``C_ac^T - C_ac``; the velocity term is ``Omega G`` [kg m^2]
+    M_fi : inner-fluid mass (lateral) [kg]
+    M_fe : outer-fluid mass ``X_M``
+    C_fe : outer-fluid damping ``X_C + gamma X_M``; enters as ``Omega C_fe``
+    K_fe : outer-fluid stiffness ``(gamma/2) X_C - X_M/4``; enters as ``Omega^2 K_fe``
+    """
+
+    M_a: sp.csr_matrix
+    K_a: sp.csr_matrix
+    G: sp.csr_matrix
+    M_fi: sp.csr_matrix
+    M_fe: sp.csr_matrix
+    C_fe: sp.csr_matrix
+    K_fe: sp.csr_matrix
+
+    @property
+    def n_dofs(self) -> int:
+        return int(self.M_a.shape[0])
+
+
+def assemble_model(mesh: Mesh) -> Matrices:
+    """Element matrices of the whole string, assembled once (see ``Matrices``).
+
+    Per element: ``m_i = rho_f_in pi r_in^2``, ``m_a = added_mass(rho_f_out, r_out, r_hole)``,
+    ``gamma = fluid_gamma(f_f, r_out, r_hole)``; ``C_fe^e = X_C + gamma X_M`` and
+    ``K_fe^e = (gamma/2) X_C - X_M/4`` are formed per element before assembling, so they vanish
+    where there is no fluid. The fluid matrices use the element's Timoshenko interpolation.
+
+    Raises
+    ------
+    ValueError
+        On non-physical element data (naming the field, value and expected range).
+    """
+    l, ro, ri = mesh.length, mesh.r_out, mesh.r_in
+    phi = el.shear_parameter(l, ro, ri, mesh.E, mesh.nu)
+    rho_fi = np.asarray(mesh.rho_f_in, dtype=float)
+    if not (np.isfinite(rho_fi) & (rho_fi >= 0)).all():
+        i = int(np.flatnonzero(~(np.isfinite(rho_fi) & (rho_fi >= 0)))[0])
+        raise ValueError(f"rho_f_in: got {float(rho_fi[i])!r} (element {i}); expected a density >= 0 kg/m^3")
+    m_i = np.pi * ri**2 * rho_fi
+    m_a = el.added_mass(mesh.rho_f_out, ro, mesh.r_hole)
+    gamma = el.fluid_gamma(mesh.f_f, ro, mesh.r_hole)
+    XM = el.fluid_xm(l, m_a, phi)
+    XC = el.fluid_xc(l, m_a, phi)
+    g = gamma[:, None, None]
+    T = element_rotations(mesh)
+    return Matrices(
+        M_a=_assemble(T, el.mass(l, ro, ri, mesh.rho, mesh.E, mesh.nu)),
+        K_a=_assemble(T, el.stiffness(l, ro, ri, mesh.E, mesh.nu)),
+        G=_assemble(T, el.gyroscopic(l, ro, ri, mesh.rho, mesh.E, mesh.nu)),
+        M_fi=_assemble(T, el.inner_fluid_mass(l, m_i, phi)),
+        M_fe=_assemble(T, XM),
+        C_fe=_assemble(T, XC + g * XM),
+        K_fe=_assemble(T, 0.5 * g * XC - 0.25 * XM),
+    )
+
+
+def geometric_stiffness(mesh: Mesh, axial_force, torque) -> sp.csr_matrix:
+    """``K_GF + K_GT`` from element axial forces (tension positive) [N] and torques [N m].
+
+    Parameters
+    ----------
+    mesh : Mesh
+    axial_force, torque : (n_el,) arrays
+
+    Raises
+    ------
+    ValueError
+        If an array does not have shape ``(n_el,)`` or is not finite.
+    """
+    F = np.asarray(axial_force, dtype=float)
+    T = np.asarray(torque, dtype=float)
+    for name, a in (("axial_force", F), ("torque", T)):
+        if a.shape != (mesh.n_el,):
+            raise ValueError(f"{name}: got shape {a.shape}; expected ({mesh.n_el},)")
+    return assemble(mesh, el.geometric_axial(mesh.length, F) + el.geometric_torque(mesh.length, T))
+
+
+@dataclass(frozen=True, eq=False)
+class Dofs:
+    """Partition of the global dofs: ``free`` and ``fixed`` sorted int arrays."""
+
+    free: np.ndarray
+    fixed: np.ndarray
+
+
+def dofs_from_held(n_nodes: int, top: Sequence[str] = (), bottom: Sequence[str] = ()) -> Dofs:
+    """Dofs held at the string top (node 0) and bottom (node ``n_nodes - 1``).
+
+    Parameters
+    ----------
+    n_nodes : number of nodes (>= 2)
+    top, bottom : names from ``model.mesh.DOF`` held (fixed) at node 0 and node n-1
+
+    Raises
+    ------
+    ValueError
+        On an unknown dof name or ``n_nodes < 2``.
+    """
+    if int(n_nodes) < 2:
+        raise ValueError(f"n_nodes: got {n_nodes!r}; expected an integer >= 2")
+    fixed = []
+    for where, node, names in (("top", 0, top), ("bottom", int(n_nodes) - 1, bottom)):
+        for name in names:
+            if name not in DOF:
+                raise ValueError(f"{where}: got {name!r}; expected one of {', '.join(DOF)}")
+            fixed.append(N_DOF_NODE * node + DOF.index(name))
+    fixed = np.unique(np.asarray(fixed, dtype=int))
+    free = np.setdiff1d(np.arange(N_DOF_NODE * int(n_nodes)), fixed)
+    return Dofs(free=free, fixed=fixed)
+
+
+def restrict(A, dofs: Dofs) -> sp.csr_matrix:
+    """The ``free x free`` block of a global sparse matrix (condensation of held dofs)."""
+    A = sp.csr_matrix(A)
+    return A[dofs.free][:, dofs.free].tocsr()
+
+
+def node_frames_to_global(mesh: Mesh, delta) -> np.ndarray:
+    """Nodal translations ``(u, v, w)`` of ``delta`` rotated to global ``(X, Y, Z)``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    delta : (n_dofs,) array (real or complex) in nodal frames [m, rad]
+
+    Returns
+    -------
+    (n_nodes, 3) array: ``node_frames[i].T @ (u_i, v_i, w_i)`` [m]
+    """
+    d = np.asarray(delta)
+    if d.shape != (mesh.n_dofs,):
+        raise ValueError(f"delta: got shape {d.shape}; expected ({mesh.n_dofs},)")
+    loc = d.reshape(mesh.n_nodes, N_DOF_NODE)[:, :3]
+    return np.einsum("nji,nj->ni", mesh.node_frames, loc)

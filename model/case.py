@@ -1,0 +1,549 @@
+"""Case file (TOML) -> validated, frozen :class:`Case` with SI values.
+
+The format is documented key by key in ``docs/case-format.md``. Every model is frozen and
+forbids unknown keys. Quantities may carry units (see :mod:`model.units`); they are converted
+to SI on load. Any bad input raises :class:`CaseError` with the one-line message
+``"<field path>: got <value>; expected <what>"``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from model.mesh import DOF
+from model.units import CaseError, Text, to_si, to_si_array
+
+EXAMPLES_DIR = Path(__file__).with_name("examples")
+
+#: Relative tolerance on lengths when comparing the string with the well [-].
+LENGTH_RTOL = 1e-9
+
+
+def _si(dimension: str) -> BeforeValidator:
+    return BeforeValidator(lambda v: to_si(v, dimension))
+
+
+Length = Annotated[float, _si("length")]
+PosLength = Annotated[float, _si("length"), Field(gt=0)]
+NonNegLength = Annotated[float, _si("length"), Field(ge=0)]
+NonNeg = Annotated[float, _si("dimensionless"), Field(ge=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# --------------------------------------------------------------------------- well
+class Survey(_Model):
+    """Survey stations, SI: ``md`` [m], ``inc``, ``azi`` [rad]. Input keys ``md_unit``
+    (default m) and ``angle_unit`` (required on input) give the units of plain numbers."""
+
+    md: tuple[float, ...]
+    inc: tuple[float, ...]
+    azi: tuple[float, ...]
+    md_unit: Literal["m"] = "m"
+    angle_unit: Literal["rad"] = "rad"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _convert(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        if "angle_unit" not in data:
+            raise CaseError("angle_unit", _MISSING, "'deg' or 'rad' (survey angles have no default unit)")
+        md_unit, angle_unit = data.pop("md_unit", "m"), data.pop("angle_unit")
+        for key in ("md", "inc", "azi"):
+            if key not in data:
+                raise CaseError(key, _MISSING, "a list of numbers")
+        for key, unit, dim in (("md_unit", md_unit, "length"), ("angle_unit", angle_unit, "angle")):
+            try:
+                to_si(f"1 {unit}", dim, key)
+            except CaseError as err:
+                raise CaseError(key, unit, f"a unit of {dim} ({err.expected.rpartition('; ')[2]})") from None
+        data["md"] = tuple(to_si_array(data["md"], "length", "md", md_unit))
+        data["inc"] = tuple(to_si_array(data["inc"], "angle", "inc", angle_unit))
+        data["azi"] = tuple(to_si_array(data["azi"], "angle", "azi", angle_unit))
+        return data
+
+    @model_validator(mode="after")
+    def _check(self) -> "Survey":
+        md, inc = np.asarray(self.md), np.asarray(self.inc)
+        n = md.size
+        if n < 2:
+            raise CaseError("md", list(self.md), "at least 2 survey stations")
+        for key in ("inc", "azi"):
+            if len(getattr(self, key)) != n:
+                raise CaseError(key, Text(f"{len(getattr(self, key))} values"),
+                                f"{n} values, one per md station")
+        if md[0] != 0.0:
+            raise CaseError("md[0]", md[0], "0 m (the survey starts at the surface, MD 0)")
+        bad = np.flatnonzero(np.diff(md) <= 0.0)
+        if bad.size:
+            k = int(bad[0]) + 1
+            raise CaseError(f"md[{k}]", md[k], f"> md[{k - 1}] = {md[k - 1]:.6g} m (MD strictly increasing)")
+        bad = np.flatnonzero((inc < 0.0) | (inc > math.pi))
+        if bad.size:
+            k = int(bad[0])
+            raise CaseError(f"inc[{k}]", Text(f"{math.degrees(inc[k]):.6g} deg"), "an inclination in [0, 180] deg")
+        return self
+
+
+class Section(_Model):
+    """Well section from the previous section's bottom (or MD 0) down to ``bottom_md``."""
+
+    kind: Literal["casing", "open_hole"]
+    name: str = ""
+    bottom_md: PosLength
+    inner_diameter: PosLength
+    mu_s: NonNeg | None = None  # default: contact.mu_s
+    mu_d: NonNeg | None = None  # default: mu_s * contact.mu_d / contact.mu_s
+
+    @model_validator(mode="after")
+    def _check(self) -> "Section":
+        if self.mu_s is not None and self.mu_d is not None and self.mu_d > self.mu_s:
+            raise CaseError("mu_d", self.mu_d, f"<= mu_s = {self.mu_s:.6g} (dynamic below static)")
+        return self
+
+
+class Well(_Model):
+    survey: Survey
+    survey_file: str | None = None  # informational: where the survey was read from
+    sections: tuple[Section, ...] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self) -> "Well":
+        for k in range(1, len(self.sections)):
+            lo, hi = self.sections[k - 1].bottom_md, self.sections[k].bottom_md
+            if hi <= lo:
+                raise CaseError(f"sections[{k}].bottom_md", hi,
+                                f"> sections[{k - 1}].bottom_md = {lo:.6g} m (sections listed downwards)")
+        return self
+
+    @property
+    def depth(self) -> float:
+        """Usable well depth [m]: the smaller of the last survey MD and the last section bottom."""
+        return min(self.survey.md[-1], self.sections[-1].bottom_md)
+
+
+# --------------------------------------------------------------------------- string
+class ToolJoint(_Model):
+    length: PosLength
+    outer_diameter: PosLength
+    inner_diameter: NonNegLength
+
+    @model_validator(mode="after")
+    def _check(self) -> "ToolJoint":
+        if self.inner_diameter >= self.outer_diameter:
+            raise CaseError("inner_diameter", self.inner_diameter,
+                            f"< outer_diameter = {self.outer_diameter:.6g} m")
+        return self
+
+
+class Component(_Model):
+    """One string component (repeated ``count`` times), listed from the bit upward.
+
+    One joint is a body of ``length`` with, if given, a tool joint at its upper end; the
+    joint length is ``length + tool_joint.length``.
+    """
+
+    kind: Literal["bit", "collar", "stabilizer", "pipe", "heavy_weight", "sub"]
+    name: str = ""
+    length: PosLength
+    outer_diameter: PosLength
+    inner_diameter: NonNegLength
+    blade_diameter: PosLength | None = None
+    blade_position: NonNegLength | None = None  # from the lower end; default: stabilizer mid, bit face
+    tool_joint: ToolJoint | None = None
+    count: int = Field(default=1, ge=1)
+    max_element_length: PosLength | None = None  # overrides mesh.max_element_length
+
+    @model_validator(mode="after")
+    def _check(self) -> "Component":
+        if self.inner_diameter >= self.outer_diameter:
+            raise CaseError("inner_diameter", self.inner_diameter,
+                            f"< outer_diameter = {self.outer_diameter:.6g} m")
+        if self.blade_diameter is None and self.blade_position is not None:
+            raise CaseError("blade_position", self.blade_position, "no blade_position without a blade_diameter")
+        if self.blade_diameter is not None:
+            if self.kind not in ("bit", "stabilizer"):
+                raise CaseError("blade_diameter", self.blade_diameter,
+                                f"no blade on a {self.kind!r} (only on 'bit' or 'stabilizer')")
+            if self.blade_diameter < self.outer_diameter:
+                raise CaseError("blade_diameter", self.blade_diameter,
+                                f">= outer_diameter = {self.outer_diameter:.6g} m")
+            if self.blade_position is not None and self.blade_position > self.length:
+                raise CaseError("blade_position", self.blade_position, f"<= length = {self.length:.6g} m")
+        return self
+
+    @property
+    def label(self) -> str:
+        return self.name or self.kind
+
+    @property
+    def joint_length(self) -> float:
+        """Length of one joint (body + tool joint) [m]."""
+        return self.length + (self.tool_joint.length if self.tool_joint else 0.0)
+
+    @property
+    def total_length(self) -> float:
+        return self.count * self.joint_length
+
+    @property
+    def blade_offset(self) -> float | None:
+        """Distance of the blade node from the lower end of the body [m] (None: no blade)."""
+        if self.blade_diameter is None:
+            return None
+        if self.blade_position is not None:
+            return self.blade_position
+        return 0.5 * self.length if self.kind == "stabilizer" else 0.0
+
+    @property
+    def max_outer_diameter(self) -> float:
+        return max(self.outer_diameter, self.blade_diameter or 0.0,
+                   self.tool_joint.outer_diameter if self.tool_joint else 0.0)
+
+
+# --------------------------------------------------------------------------- physics
+class Material(_Model):
+    rho: Annotated[float, _si("density"), Field(gt=0)]
+    E: Annotated[float, _si("modulus"), Field(gt=0)]
+    nu: Annotated[float, _si("dimensionless"), Field(gt=-1.0, lt=0.5)]
+
+
+class Fluid(_Model):
+    density: Annotated[float, _si("density"), Field(ge=0)]
+    kinematic_viscosity: Annotated[float, _si("kinematic_viscosity"), Field(ge=0)] = 0.0
+    friction_coefficient: NonNeg = 0.0
+    inside: bool = True
+    annulus: bool = True
+
+
+def _stops(v: Any) -> Any:
+    if v == "all":
+        return v
+    if isinstance(v, str) or not isinstance(v, (list, tuple)):
+        raise CaseError("", v, "\"all\" or a list of MDs")
+    return tuple(to_si_array(v, "length"))
+
+
+class Contact(_Model):
+    k_c: Annotated[float, _si("stiffness"), Field(gt=0)] = 1.0e9
+    lambda_k: Annotated[float, _si("inverse_length"), Field(gt=0)] = 7.0e9
+    c_c: Annotated[float, _si("damping"), Field(ge=0)] = 1.0e5
+    lambda_c: Annotated[float, _si("inverse_length"), Field(gt=0)] = 7.0e9
+    mu_s: NonNeg = 0.2
+    mu_d: NonNeg | None = None  # default 0.75 mu_s
+    v_r: Annotated[float, _si("velocity"), Field(gt=0)] = 0.01
+    stops: Annotated[Literal["all"] | tuple[float, ...], BeforeValidator(_stops)] = "all"
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _defaults(cls, data: Any, handler: Any) -> "Contact":
+        m = handler(data)
+        if m.mu_d is None and isinstance(data, dict):
+            m = handler({**data, "mu_d": 0.75 * m.mu_s})
+        return m
+
+    @model_validator(mode="after")
+    def _check(self) -> "Contact":
+        if self.mu_d is not None and self.mu_d > self.mu_s:
+            raise CaseError("mu_d", self.mu_d, f"<= mu_s = {self.mu_s:.6g} (dynamic below static)")
+        return self
+
+
+class Damping(_Model):
+    c_M: Annotated[float, _si("inverse_time"), Field(ge=0)] = 0.0
+    c_K: Annotated[float, _si("time"), Field(ge=0)] = 0.0
+
+
+def _rpm(v: Any) -> Any:
+    if isinstance(v, str) and any(c.isalpha() for c in v):
+        return to_si(v, "angular_velocity") * 60.0 / (2.0 * math.pi)
+    return to_si(v, "dimensionless")
+
+
+class Loads(_Model):
+    gravity: Annotated[float, _si("acceleration"), Field(ge=0)] = 9.81
+    wob: Annotated[float, _si("force"), Field(ge=0)] = 0.0
+    tob: Annotated[float, _si("torque"), Field(ge=0)] = 0.0
+    rpm: Annotated[float, BeforeValidator(_rpm)] = 0.0  # rev/min (the key names the unit)
+
+    @property
+    def Omega(self) -> float:
+        """Quasi-static rotary speed [rad/s], positive clockwise seen from the surface."""
+        return self.rpm * 2.0 * math.pi / 60.0
+
+
+DofName = Literal["u", "v", "w", "theta_x", "theta_y", "theta_z"]
+
+
+class Boundary(_Model):
+    top: tuple[DofName, ...] = DOF
+    bottom: tuple[DofName, ...] = ()
+
+    @model_validator(mode="after")
+    def _check(self) -> "Boundary":
+        for end in ("top", "bottom"):
+            names = getattr(self, end)
+            if len(set(names)) != len(names):
+                raise CaseError(end, list(names), "each dof name at most once")
+        return self
+
+
+class MeshControls(_Model):
+    max_element_length: PosLength = 1.0
+
+
+# --------------------------------------------------------------------------- case
+class Case(_Model):
+    """A validated case, all values SI (``loads.rpm`` in rev/min, ``loads.Omega`` in rad/s)."""
+
+    name: str
+    description: str = ""
+    well: Well
+    string: tuple[Component, ...] = Field(min_length=1)
+    material: Material
+    fluid: Fluid | None = None
+    contact: Contact = Contact()
+    damping: Damping = Damping()
+    loads: Loads = Loads()
+    boundary: Boundary = Boundary()
+    mesh: MeshControls = MeshControls()
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _section_friction(cls, data: Any, handler: Any) -> "Case":
+        m = handler(data)
+        if not isinstance(data, dict) or all(s.mu_s is not None and s.mu_d is not None for s in m.well.sections):
+            return m
+        ratio = m.contact.mu_d / m.contact.mu_s if m.contact.mu_s > 0 else 0.0
+        sections = []
+        for raw, sec in zip(data["well"]["sections"], m.well.sections):
+            mu_s = sec.mu_s if sec.mu_s is not None else m.contact.mu_s
+            mu_d = sec.mu_d if sec.mu_d is not None else (
+                m.contact.mu_d if sec.mu_s is None else ratio * mu_s)
+            sections.append({**raw, "mu_s": mu_s, "mu_d": mu_d})
+        return handler({**data, "well": {**data["well"], "sections": sections}})
+
+    @model_validator(mode="after")
+    def _check(self) -> "Case":
+        L = self.string_length
+        tol = LENGTH_RTOL * max(L, 1.0)
+        if L > self.well.survey.md[-1] + tol:
+            raise CaseError("string", Text(f"total length {L:.6g} m"),
+                            f"<= well depth {self.well.survey.md[-1]:.6g} m (last well.survey MD)")
+        if L > self.well.sections[-1].bottom_md + tol:
+            raise CaseError("string", Text(f"total length {L:.6g} m"),
+                            f"<= well depth {self.well.sections[-1].bottom_md:.6g} m (last well.sections bottom_md)")
+        spans = component_spans(self)
+        tops = (0.0,) + tuple(s.bottom_md for s in self.well.sections[:-1])
+        for i, (comp, (a, b)) in enumerate(zip(self.string, spans)):
+            parts = [("outer_diameter", comp.outer_diameter), ("blade_diameter", comp.blade_diameter),
+                     ("tool_joint.outer_diameter", comp.tool_joint.outer_diameter if comp.tool_joint else None)]
+            for k, sec in enumerate(self.well.sections):
+                if not (a < sec.bottom_md and b > tops[k]):
+                    continue
+                for key, d in parts:
+                    if d is not None and d >= sec.inner_diameter:
+                        where = f"well.sections[{k}]" + (f" {sec.name!r}" if sec.name else "")
+                        raise CaseError(f"string[{i}].{key}", d,
+                                        f"< {sec.inner_diameter:.6g} m, the inner_diameter of {where} "
+                                        f"(MD {tops[k]:.6g}-{sec.bottom_md:.6g} m) where the component sits")
+        if self.contact.stops != "all":
+            for k, s in enumerate(self.contact.stops):
+                if not (-tol <= s <= L + tol):
+                    raise CaseError(f"contact.stops[{k}]", s, f"an MD on the string, in [0, {L:.6g}] m")
+        return self
+
+    @property
+    def string_length(self) -> float:
+        """Total string length [m] = bit MD (the string top is at MD 0)."""
+        return float(sum(c.total_length for c in self.string))
+
+
+
+def component_spans(case: Case) -> list[tuple[float, float]]:
+    """(top MD, bottom MD) [m] of each component of ``case.string`` (bit first)."""
+    bottom, spans = case.string_length, []
+    for comp in case.string:
+        spans.append((bottom - comp.total_length, bottom))
+        bottom -= comp.total_length
+    return spans
+
+
+# --------------------------------------------------------------------------- loading
+class _Missing:
+    def __str__(self) -> str:
+        return "nothing"
+
+
+_MISSING = _Missing()
+
+_EXPECTED = {
+    "missing": "a value (required key)",
+    "float_parsing": "a number", "float_type": "a number", "finite_number": "a finite number",
+    "int_parsing": "an integer", "int_type": "an integer", "int_from_float": "an integer",
+    "bool_parsing": "true or false", "bool_type": "true or false", "string_type": "a string",
+    "list_type": "a list", "tuple_type": "a list", "model_type": "a table", "dict_type": "a table",
+    "model_attributes_type": "a table",
+}
+
+
+def _path(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif str(part).startswith(("function-", "literal[", "tuple[")):
+            continue  # union-member tags of pydantic
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def _allowed_keys(loc: tuple) -> list[str]:
+    model: Any = Case
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = getattr(model, "model_fields", {}).get(part)
+        if field is None:
+            return []
+        ann, model = field.annotation, None
+        for cand in (ann, *getattr(ann, "__args__", ())):
+            for c in (cand, *getattr(cand, "__args__", ())):
+                if isinstance(c, type) and issubclass(c, BaseModel):
+                    model = c
+        if model is None:
+            return []
+    return list(getattr(model, "model_fields", {}))
+
+
+def _case_error(err: ValidationError) -> CaseError:
+    errors = err.errors()
+    # drop errors on a parent that only repeat a child's failure (e.g. a list left too short)
+    errors = [e for e in errors if not any(o is not e and o["loc"][:len(e["loc"])] == e["loc"] for o in errors)]
+    e, more = errors[0], len(errors) - 1
+    path, ctx = _path(e["loc"]), e.get("ctx", {})
+    inner = ctx.get("error")
+    if isinstance(inner, CaseError):
+        return inner.at(path, more)
+    typ, value = e["type"], e.get("input")
+    if typ == "missing":
+        value = _MISSING
+    if typ == "extra_forbidden":
+        keys = _allowed_keys(e["loc"])
+        expected = "no such key" + (f" (allowed: {', '.join(keys)})" if keys else "")
+    elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[typ]
+        bound = next(iter(ctx.values()))
+        expected = f"a value {op} {bound}"
+    elif typ == "literal_error":
+        expected = f"one of {ctx.get('expected')}"
+    elif typ == "too_short":
+        expected = f"at least {ctx.get('min_length')} item(s)"
+    else:
+        expected = _EXPECTED.get(typ, e["msg"])
+    if isinstance(value, dict):
+        value = Text("{" + ", ".join(value) + "}")
+    return CaseError(path, value, expected, more)
+
+
+def _read_survey_csv(path: Path) -> dict:
+    """Columns ``md``, ``inc``, ``azi``, units in brackets in the header: ``md[m],inc[deg],azi[deg]``."""
+    field = "well.survey_file"
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise CaseError(field, str(path), f"a readable CSV file ({err.strerror})") from None
+    rows = [r for r in csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))]
+    if not rows:
+        raise CaseError(field, str(path), "a CSV file with a header md,inc,azi")
+    cols: dict[str, tuple[int, str | None]] = {}
+    for j, head in enumerate(rows[0]):
+        name, _, unit = head.strip().partition("[")
+        cols[name.strip().lower()] = (j, unit.rstrip("]").strip() or None)
+    if set(cols) != {"md", "inc", "azi"}:
+        raise CaseError(field + " header", ",".join(rows[0]), "columns md, inc, azi (e.g. md[m],inc[deg],azi[deg])")
+    out: dict[str, Any] = {"md_unit": cols["md"][1] or "m"}
+    if cols["inc"][1] is None or cols["inc"][1] != cols["azi"][1]:
+        raise CaseError(field + " header", ",".join(rows[0]),
+                        "one angle unit on inc and azi, e.g. inc[deg],azi[deg]")
+    out["angle_unit"] = cols["inc"][1]
+    for name, (j, _) in cols.items():
+        values = []
+        for k, row in enumerate(rows[1:], start=2):
+            try:
+                values.append(float(row[j]))
+            except (ValueError, IndexError):
+                raise CaseError(f"{field} line {k} column {name}", row[j] if j < len(row) else "",
+                                "a number") from None
+        out[name] = values
+    return out
+
+
+def case_from_dict(data: dict, base_dir: str | Path | None = None) -> Case:
+    """Validate a parsed case file (``dict`` as from :func:`tomllib.load`).
+
+    Parameters
+    ----------
+    data : dict
+        The case tables.
+    base_dir : path, optional
+        Directory that ``well.survey_file`` is relative to (default: the working directory).
+
+    Raises
+    ------
+    CaseError
+        The first problem found, as one line naming the field, the value and what was expected.
+    """
+    data = dict(data)
+    well = data.get("well")
+    if isinstance(well, dict) and "survey_file" in well:
+        if "survey" in well:
+            raise CaseError("well.survey_file", well["survey_file"], "either well.survey or well.survey_file, not both")
+        if not isinstance(well["survey_file"], str):
+            raise CaseError("well.survey_file", well["survey_file"], "a CSV file path (string)")
+        path = Path(base_dir or ".") / well["survey_file"]
+        data["well"] = {**well, "survey": _read_survey_csv(path)}
+    try:
+        return Case.model_validate(data)
+    except ValidationError as err:
+        raise _case_error(err) from None
+    except CaseError as err:  # raised outside pydantic's wrapping (wrap validators)
+        raise err from None
+
+
+def list_examples() -> list[str]:
+    """Names of the built-in example cases (files ``model/examples/NAME.toml``)."""
+    return sorted(p.stem for p in EXAMPLES_DIR.glob("*.toml"))
+
+
+def load_case(path_or_name: str | Path) -> Case:
+    """Load a case file, or a built-in example by name (see :func:`list_examples`).
+
+    Raises
+    ------
+    CaseError
+        File missing or not TOML, or any invalid value (one-line message).
+    """
+    name = str(path_or_name)
+    path = Path(path_or_name)
+    if not path.is_file() and name in list_examples():
+        path = EXAMPLES_DIR / f"{name}.toml"
+    if not path.is_file():
+        raise CaseError("case", name, f"a case file path or a built-in example ({', '.join(list_examples())})")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(f"case file {path.name}", "invalid TOML", f"valid TOML ({err})") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise CaseError("case", name, f"a readable text file ({err})") from None
+    return case_from_dict(data, path.parent)

@@ -1,0 +1,66 @@
+"""The model chain from a case: trajectory -> mesh -> matrices -> dofs -> static state.
+
+One function per arrow lives in its stage module; this module only strings them together so
+that the CLI, the Campbell report and the FMU export build the same model the same way.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .assembly import Dofs, Matrices, assemble_model, dofs_from_held
+from .case import Case, load_case
+from .contact import ContactLaw
+from .mesh import Mesh, build_mesh
+from .static import StaticSettings, StaticState, solve_static, static_problem
+from .survey import Trajectory, build_trajectory
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A case with its mesh, assembled matrices and boundary conditions."""
+
+    case: Case
+    trajectory: Trajectory
+    mesh: Mesh
+    matrices: Matrices
+    dofs: Dofs
+
+
+def build_model(case: Case | str) -> Model:
+    """Load (if given a name or path), mesh and assemble a case."""
+    if not isinstance(case, Case):
+        case = load_case(case)
+    trajectory = build_trajectory(case)
+    mesh = build_mesh(case, trajectory)
+    matrices = assemble_model(mesh)
+    dofs = dofs_from_held(mesh.n_nodes, case.boundary.top, case.boundary.bottom)
+    return Model(case=case, trajectory=trajectory, mesh=mesh, matrices=matrices, dofs=dofs)
+
+
+def contact_law(case: Case) -> ContactLaw:
+    c = case.contact
+    return ContactLaw(k_c=c.k_c, lam_k=c.lambda_k, c_c=c.c_c, lam_c=c.lambda_c, v_r=c.v_r)
+
+
+def rotary_speed(case: Case) -> float:
+    """Quasi-static rotary speed Omega [rad/s] of the case (``loads.rpm`` is in rev/min)."""
+    return float(case.loads.rpm) * 2.0 * np.pi / 60.0
+
+
+def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings()) -> StaticState:
+    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False)."""
+    case = model.case
+    problem = static_problem(
+        model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(case),
+        g=case.loads.gravity, wob=case.loads.wob, tob=case.loads.tob, Omega=rotary_speed(case),
+        friction=friction,
+    )
+    return solve_static(problem, settings)
+
+
+def global_displacements(mesh: Mesh, delta: np.ndarray) -> np.ndarray:
+    """Translations of each node in global coordinates ``(n_nodes, 3)`` [m]."""
+    u = delta.reshape(-1, 6)[:, 0:3]
+    return np.einsum("nji,nj->ni", mesh.node_frames, u)

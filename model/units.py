@@ -1,0 +1,212 @@
+"""Unit conversion of case-file quantities to SI, and the case-file error type.
+
+A quantity in a case file is either a plain number, taken as SI, or a string with a unit that
+pint understands: ``"8.5 in"``, ``"12 ppg"``, ``"25 klbf"``, ``"120 rpm"``, ``"5 kft.lbf"``,
+``"5 kN*m"``, ``"3 deg/30m"``. Oilfield units missing from pint (``ppg``, ``lbm``, ``sg``) are
+defined in the module's own registry. Two shorthands are rewritten before pint parses the
+string: a dot between two unit names is a product (``ft.lbf`` -> ``ft*lbf``) and a number
+glued to a unit after a slash is a per-length (``deg/30m`` -> ``deg/(30 m)``, the dogleg
+severity convention).
+"""
+from __future__ import annotations
+
+import math
+import re
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import pint
+
+#: dimension name -> (SI unit the value is converted to, example shown in errors)
+DIMENSIONS: dict[str, tuple[str, str]] = {
+    "length": ("m", "'8.5 in' or metres"),
+    "mass": ("kg", "'100 lb' or kilograms"),
+    "force": ("N", "'25 klbf' or newtons"),
+    "torque": ("N*m", "'5 kft.lbf', '5 kN*m' or N*m"),
+    "density": ("kg/m^3", "'12 ppg' or kg/m^3"),
+    "modulus": ("Pa", "'210 GPa' or pascals"),
+    "angle": ("rad", "'30 deg' or radians"),
+    "angular_velocity": ("rad/s", "'120 rpm' or rad/s"),
+    "kinematic_viscosity": ("m^2/s", "'1 cSt' or m^2/s"),
+    "acceleration": ("m/s^2", "'9.81 m/s^2' or m/s^2"),
+    "stiffness": ("N/m", "'1e9 N/m' or N/m"),
+    "damping": ("N*s/m", "'1e5 N*s/m' or N*s/m"),
+    "inverse_length": ("1/m", "'7e9 1/m' or 1/m"),
+    "curvature": ("rad/m", "'3 deg/30m' or rad/m"),
+    "velocity": ("m/s", "'0.01 m/s' or m/s"),
+    "inverse_time": ("1/s", "'0.03 1/s' or 1/s"),
+    "time": ("s", "'0.1 ms' or seconds"),
+    "dimensionless": ("dimensionless", "a plain number"),
+}
+
+_OILFIELD = (
+    "lbm = pound",
+    "ppg = pound / gallon",  # pint's gallon is the US liquid gallon
+    "sg = 1000 * kilogram / meter ** 3",  # specific gravity relative to water
+    "kft = 1000 * foot",
+)
+
+
+class Text(str):
+    """A value shown verbatim (unquoted) in a :class:`CaseError`, e.g. a derived ``"190 deg"``."""
+
+
+class CaseError(ValueError):
+    """Bad value in a case file: one line ``"<field path>: got <value>; expected <what>"``.
+
+    Parameters
+    ----------
+    field : str
+        Dotted path of the offending key, e.g. ``"string[2].inner_diameter"``; may be empty
+        and completed later with :meth:`at`.
+    value : Any
+        The offending input (``repr`` for a plain ``str``; :class:`Text` verbatim).
+    expected : str
+        What would have been accepted.
+    more : int
+        Number of further errors not shown.
+    """
+
+    def __init__(self, field: str, value: Any, expected: str, more: int = 0):
+        self.field, self.value, self.expected, self.more = field, value, expected, more
+        super().__init__(self._line())
+
+    def _line(self) -> str:
+        got = repr(str(self.value)) if type(self.value) is str else _fmt(self.value)
+        text = f"{self.field or '<case>'}: got {got}; expected {self.expected}"
+        if self.more:
+            text += f" (and {self.more} more error{'s' if self.more > 1 else ''})"
+        return text.replace("\n", " ")
+
+    def at(self, prefix: str, more: int = 0) -> "CaseError":
+        """Copy of the error with ``prefix`` put in front of its field path."""
+        if prefix and self.field and not self.field.startswith("["):
+            field = f"{prefix}.{self.field}"
+        else:
+            field = f"{prefix}{self.field}"
+        return CaseError(field, self.value, self.expected, more)
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, (list, tuple)) and len(value) > 6:
+        return "[" + ", ".join(_fmt(v) for v in value[:6]) + ", ...]"
+    return str(value)
+
+
+@lru_cache(maxsize=1)
+def registry() -> pint.UnitRegistry:
+    """The module's pint registry, with the oilfield units added."""
+    ureg = pint.UnitRegistry()
+    for line in _OILFIELD:
+        try:
+            ureg.define(line)
+        except pint.errors.RedefinitionError:  # pragma: no cover - pint already has it
+            pass
+    return ureg
+
+
+_DOT_PRODUCT = re.compile(r"(?<=[A-Za-z])\.(?=[A-Za-z])")
+_PER_NUMBER = re.compile(r"/\s*(\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)\s*([A-Za-z]\w*)")
+
+
+def _normalise(text: str) -> str:
+    text = _DOT_PRODUCT.sub("*", text.strip())
+    return _PER_NUMBER.sub(r"/(\1 \2)", text)
+
+
+def _expected(dimension: str) -> str:
+    return f"a finite {dimension.replace('_', ' ')} ({DIMENSIONS[dimension][1]})"
+
+
+def to_si(value: Any, dimension: str, field: str = "") -> float:
+    """Convert one case-file quantity to a float in SI units.
+
+    Parameters
+    ----------
+    value : float | int | str
+        A plain number (already SI) or a string ``"<number> <unit>"``.
+    dimension : str
+        A key of :data:`DIMENSIONS`, e.g. ``"length"`` (-> m) or ``"angular_velocity"``
+        (-> rad/s).
+    field : str
+        Field path used in the error message.
+
+    Returns
+    -------
+    float
+        The value in the SI unit of ``dimension``.
+
+    Raises
+    ------
+    CaseError
+        Unknown unit, a unit of another dimension, a non-number, NaN or infinity.
+    """
+    if dimension not in DIMENSIONS:
+        raise KeyError(f"unknown dimension {dimension!r}")
+    si_unit, _ = DIMENSIONS[dimension]
+    if isinstance(value, bool) or not isinstance(value, (int, float, str, np.floating, np.integer)):
+        raise CaseError(field, value, _expected(dimension))
+    if isinstance(value, str):
+        ureg = registry()
+        try:
+            q = ureg.Quantity(_normalise(value))
+        except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as err:
+            raise CaseError(field, value, f"{_expected(dimension)}; unknown unit: {err}") from None
+        except Exception:
+            raise CaseError(field, value, _expected(dimension)) from None
+        if not isinstance(q, pint.Quantity):
+            number = float(q)
+        elif q.dimensionless and dimension != "dimensionless" and not re.search("[A-Za-z]", value):
+            number = float(q.magnitude)  # a number written as a string: SI
+        else:
+            try:
+                number = float(q.to(si_unit).magnitude)
+            except pint.errors.DimensionalityError:
+                raise CaseError(field, value, f"{_expected(dimension)}; "
+                                f"'{q.units:~}' is not a unit of {dimension.replace('_', ' ')}") from None
+            except Exception:
+                raise CaseError(field, value, _expected(dimension)) from None
+    else:
+        number = float(value)
+    if not math.isfinite(number):
+        raise CaseError(field, value, _expected(dimension))
+    return number
+
+
+def to_si_array(values: Any, dimension: str, field: str = "", unit: str | None = None) -> np.ndarray:
+    """Convert a list of case-file quantities to a float array in SI units.
+
+    Parameters
+    ----------
+    values : sequence of float | str
+        Plain numbers (in ``unit`` if given, else SI) or strings with units.
+    dimension : str
+        A key of :data:`DIMENSIONS`.
+    field : str
+        Field path; the error names the element, e.g. ``"well.survey.md[3]"``.
+    unit : str, optional
+        Unit of the plain numbers in ``values`` (e.g. ``"ft"``, ``"deg"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(len(values),)``, SI.
+
+    Raises
+    ------
+    CaseError
+        As :func:`to_si`, for the first bad element; also when ``values`` is not a list.
+    """
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+        raise CaseError(field, values, f"a list of numbers ({dimension.replace('_', ' ')})")
+    scale = 1.0
+    if unit is not None:
+        scale = to_si(f"1 {unit}", dimension, field + "_unit" if field else "unit")
+    out = np.empty(len(values))
+    for k, v in enumerate(values):
+        where = f"{field}[{k}]"
+        out[k] = to_si(v, dimension, where) * (1.0 if isinstance(v, str) else scale)
+    return out

@@ -1,0 +1,74 @@
+"""The ``drillstring`` command line: documented outputs and one-line errors with exit code 2."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+STATIC_KEYS = {
+    "nodes": {"md", "xyz", "u", "v", "w", "theta_x", "theta_y", "theta_z", "radial_displacement", "clearance",
+              "in_contact", "normal_force", "friction_force", "friction_torque"},
+    "elements": {"md_start", "md_end", "axial_force", "torque"},
+    "reactions": {"hook_load", "surface_torque"},
+    "solver": {"converged", "iterations", "residual"},
+}
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_examples_lists_the_built_in_cases():
+    out = run("examples")
+    assert out.returncode == 0
+    assert {"academic-1", "academic-2", "academic-3", "academic-3b", "paper-3d"} <= set(out.stdout.split())
+
+
+def test_static_writes_the_documented_json_and_plots(tmp_path):
+    out = run("static", "academic-2", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / "static.json").read_text())
+    for group, keys in STATIC_KEYS.items():
+        assert keys <= set(data[group]), group
+    n = len(data["nodes"]["md"])
+    assert all(len(data["nodes"][k]) == n for k in STATIC_KEYS["nodes"])
+    assert len(data["elements"]["axial_force"]) == n - 1
+    assert data["solver"]["converged"] is True
+    assert sum(data["nodes"]["in_contact"]) >= 3
+    assert {p.name for p in tmp_path.glob("*.png")} >= {"radial_displacement.png", "contact_forces.png",
+                                                        "axial_force_torque.png"}
+
+
+BAD_CASES = {
+    "id_ge_od": ("[[string]]\nkind='pipe'\nlength=11.0\nouter_diameter=0.12\ninner_diameter=0.12\n", "inner_diameter"),
+    "unknown_key": ("[[string]]\nkind='pipe'\nlength=11.0\nouter_diameter=0.12\ninner_diameter=0.08\ncolour='red'\n", "colour"),
+    "bad_unit": ("[[string]]\nkind='pipe'\nlength='11 furlongs'\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
+    "mismatched_unit": ("[[string]]\nkind='pipe'\nlength='11 kg'\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
+}
+HEAD = """name = "bad"
+[well]
+survey = { md = [0.0, 11.0], inc = [90.0, 90.0], azi = [0.0, 0.0], angle_unit = "deg" }
+[[well.sections]]
+kind = "open_hole"
+bottom_md = 11.0
+inner_diameter = 0.14
+[material]
+rho = 7860.0
+E = 2.1e11
+nu = 0.3
+"""
+
+
+@pytest.mark.parametrize("key", sorted(BAD_CASES))
+def test_bad_case_gives_one_line_error_exit_2_and_no_traceback(tmp_path, key):
+    text, field = BAD_CASES[key]
+    f = tmp_path / "bad.toml"
+    f.write_text(HEAD + text)
+    out = run("static", str(f), "--out", str(tmp_path / "o"))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr
+    assert field in lines[0]
+    assert not (tmp_path / "o" / "static.json").exists()

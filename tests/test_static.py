@@ -1,0 +1,205 @@
+"""Static and quasi-static solutions against exact answers (issue 2 item 8; paper §4; notes §7).
+
+Tolerances: the shear-corrected Hermite element with consistent loads is nodally exact for a
+uniform load on a straight beam, so beam-theory comparisons are held to round-off plus the
+Newton tolerance. The stops are penalties of stiffness k_c = 1e9 N/m: a stop carrying N newtons
+lets the node through by N / k_c (micrometres here).
+"""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from importlib import resources
+
+import numpy as np
+import pytest
+import scipy.optimize as so
+import scipy.sparse.linalg as spla
+
+from model.case import case_from_dict
+from model.contact import ContactLaw, normal_force_magnitude
+from model.elements import section_properties
+from model.loads import buoyed_weight_per_length
+from model.pipeline import Model, build_model, contact_law, global_displacements, solve_model_static
+from model.static import ConvergenceError, StaticSettings, solve_static, static_problem
+
+L, RO, RI, RHO, E, NU, G_ACC = 11.0, 0.06, 0.04, 7860.0, 2.1e11, 0.3, 9.81
+
+
+def example_dict(name: str) -> dict:
+    return tomllib.loads(resources.files("model").joinpath(f"examples/{name}.toml").read_text())
+
+
+def with_changes(name: str, **sections) -> Model:
+    """Build an example after updating some of its tables, e.g. loads={"rpm": -250}."""
+    d = example_dict(name)
+    for key, upd in sections.items():
+        d[key] = {**d.get(key, {}), **upd}
+    return build_model(case_from_dict(d))
+
+
+def solve(model: Model, friction=True, Omega=None, **kw):
+    c = model.case
+    p = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
+                       g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob,
+                       Omega=c.loads.Omega if Omega is None else Omega, friction=friction)
+    return p, solve_static(p, StaticSettings(**kw))
+
+
+def vertical_sag(model: Model, state) -> np.ndarray:
+    return global_displacements(model.mesh, state.delta)[:, 2]  # global Z, down
+
+
+def test_pinned_tube_gravity_sag_equals_beam_theory_without_stops():
+    m = build_model("academic-1")
+    m = dataclasses.replace(m, mesh=dataclasses.replace(m.mesh, can_contact=np.zeros(m.mesh.n_nodes, bool)))
+    _, s = solve(m, friction=False)
+    sec = section_properties(np.array([RO]), np.array([RI]), np.array([NU]))
+    S, I, kappa = sec.S[0], sec.I[0], sec.kappa[0]
+    q = RHO * S * G_ACC
+    Gm = E / (2 * (1 + NU))
+    bending = 5 * q * L**4 / (384 * E * I)
+    shear = q * L**2 / (8 * kappa * Gm * S)
+    mid = vertical_sag(m, s)[m.mesh.n_nodes // 2]
+    assert bending == pytest.approx(0.054, abs=5e-4)  # the paper's 0.054 m
+    assert mid == pytest.approx(bending + shear, rel=1e-8)
+
+
+@pytest.mark.parametrize("name", ["academic-1", "academic-2", "academic-3"])
+def test_stops_hold_the_tube_at_the_clearance(name):
+    m = build_model(name)
+    s = solve_model_static(m)
+    j0 = m.mesh.clearance
+    # the stiff stop lets a node through by N/k_c at most (N < total weight 5.3 kN -> 5.3 um)
+    weight = float(np.sum(buoyed_weight_per_length(m.mesh) * m.mesh.length) * G_ACC)
+    assert np.max(s.radial_displacement - j0) <= weight / m.case.contact.k_c
+    assert np.max(s.radial_displacement) > 0.99 * j0[0]
+
+
+def test_case_1_has_one_contact_at_the_centre_and_cases_2_3_several_around_it():
+    s1 = solve_model_static(build_model("academic-1"))
+    assert np.flatnonzero(s1.in_contact).tolist() == [50]
+    for name in ("academic-2", "academic-3"):
+        m = build_model(name)
+        s = solve_model_static(m)
+        idx = np.flatnonzero(s.in_contact)
+        assert len(idx) >= 3, name
+        assert np.mean(m.mesh.md[idx]) == pytest.approx(5.5, abs=0.11)  # centred within one element
+        assert np.all(np.diff(idx) == 1)  # one contiguous patch
+
+
+def test_one_stop_equilibrium_matches_a_condensed_two_dof_solution():
+    """Independent reference: condense the linear beam onto the stop node (flexibility C from
+    K^-1 columns), then solve the 2-D equilibrium p = p_free + C F_c(p) with scipy's root finder."""
+    m = build_model("academic-1")
+    p, s = solve(m)
+    free = p.free
+    K = p.K[free][:, free].tocsc()
+    lu = spla.splu(K)
+    pos = {d: i for i, d in enumerate(free)}
+    iu, iv, it = pos[6 * 50], pos[6 * 50 + 1], pos[6 * 50 + 5]
+    x_free = lu.solve(p.F_s[free])
+    cols = [lu.solve(np.eye(len(free))[:, k]) for k in (iu, iv, it)]
+    C = np.array([[c[iu], c[iv]] for c in cols[:2]]).T  # 2x2 flexibility (u,v) <- (Fu,Fv)
+    law = ContactLaw(k_c=1e9, lam_k=7e9)
+    j0, mu_s, sense = 0.01, 0.2, 1.0
+
+    def fc(uv):
+        r = np.hypot(*uv)
+        f, _ = normal_force_magnitude(r, j0, law)
+        n = uv / r
+        t = np.array([-n[1], n[0]])
+        return -f * n - sense * mu_s * f * t
+
+    sol = so.fsolve(lambda uv: uv - (x_free[[iu, iv]] + C @ fc(uv)), s.delta[[300, 301]] * 1.01, xtol=1e-13)
+    assert s.delta[300:302] == pytest.approx(sol, rel=1e-7, abs=1e-12)
+
+
+def test_friction_moves_the_tube_out_of_plane_on_the_side_set_by_the_rotation():
+    m = build_model("academic-2")
+    y = {}
+    for sign in (+1, -1, 0):
+        _, s = solve(m, friction=sign != 0, Omega=sign * 26.18)
+        y[sign] = global_displacements(m.mesh, s.delta)[:, 1]
+    # Omega > 0 about the tube axis +X: the contact point at the bottom (+Z) moves along
+    # X x Z = -Y, friction on the tube points +Y and the tube climbs towards +Y.
+    mid = m.mesh.n_nodes // 2
+    assert np.max(np.abs(y[0])) < 1e-12
+    assert y[+1][mid] > 1e-4 and y[-1][mid] < -1e-4
+    assert y[+1] == pytest.approx(-y[-1], rel=1e-6, abs=1e-12)  # mirror symmetry
+
+
+def test_vertical_force_balance_supports_plus_stops_carry_the_buoyed_weight():
+    for name in ("academic-1", "academic-2", "academic-3"):
+        m = build_model(name)
+        p, s = solve(m, friction=False)
+        R = p.K @ s.delta - p.F_s  # = contact forces at stop dofs + support reactions
+        weight = float(np.sum(buoyed_weight_per_length(m.mesh) * m.mesh.length) * G_ACC)
+        fz = global_displacements(m.mesh, R)[:, 2]  # same rotation as displacements (translation triad)
+        # 1_Z^T K delta = 0 (rigid translation): stops + supports balance the weight exactly
+        assert fz.sum() == pytest.approx(-weight, rel=1e-9), name
+
+
+def test_fluid_buoyancy_reduces_the_contact_forces():
+    s2 = solve_model_static(build_model("academic-2"))
+    m3 = build_model("academic-3")
+    s3 = solve_model_static(m3)
+    assert s3.normal_force.sum() < s2.normal_force.sum()
+    # effective weight ratio (rho S + rho_f pi r_i^2 - rho_f pi r_o^2) / (rho S) < 1
+    ratio = buoyed_weight_per_length(m3.mesh)[0] / (RHO * np.pi * (RO**2 - RI**2))
+    S = np.pi * (RO**2 - RI**2)
+    assert ratio == pytest.approx((RHO * S + 1200 * np.pi * (RI**2 - RO**2)) / (RHO * S), rel=1e-12)
+    assert ratio < 1
+
+
+def test_torsional_equilibrium_surface_torque_is_tob_plus_friction_torques():
+    m = with_changes("academic-2", loads={"tob": 150.0})
+    s = solve_model_static(m)
+    # signed sum: nodes off contact carry the law's -k_c/(pi^2 lam_k) ~ -0.0145 N normal force
+    # (notes §3) and so a 1.7e-4 N m friction torque of the other sign each
+    assert s.surface_torque == pytest.approx(150.0 - np.sum(s.friction_torque), rel=1e-9)
+    assert s.surface_torque == pytest.approx(150.0 + np.sum(np.abs(s.friction_torque[s.in_contact])), rel=1e-3)
+    assert s.torque[0] == pytest.approx(s.surface_torque, rel=1e-6)  # first element carries it all
+
+
+def vertical_case(wob: float, fluid: bool) -> Model:
+    d = {
+        "name": "hanging", "well": {
+            "survey": {"md": [0.0, 500.0], "inc": [0.0, 0.0], "azi": [0.0, 0.0], "angle_unit": "deg"},
+            "sections": [{"kind": "open_hole", "bottom_md": 500.0, "inner_diameter": 0.216}]},
+        "string": [
+            {"kind": "collar", "length": 50.0, "outer_diameter": 0.159, "inner_diameter": 0.071},
+            {"kind": "pipe", "length": 9.2, "outer_diameter": 0.127, "inner_diameter": 0.108, "count": 40},
+        ],
+        "material": {"rho": 7860.0, "E": 2.1e11, "nu": 0.3},
+        "loads": {"gravity": 9.81, "wob": wob, "tob": 0.0, "rpm": 0.0},
+        "boundary": {"top": ["u", "v", "w", "theta_x", "theta_y", "theta_z"], "bottom": ["u", "v"]},
+        "mesh": {"max_element_length": 2.0},
+    }
+    if fluid:
+        d["fluid"] = {"density": 1200.0, "inside": True, "annulus": True}
+    return build_model(case_from_dict(d))
+
+
+@pytest.mark.parametrize("wob,fluid", [(0.0, False), (30e3, True)])
+def test_hanging_vertical_string_axial_force_is_buoyed_weight_below_minus_wob(wob, fluid):
+    m = vertical_case(wob, fluid)
+    s = solve_model_static(m)
+    w = buoyed_weight_per_length(m.mesh) * G_ACC * m.mesh.length  # per element [N]
+    below_mid = np.cumsum(w[::-1])[::-1] - 0.5 * w  # weight below each element midpoint
+    # linear elements: the element force equals the exact (linear) force at the midpoint
+    assert s.axial_force == pytest.approx(below_mid - wob, rel=1e-9, abs=1e-6 * w.sum())
+    assert s.hook_load == pytest.approx(w.sum() - wob, rel=1e-9)
+
+
+def test_newton_that_cannot_converge_raises_with_the_residual():
+    m = build_model("academic-2")
+    with pytest.raises(ConvergenceError, match="relative residual"):
+        solve(m, k_start=1.0, max_iter=1)
+
+
+def test_newton_history_is_reported_and_converges_quadratically_at_the_end():
+    s = solve_model_static(build_model("academic-2"))
+    res = [h[0] for h in s.history]
+    assert s.converged and s.residual < 1e-8 and s.iterations == len(s.history)
+    assert res[-1] < 1e-3 * res[-3]
