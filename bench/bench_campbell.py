@@ -1,0 +1,110 @@
+"""Benchmark of the Campbell chain (issue 3 item 10); prints figures, asserts nothing.
+
+1. ``paper-3d``: load + mesh + assembly -> quasi-static state -> linearise -> modal basis and
+   reduction -> 200-speed Campbell with classification and tracking; seconds per stage (best of
+   ``--repeat``) and peak memory (peak RSS of the process, and the peak of Python/numpy
+   allocations from tracemalloc in a separate traced run). Targets: < 2 s, < 500 MB (2 cores).
+2. A 400-element straight pinned tube (the academic tube, no stops): 20 speeds, 12 modes.
+
+BLAS threads: OpenBLAS's thread start-up dominates the many tiny dense problems here (seen:
+the sparse ``eigsh`` of paper-3d takes 0.9 s with 2 BLAS threads, 0.08 s with one). This script
+uses one BLAS thread unless ``OPENBLAS_NUM_THREADS`` is set; say which in a report.
+
+    python bench/bench_campbell.py [--repeat 3]
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy is imported (see docstring)
+
+import argparse  # noqa: E402
+import resource  # noqa: E402
+import time  # noqa: E402
+import tomllib  # noqa: E402
+import tracemalloc  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from model.assembly import assemble_model, dofs_from_held  # noqa: E402
+from model.campbell import campbell  # noqa: E402
+from model.case import EXAMPLES_DIR, case_from_dict, load_case  # noqa: E402
+from model.linearize import linearize  # noqa: E402
+from model.mesh import build_mesh  # noqa: E402
+from model.modes import modal_basis, reduce_model  # noqa: E402
+from model.pipeline import Model, solve_model_static  # noqa: E402
+from model.survey import build_trajectory  # noqa: E402
+
+
+def chain(case, speeds, n_modes) -> tuple[dict, object, object]:
+    t = {}
+    t0 = time.perf_counter()
+    traj = build_trajectory(case)
+    mesh = build_mesh(case, traj)
+    mats = assemble_model(mesh)
+    dofs = dofs_from_held(mesh.n_nodes, case.boundary.top, case.boundary.bottom)
+    t["mesh + assembly"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    static = solve_model_static(Model(case, traj, mesh, mats, dofs))
+    t["quasi-static"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    lm = linearize(case, mesh, mats, dofs, static)
+    t["linearise"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    basis = modal_basis(lm, n_modes)
+    reduce_model(lm, basis)  # also done inside campbell; timed here as its own stage
+    t["modes + reduction"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r = campbell(lm, speeds, n_modes, basis=basis)
+    t[f"campbell ({len(speeds)} speeds)"] = time.perf_counter() - t0
+    return t, lm, r
+
+
+def best_of(case, speeds, n_modes, repeat):
+    best = None
+    for _ in range(repeat):
+        t, lm, r = chain(case, speeds, n_modes)
+        best = t if best is None else {k: min(best[k], t[k]) for k in t}
+    return best, lm, r
+
+
+def report(title, t, lm, r):
+    print(f"\n{title}: {lm.n} free dofs, {r.basis.n} modes, {r.speeds_rpm.size} speeds, "
+          f"{r.refined_rpm.size} refined speeds, {r.ambiguous_rpm.size} ambiguous steps")
+    for k, v in t.items():
+        print(f"  {k:28s} {v:8.3f} s")
+    print(f"  {'total':28s} {sum(t.values()):8.3f} s")
+
+
+def tube_case():
+    with open(EXAMPLES_DIR / "academic-1.toml", "rb") as fh:
+        data = tomllib.load(fh)
+    data["name"] = "tube-400"
+    data["mesh"] = {"max_element_length": 11.0 / 400}
+    data["contact"] = {**data.get("contact", {}), "stops": []}
+    return case_from_dict(data)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, cores={os.cpu_count()}")
+
+    case = load_case("paper-3d")
+    speeds = np.linspace(0.0, 400.0, 200)
+    t, lm, r = best_of(case, speeds, 10, args.repeat)
+    report("paper-3d", t, lm, r)
+    print(f"  peak RSS of the process      {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:8.1f} MB")
+    tracemalloc.start()
+    chain(case, speeds, 10)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    print(f"  peak traced allocations      {peak / 2**20:8.1f} MB (Python + numpy; SuperLU not traced)")
+
+    t, lm, r = best_of(tube_case(), np.linspace(0.0, 3000.0, 20), 12, args.repeat)
+    report("straight tube, 400 elements", t, lm, r)
+
+
+if __name__ == "__main__":
+    main()

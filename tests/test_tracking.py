@@ -1,0 +1,113 @@
+"""Mode tracking on small constructed systems whose exact branches are known in closed form.
+
+Crossing: ``K(Omega) = diag(1 + Omega, 3 - Omega)`` (M = I, no coupling): the branches are the
+shapes e1 and e2 with omega^2 = 1 + Omega and 3 - Omega; they cross at Omega = 1.
+Veering: the same with a coupling ``eps`` off the diagonal; the exact eigenvalues never cross
+(gap >= 2 eps in omega^2) and each eigenvector turns continuously from e1 to e2 across the veering.
+"""
+import numpy as np
+import pytest
+
+from model.modes import qep_modes
+from model.tracking import ModeSet, TrackSettings, degenerate_groups, nco, track
+
+
+def _solver(eps, gyro=0.0):
+    def solve(Om):
+        k = np.array([[1.0 + Om, eps], [eps, 3.0 - Om]])
+        m = np.eye(2)
+        c = np.zeros((2, 2))
+        lam, Q = qep_modes(m, c, k)
+        return ModeSet(Om, lam, Q)
+    return solve
+
+
+def test_nco_is_one_for_same_shape_and_zero_for_orthogonal():
+    W = np.diag([1.0, 2.0])
+    a = np.array([[1.0], [0.0]]) * (1 + 2j)
+    b = np.array([[0.0], [1.0]])
+    assert nco(a, a, W)[0, 0] == pytest.approx(1.0)
+    assert nco(a, b, W)[0, 0] == pytest.approx(0.0)
+
+
+def test_crossing_branches_keep_their_shape_through_the_crossing_point():
+    # grid point exactly at the crossing (degenerate there): identity from the predictor
+    speeds = np.linspace(0.0, 2.0, 5)
+    tr = track(_solver(0.0), speeds, np.eye(2))
+    lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(5)])
+    w2 = (lam.imag) ** 2
+    np.testing.assert_allclose(w2[:, 0], 1.0 + speeds, rtol=1e-12)  # branch 0 is e1 all along
+    np.testing.assert_allclose(w2[:, 1], 3.0 - speeds, rtol=1e-12)
+    for k in (0, 1, 3, 4):  # away from the degenerate point the shapes are e1, e2 exactly
+        Q = tr.sets[k].Q[:, tr.order[k]]
+        assert abs(Q[1, 0]) < 1e-12 and abs(Q[0, 1]) < 1e-12
+    assert not tr.ambiguous.any()
+
+
+def test_veering_branches_keep_shape_continuity_and_never_cross():
+    eps = 0.05
+    speeds = np.array([0.0, 0.6, 1.1, 2.0])  # steps much wider than the veering (~2 eps / 2 = 0.05)
+    exact = np.sqrt(np.array([np.linalg.eigvalsh([[1 + O, eps], [eps, 3 - O]]) for O in speeds]))
+    tr = track(_solver(eps), speeds, np.eye(2))
+    lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(4)])
+    np.testing.assert_allclose(lam.imag, exact, rtol=1e-12)  # branch 0 = lower eigenvalue all along
+    # refinement was needed and happened around the veering only
+    assert tr.refined.size > 0
+    assert np.all(np.abs(tr.refined - 1.0) < 0.2)
+    assert not tr.ambiguous.any()
+    assert tr.nco.min() >= TrackSettings().nco_min
+    # without refinement the coarse step 0.6 -> 1.1 looks like a crossing by shape alone
+    coarse = track(_solver(eps), speeds, np.eye(2), TrackSettings(max_depth=0))
+    lam0 = np.array([coarse.sets[k].lam[coarse.order[k]] for k in range(4)])
+    assert lam0[-1, 0].imag > lam0[-1, 1].imag
+
+
+def test_crossing_off_grid_is_confirmed_by_refinement_and_kept():
+    speeds = np.array([0.0, 0.6, 1.1, 2.0])
+    tr = track(_solver(0.0), speeds, np.eye(2))
+    lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(4)])
+    np.testing.assert_allclose(lam.imag[:, 0] ** 2, 1.0 + speeds, rtol=1e-12)
+    assert tr.refined.size > 0 and np.all(np.abs(tr.refined - 1.0) < 0.2)
+    assert tr.nco.min() > 1 - 1e-12
+
+
+def test_refinement_not_triggered_for_a_well_separated_system():
+    def solve(Om):
+        lam, Q = qep_modes(np.eye(2), np.zeros((2, 2)), np.diag([1.0 + 0.1 * Om, 4.0]))
+        return ModeSet(Om, lam, Q)
+    tr = track(solve, np.linspace(0, 1, 4), np.eye(2))
+    assert tr.refined.size == 0
+
+
+def test_gyroscopic_pairs_forward_and_backward_branches_cross_and_keep_identity():
+    # two isotropic rotors (dofs (u1, v1), (u2, v2)) without coupling: omega^2 = k, G = Omega g J.
+    # Lower pair forward rises, upper pair backward falls: they cross. At Omega = 0 both pairs
+    # are exactly degenerate (treated as subspaces).
+    J = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    k = np.diag([1.0, 1.0, 2.0, 2.0])
+
+    def solve(Om):
+        c = np.zeros((4, 4))
+        c[:2, :2] = 0.8 * Om * J
+        c[2:, 2:] = 0.8 * Om * J
+        lam, Q = qep_modes(np.eye(4), c, k)
+        return ModeSet(Om, lam, Q)
+
+    speeds = np.linspace(0.0, 1.0, 11)
+    tr = track(solve, speeds, np.eye(4))
+    lam = np.array([tr.sets[i].lam[tr.order[i]] for i in range(11)])
+    # exact: omega^2 -/+ g Omega omega - k = 0 for each rotor, g = 0.8
+    for b in range(4):
+        Q = np.array([tr.sets[i].Q[:, tr.order[i][b]] for i in range(1, 11)])
+        rotor = np.argmax(np.abs(Q[0]) ** 2 @ np.array([[1, 0], [1, 0], [0, 1], [0, 1]]))
+        on_rotor = np.abs(Q[:, 2 * rotor:2 * rotor + 2]) ** 2
+        assert np.all(on_rotor.sum(1) > 1 - 1e-10)  # stays on its rotor
+        kk = 1.0 if rotor == 0 else 2.0
+        w = lam[1:, b].imag
+        sgn = np.sign(w[-1] - w[0])  # forward: + g, backward: - g
+        np.testing.assert_allclose(w**2 - sgn * 0.8 * speeds[1:] * w - kk, 0.0, atol=1e-10)
+
+
+def test_degenerate_groups_label_close_eigenvalues_together():
+    lab = degenerate_groups(np.array([1j, 1j * (1 + 1e-7), 2j, 3j]), 1e-4)
+    assert list(lab) == [0, 0, 1, 2]
