@@ -41,11 +41,17 @@ def test_static_writes_the_documented_json_and_plots(tmp_path):
                                                         "axial_force_torque.png"}
 
 
+PIPE = "[[string]]\nkind='pipe'\nlength=11.0\nouter_diameter=0.12\ninner_diameter=0.08\n"
 BAD_CASES = {
     "id_ge_od": ("[[string]]\nkind='pipe'\nlength=11.0\nouter_diameter=0.12\ninner_diameter=0.12\n", "inner_diameter"),
     "unknown_key": ("[[string]]\nkind='pipe'\nlength=11.0\nouter_diameter=0.12\ninner_diameter=0.08\ncolour='red'\n", "colour"),
-    "bad_unit": ("[[string]]\nkind='pipe'\nlength='11 furlongs'\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
+    "bad_unit": ("[[string]]\nkind='pipe'\nlength='11 blargs'\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
     "mismatched_unit": ("[[string]]\nkind='pipe'\nlength='11 kg'\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
+    "wider_than_hole": ("[[string]]\nkind='pipe'\nlength=11.0\nouter_diameter=0.15\ninner_diameter=0.08\n", "outer_diameter"),
+    "longer_than_well": ("[[string]]\nkind='pipe'\nlength=12.0\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
+    "nan": ("[[string]]\nkind='pipe'\nlength=nan\nouter_diameter=0.12\ninner_diameter=0.08\n", "length"),
+    "survey_md_not_increasing": (PIPE, "md", "md = [0.0, 11.0]", "md = [0.0, 0.0]"),
+    "inclination_out_of_range": (PIPE, "inc", "inc = [90.0, 90.0]", "inc = [90.0, 190.0]"),
 }
 HEAD = """name = "bad"
 [well]
@@ -63,9 +69,10 @@ nu = 0.3
 
 @pytest.mark.parametrize("key", sorted(BAD_CASES))
 def test_bad_case_gives_one_line_error_exit_2_and_no_traceback(tmp_path, key):
-    text, field = BAD_CASES[key]
+    text, field, *edit = BAD_CASES[key]
+    head = HEAD.replace(*edit) if edit else HEAD
     f = tmp_path / "bad.toml"
-    f.write_text(HEAD + text)
+    f.write_text(head + text)
     out = run("static", str(f), "--out", str(tmp_path / "o"))
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
