@@ -1,0 +1,680 @@
+"""Co-simulation master: the drillstring FMU, a top-drive controller and scenario set-points.
+
+Units share one step interface (``start``, ``set_inputs``, ``output_values``, ``do_step``,
+``terminate``; ``feedthrough`` tells whether outputs depend on the inputs at the same time).
+The master uses a fixed communication step ``h``; time is counted by an integer,
+``t_k = t0 + k h`` (never accumulated). At each ``t_k``:
+
+1. read the outputs of the units without feedthrough (the FMU: its state at ``t_k``),
+2. evaluate the feedthrough units in order (scenario set-points, then the controller),
+3. set the FMU inputs, log the signals at ``t_k``, 4. step every unit over ``[t_k, t_k + h]``.
+
+The wiring (:func:`wiring`) depends on the drive: ``speed`` (the scenario's speed set-point goes
+to the FMU's ``omega_td_set``, FMU ``drive_mode`` 0) or ``pi`` / ``soft_torque`` (the controller
+closes the loop on ``omega_surface`` and ``torque_surface`` and commands ``torque_motor``,
+``drive_mode`` 1). The same wiring is written as SSP by :mod:`cosim.ssp`.
+
+Results stream to MCAP (:mod:`cosim.mcap_log`) while the run goes; events (stick phases, bit
+bounce, solver trouble, interruption) are logged as they happen. Ctrl-C (SIGINT) stops the run
+at the end of the current step and closes a valid log.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import shutil
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.controller import ControllerParams, TopDriveController
+from cosim.mcap_log import McapLog
+from cosim.scenario import Scenario, load_scenario, setpoints
+
+
+class RunError(ValueError):
+    """A run that cannot start or an FMU that does not fit (one line, names the variable)."""
+
+
+#: FMU variable names the master uses (docs/fmu-variables.md); missing outputs read as 0.
+FMU_INPUTS = ("omega_td_set", "torque_motor", "wob_set")
+FMU_OUTPUTS = ("omega_bit", "omega_surface", "torque_surface", "tob", "wob", "hook_load",
+               "bit_lateral", "bit_axial", "contact_force_max", "ssi")
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``start_unit.start_var -> end_unit.end_var``."""
+    start_unit: str
+    start_var: str
+    end_unit: str
+    end_var: str
+
+
+def wiring(drive: str) -> tuple[Connection, ...]:
+    """Connections of the system for a drive mode (``speed``, ``pi`` or ``soft_torque``)."""
+    c = [Connection("scenario", "wob_set", "drillstring", "wob_set")]
+    if drive == "speed":
+        c.append(Connection("scenario", "omega_set", "drillstring", "omega_td_set"))
+    else:
+        c += [Connection("scenario", "omega_set", "controller", "omega_set"),
+              Connection("drillstring", "omega_surface", "controller", "omega_surface"),
+              Connection("drillstring", "torque_surface", "controller", "torque_surface"),
+              Connection("scenario", "torque_pulse", "controller", "torque_ff"),
+              Connection("controller", "torque_motor", "drillstring", "torque_motor")]
+    return tuple(c)
+
+
+class FmuUnit:
+    """An FMI 2.0 or 3.0 Co-Simulation FMU stepped through fmpy.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    inputs, outputs : sequence of str
+        Variable names set and read each step (outputs missing in the FMU read as 0).
+    parameters : dict
+        Start values set before initialisation (``int`` for Integer variables).
+    name : str
+        Instance name.
+    """
+
+    feedthrough = False
+
+    def __init__(self, path, inputs=(), outputs=(), parameters=None, name="drillstring"):
+        from fmpy import extract, read_model_description
+        self.path, self.name = Path(path), name
+        if not self.path.is_file():
+            raise RunError(f"fmu: got {str(path)!r}; expected an existing .fmu file")
+        self.md = read_model_description(str(self.path), validate=False)
+        if self.md.coSimulation is None:
+            raise RunError(f"fmu: {self.path.name} has no Co-Simulation interface")
+        self.fmi3 = self.md.fmiVersion.startswith("3")
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        for n in inputs:
+            if n not in self.variables or self.variables[n].causality != "input":
+                raise RunError(f"fmu input: got {n!r}; expected an input of {self.path.name}")
+        self.inputs, self.outputs = tuple(inputs), tuple(outputs)
+        self.parameters = dict(parameters or {})
+        for n in self.parameters:
+            if n not in self.variables:
+                raise RunError(f"fmu parameter: got {n!r}; expected a variable of "
+                               f"{self.path.name}")
+        self.messages: list[tuple[int, str]] = []  # (status, text) from the FMU logger
+        self._unzipdir = extract(str(self.path))
+        self.resources = Path(self._unzipdir) / "resources"
+        self._fmu = None
+
+    def start_value(self, name: str, default: float = 0.0) -> float:
+        """Start value of a variable from the model description (``default`` when absent)."""
+        v = self.variables.get(name)
+        return float(v.start) if v is not None and v.start not in (None, "") else default
+
+    def _logger(self, *args) -> None:
+        status, message = args[-3], args[-1]
+        self.messages.append((int(status), message.decode("utf-8", "replace") if message else ""))
+
+    def start(self, t0: float, t_stop: float) -> None:
+        """Instantiate, set parameters and initialise at ``t0``."""
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+        kw = dict(guid=self.md.guid, unzipDirectory=self._unzipdir, instanceName=self.name,
+                  modelIdentifier=self.md.coSimulation.modelIdentifier)
+        if self.fmi3:
+            self._fmu = FMU3Slave(**kw)
+            self._fmu.instantiate(logMessage=lambda env, st, cat, msg: self._logger(st, cat, msg))
+        else:
+            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
+                fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            try:
+                from fmpy.logging import addLoggerProxy
+                addLoggerProxy(ctypes.byref(cb))
+            except Exception:  # pragma: no cover - proxy library missing
+                pass
+            self._callbacks = cb
+            self._fmu = FMU2Slave(**kw)
+            self._fmu.instantiate(callbacks=cb)
+            self._fmu.setupExperiment(startTime=t0, stopTime=t_stop)
+        self._set_parameters()
+        if self.fmi3:
+            self._fmu.enterInitializationMode(startTime=t0, stopTime=t_stop)
+        else:
+            self._fmu.enterInitializationMode()
+        self._fmu.exitInitializationMode()
+        self._prepare_io()
+
+    def _set_parameters(self) -> None:
+        for n, value in self.parameters.items():
+            v = self.variables[n]
+            if v.type in ("Integer", "Int32", "Enumeration"):
+                (self._fmu.setInt32 if self.fmi3 else self._fmu.setInteger)(
+                    [v.valueReference], [int(value)])
+            else:
+                (self._fmu.setFloat64 if self.fmi3 else self._fmu.setReal)(
+                    [v.valueReference], [float(value)])
+
+    def _prepare_io(self) -> None:
+        vr_t = ctypes.c_uint32
+        self._in_vr = (vr_t * len(self.inputs))(*[self.variables[n].valueReference
+                                                  for n in self.inputs])
+        self._in_val = (ctypes.c_double * len(self.inputs))()
+        present = [n for n in self.outputs if n in self.variables
+                   and self.variables[n].type in ("Real", "Float64")]
+        self._out_pos = np.array([self.outputs.index(n) for n in present], int)
+        self._out_vr = (vr_t * len(present))(*[self.variables[n].valueReference for n in present])
+        self._out_val = (ctypes.c_double * len(present))()
+        self._out_np = np.frombuffer(self._out_val, dtype=np.float64)
+        self._result = np.zeros(len(self.outputs))
+        f = self._fmu
+        if self.fmi3:
+            self._get = lambda: f.fmi3GetFloat64(f.component, self._out_vr, len(self._out_vr),
+                                                 self._out_val, len(self._out_vr))
+            self._set = lambda: f.fmi3SetFloat64(f.component, self._in_vr, len(self._in_vr),
+                                                 self._in_val, len(self._in_vr))
+        else:
+            self._get = lambda: f.fmi2GetReal(f.component, self._out_vr, len(self._out_vr),
+                                              self._out_val)
+            self._set = lambda: f.fmi2SetReal(f.component, self._in_vr, len(self._in_vr),
+                                              self._in_val)
+
+    def set_inputs(self, values) -> None:
+        """Set the FMU inputs (same order as ``inputs``)."""
+        if len(self._in_vr):
+            self._in_val[:] = [float(v) for v in values]
+            self._set()
+
+    def output_values(self, k: int = 0) -> np.ndarray:
+        """Outputs at the current communication point (order of ``outputs``)."""
+        if len(self._out_vr):
+            self._get()
+            self._result[self._out_pos] = self._out_np
+        return self._result.copy()
+
+    def do_step(self, t: float, h: float) -> None:
+        """``doStep(t, h)``; raises fmpy's ``FMICallException`` when the FMU fails."""
+        self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def terminate(self) -> None:
+        """Terminate, free the instance and remove the extracted files (idempotent)."""
+        if self._fmu is not None:
+            try:
+                self._fmu.terminate()
+            except Exception:
+                pass
+            self._fmu.freeInstance()
+            self._fmu = None
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+
+class ScenarioUnit:
+    """Set-points of a scenario, tabulated at every communication point ``t_k``."""
+
+    name = "scenario"
+    inputs = ()
+    outputs = ("omega_set", "wob_set", "torque_pulse")
+    feedthrough = True
+
+    def __init__(self, sc: Scenario, omega0: float, wob0: float):
+        t = sc.start_time + np.arange(sc.n_steps + 1) * sc.step
+        sp = setpoints(sc, t, omega0, wob0)
+        self.table = np.column_stack([sp[n] for n in self.outputs])
+
+    def start(self, t0, t_stop): pass
+    def set_inputs(self, values): pass
+    def output_values(self, k: int = 0) -> np.ndarray: return self.table[k]
+    def do_step(self, t, h): pass
+    def terminate(self): pass
+
+
+class EventDetector:
+    """Stick phases (bit speed below ``stick_fraction`` of the set-point, released at twice
+    that) and bit bounce (WOB <= 0 while the WOB set-point is positive)."""
+
+    def __init__(self, stick_fraction: float = 0.05):
+        self.frac, self.stuck, self.off = stick_fraction, False, False
+
+    def update(self, t: float, omega_bit: float, omega_set: float, wob: float, wob_set: float):
+        """Return a list of ``(kind, level, text)`` for the transitions at time ``t``."""
+        out = []
+        thr = self.frac * max(abs(omega_set), 1e-3)
+        if not self.stuck and abs(omega_bit) < thr:
+            self.stuck = True
+            out.append(("stick_start", 3, f"bit stuck at t = {t:.3f} s (omega_bit = "
+                                          f"{omega_bit:.3g} rad/s)"))
+        elif self.stuck and abs(omega_bit) > 2 * thr:
+            self.stuck = False
+            out.append(("stick_end", 2, f"bit released at t = {t:.3f} s"))
+        if wob_set > 0 and not self.off and wob <= 0:
+            self.off = True
+            out.append(("bit_bounce", 3, f"bit off bottom (WOB = {wob:.3g} N) at t = {t:.3f} s"))
+        elif self.off and wob > 0:
+            self.off = False
+        return out
+
+
+@dataclass(frozen=True)
+class ProfileSpec:
+    """Where the per-node profiles come from: output-node MDs and the FMU variables."""
+    md: np.ndarray
+    lateral: tuple[str, ...]
+    contact_force: tuple[str, ...]
+    axial_force: tuple[str, ...] = ()
+    torque: tuple[str, ...] = ()
+    clearance: np.ndarray | None = None
+
+
+def profile_spec(fmu: FmuUnit, md=None) -> ProfileSpec | None:
+    """Profile layout of an FMU: ``lateral_k``/``contact_force_k`` (and ``axial_force_k``,
+    ``torque_k`` when present); node MDs from ``md``, else ``resources/profile.npz`` (``md``
+    indexed by ``out_nodes``, as written by :mod:`fmu.export`), else ``resources/*.json``
+    (key ``output_md``), else the node numbers 1..n_out."""
+    lat, k = [], 1
+    while f"lateral_{k}" in fmu.variables:
+        lat.append(f"lateral_{k}")
+        k += 1
+    if not lat:
+        return None
+    n = len(lat)
+    names = lambda p: tuple(f"{p}_{i}" for i in range(1, n + 1)
+                            if f"{p}_{i}" in fmu.variables)
+    clearance = None
+    npz = fmu.resources / "profile.npz"
+    if md is None and npz.is_file():
+        with np.load(npz) as data:  # fmu.export: mesh md, clearance and the output node indices
+            if {"md", "out_nodes"} <= set(data.files) and data["out_nodes"].size == n:
+                idx = np.asarray(data["out_nodes"], int)
+                md = np.asarray(data["md"], float)[idx]
+                if "clearance" in data.files:
+                    clearance = np.asarray(data["clearance"], float)[idx]
+    if md is None:
+        for js in sorted(fmu.resources.glob("*.json")):
+            try:
+                data = json.loads(js.read_text())
+            except (ValueError, OSError):
+                continue
+            for key in ("output_md", "output_nodes_md", "out_md"):
+                if isinstance(data, dict) and len(data.get(key, [])) == n:
+                    md = data[key]
+                    clearance = data.get("output_clearance")
+                    break
+            if md is not None:
+                break
+    md = np.arange(1.0, n + 1) if md is None else np.asarray(md, float)
+    if len(md) != n:
+        raise RunError(f"profile md: got {len(md)} values; expected {n} (the FMU's output nodes)")
+    return ProfileSpec(md=md, lateral=tuple(lat), contact_force=names("contact_force"),
+                       axial_force=names("axial_force"), torque=names("torque"),
+                       clearance=None if clearance is None else np.asarray(clearance, float))
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Outcome of :func:`run_cosim`: log path, steps done, whether it was cut short, timings."""
+    path: Path
+    steps: int
+    t_end: float
+    interrupted: bool
+    failed: str
+    wall_time: float
+    log_time: float
+    fmu_time: float
+    extras: dict = field(default_factory=dict)
+
+
+def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=None,
+              case_name: str = "", progress: bool = True, start_ns: int | None = None,
+              compression: str = "zstd", campbell=None, compare_from: float | None = None
+              ) -> RunResult:
+    """Run a scenario on an FMU and stream the results to an MCAP log.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+        Drillstring FMU (FMI 2 or 3 Co-Simulation) with the variables of
+        ``docs/fmu-variables.md`` (inputs ``omega_td_set``, ``torque_motor``, ``wob_set``).
+    scenario : Scenario
+    out : str or Path
+        Output ``.mcap``.
+    parameters : dict, optional
+        FMU parameters, over those of the scenario (``drive_mode`` is set from the drive).
+    profile_md : array, optional
+        MDs [m] of the FMU's output nodes (default: from the FMU resources).
+    case_name : str
+    progress : bool
+        Show a tqdm progress bar.
+    start_ns : int, optional
+        Wall-clock start [ns]; log_time = start_ns + sim_time.
+    compression : {"zstd", "lz4", "none"}
+    campbell : CampbellData, optional
+        Campbell result: written to ``/campbell`` at the start, and at the end the Welch
+        spectra of the run (from ``compare_from``, default half the duration) are matched to
+        it and written to ``/spectra`` before the log is closed.
+
+    Returns
+    -------
+    RunResult
+        ``interrupted`` is True after Ctrl-C, ``failed`` holds the FMU error (the log is valid
+        in both cases and holds the event).
+    """
+    sc, drive = scenario, scenario.drive.mode
+    params = {**sc.parameters, **(parameters or {})}
+    fmu = FmuUnit(fmu_path, inputs=[n for n in FMU_INPUTS], outputs=FMU_OUTPUTS,
+                  parameters=params, name="drillstring")
+    if "drive_mode" in fmu.variables:
+        fmu.parameters["drive_mode"] = 0 if drive == "speed" else 1
+    elif drive != "speed":
+        raise RunError(f"drive.mode: got {drive!r}; expected 'speed' ({fmu.path.name} has no "
+                       f"drive_mode parameter)")
+    spec = profile_spec(fmu, profile_md)
+    prof_vars = () if spec is None else spec.lateral + spec.contact_force + spec.axial_force \
+        + spec.torque
+    fmu.outputs = FMU_OUTPUTS + prof_vars
+    scen = ScenarioUnit(sc, fmu.start_value("omega_td_set"), fmu.start_value("wob_set"))
+    units = [fmu, scen]
+    torque0 = fmu.start_value("torque_motor")
+    if drive != "speed":
+        d = sc.drive
+        units.append(TopDriveController(ControllerParams(drive, d.kp, d.ki, d.k_torque,
+                                                         d.tau_torque, d.torque_limit), torque0))
+    # signal table: every unit output has a slot
+    slots, pos = {}, 0
+    for u in units:
+        for n in u.outputs:
+            slots[(u.name, n)] = pos
+            pos += 1
+    sig = np.zeros(pos)
+    conns = wiring(drive)
+    in_src = {}
+    for u in units:
+        src = []
+        for n in u.inputs:
+            c = [c for c in conns if c.end_unit == u.name and c.end_var == n]
+            src.append(slots[(c[0].start_unit, c[0].start_var)] if c else -1)
+        in_src[u.name] = np.array(src, int)
+    defaults = {u.name: np.array([fmu.start_value(n) if u is fmu else 0.0 for n in u.inputs])
+                for u in units}
+
+    def inputs_of(u):
+        idx = in_src[u.name]
+        return np.where(idx >= 0, sig[np.maximum(idx, 0)], defaults[u.name])
+
+    def s(unit, var):
+        return slots[(unit, var)]
+    i_fmu = {n: s("drillstring", n) for n in fmu.outputs}
+    i_om_set, i_wob_set = s("scenario", "omega_set"), s("scenario", "wob_set")
+    i_tm = s("controller", "torque_motor") if drive != "speed" else None
+    every, every_p = sc.every(sc.output.interval), sc.every(sc.output.profile_interval)
+    topics = set(sc.output.topics)
+    t0, h, n_steps = sc.start_time, sc.step, sc.n_steps
+    log = McapLog(out, start_ns=start_ns, compression=compression)
+    log.metadata("run", {"case": case_name, "scenario": sc.name, "fmu": fmu.path.name,
+                         "step": repr(h), "duration": repr(sc.duration), "drive": drive})
+    log.message("/run/info", t0, case_name=case_name, scenario=sc.name, fmu=fmu.path.name,
+                step=h, duration=sc.duration, start_unix_ns=log.start_ns,
+                schema_version="drillstring.v1", drive=drive)
+    if spec is not None and "profile" in topics:
+        log.nodes(spec.md, spec.clearance, sim_time=t0)
+    if campbell is not None:
+        write_campbell(log, campbell, t0)
+    detector = EventDetector()
+    stop = {"flag": False}
+    old_handler = signal.getsignal(signal.SIGINT)
+
+    def on_sigint(signum, frame):
+        stop["flag"] = True
+
+    try:
+        signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:  # not in the main thread: Ctrl-C arrives as KeyboardInterrupt
+        old_handler = None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=n_steps, unit="step", desc=sc.name, mininterval=0.5, leave=True)
+    wall0 = time.perf_counter()
+    t_log = t_fmu = 0.0
+    k, failed, n_msgs = 0, "", 0
+    if spec is not None:
+        prof_idx = [np.array([i_fmu[n] for n in names], int) for names in
+                    (spec.lateral, spec.contact_force, spec.axial_force, spec.torque)]
+        zeros_p = np.zeros(len(spec.md))
+    i_out_fmu = np.array([i_fmu[n] for n in fmu.outputs], int)
+    i_out = {u.name: np.array([slots[(u.name, n)] for n in u.outputs], int) for u in units}
+    g = lambda n: sig[i_fmu[n]]
+    try:
+        fmu.start(t0, t0 + sc.duration)
+        log.event(t0, "run_start", f"run {sc.name!r} on {fmu.path.name}, drive {drive}",
+                  name="master")
+        while True:
+            t = t0 + k * h
+            try:
+                sig[i_out_fmu] = fmu.output_values(k)
+                for u in units[1:]:
+                    u.set_inputs(inputs_of(u))
+                    sig[i_out[u.name]] = u.output_values(k)
+                fmu.set_inputs(inputs_of(fmu))
+            except Exception as exc:  # FMU error status: stop cleanly, keep the log valid
+                failed = _failure("exchange", t, exc, fmu.messages[n_msgs:])
+                log.event(t, "solver_trouble", failed, level=4, name="drillstring")
+                break
+            tl = time.perf_counter()
+            if k % every == 0 or k == n_steps:
+                if "bit" in topics:
+                    log.scalars("/bit", t, (g("omega_bit"), g("tob"), g("wob"), g("bit_lateral"),
+                                            g("bit_axial"), g("ssi")))
+                if "surface" in topics:
+                    log.scalars("/surface", t, (g("omega_surface"), sig[i_om_set],
+                                                g("torque_surface"),
+                                                sig[i_tm] if i_tm is not None else 0.0))
+                if "hook" in topics:
+                    log.scalars("/hook", t, (g("hook_load"), sig[i_wob_set],
+                                             g("contact_force_max")))
+                if "events" in topics:
+                    for kind, level, text in detector.update(t, g("omega_bit"), sig[i_om_set],
+                                                             g("wob"), sig[i_wob_set]):
+                        log.event(t, kind, text, level=level, name="detector")
+            if spec is not None and "profile" in topics and (k % every_p == 0 or k == n_steps):
+                vals = [sig[idx] if len(idx) else zeros_p for idx in prof_idx]
+                log.profile(t, *vals)
+            n_new = len(fmu.messages)
+            if n_new > n_msgs:
+                for st, text in fmu.messages[n_msgs:n_new]:
+                    if st >= 1:
+                        log.event(t, "solver_trouble" if st >= 2 else "fmu_warning", text,
+                                  level=3 if st == 1 else 4, name="drillstring")
+                n_msgs = n_new
+            t_log += time.perf_counter() - tl
+            if k == n_steps or stop["flag"]:
+                break
+            tf = time.perf_counter()
+            try:
+                for u in units:
+                    u.do_step(t, h)
+            except Exception as exc:  # FMU error status: stop cleanly, keep the log valid
+                failed = _failure("doStep", t, exc, fmu.messages[n_msgs:])
+                log.event(t, "solver_trouble", failed, level=4, name="drillstring")
+                break
+            t_fmu += time.perf_counter() - tf
+            k += 1
+            if bar is not None and k % 100 == 0:
+                bar.update(100)
+    except KeyboardInterrupt:
+        stop["flag"] = True
+    finally:
+        t_end = t0 + k * h
+        if stop["flag"]:
+            log.event(t_end, "interrupted", f"run interrupted at t = {t_end:.6g} s", level=3,
+                      name="master")
+        log.event(t_end, "run_end", f"run ended at t = {t_end:.6g} s after {k} steps",
+                  name="master")
+        if campbell is not None and k > 0:
+            try:
+                write_spectra(log, campbell, t0 + (sc.duration / 2 if compare_from is None
+                                                   else compare_from), t_end)
+            except ValueError as exc:
+                log.event(t_end, "compare_failed", str(exc), level=3, name="master")
+        log.close()
+        for u in units:
+            u.terminate()
+        if bar is not None:
+            bar.update(k - bar.n)
+            bar.close()
+        if old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
+    wall = time.perf_counter() - wall0
+    return RunResult(path=Path(out), steps=k, t_end=t_end, interrupted=stop["flag"],
+                     failed=failed, wall_time=wall, log_time=t_log, fmu_time=t_fmu)
+
+
+def _failure(where: str, t: float, exc: Exception, messages) -> str:
+    text = f"{where} at t = {t:.6g} s failed: {exc}"
+    for _, m in messages:
+        text += f"; {m}"
+    return text
+
+
+def write_campbell(log: McapLog, campbell, sim_time: float) -> None:
+    """Write a :class:`cosim.spectra.CampbellData` as a ``/campbell`` message."""
+    branches = [dict(branch=b.index, f_hz=b.f_hz.tolist(), alpha=b.alpha.tolist(),
+                     type=list(b.type), whirl=list(b.whirl)) for b in campbell.branches]
+    log.message("/campbell", sim_time, speeds_rpm=campbell.speeds_rpm.tolist(),
+                branches=branches,
+                critical_rpm=[float(c["rpm"]) for c in campbell.critical_speeds if "rpm" in c])
+
+
+def write_spectra(log: McapLog, campbell, t_start: float, t_end: float) -> list:
+    """Spectra of the run so far (read back from the flushed log) matched to ``campbell``,
+    written to ``/spectra`` at ``t_end``; returns the :class:`cosim.spectra.Spectrum` list."""
+    from cosim.compare import run_rpm, signals_from_log
+    from cosim.mcap_log import read_log
+    from cosim.spectra import analyse
+    log.flush()
+    partial = read_log(log.path)
+    rpm = run_rpm(partial, t_start)
+    spectra = analyse(signals_from_log(partial), rpm, campbell, t_start=t_start)
+    for sp in spectra:
+        peaks = [dict(frequency_hz=p.frequency_hz, psd=p.psd, branch=p.branch,
+                      campbell_f_hz=p.campbell_f_hz, type=p.type, rel_error=p.rel_error)
+                 for p in sp.peaks]
+        log.message("/spectra", t_end, signal=sp.signal, unit=sp.unit,
+                    frequency_hz=sp.f.tolist(), psd=sp.psd.tolist(), peaks=peaks, rpm=rpm)
+    return spectra
+
+
+def _case_file(case: str) -> Path | None:
+    p = Path(case)
+    if p.is_file():
+        return p
+    builtin = Path(__file__).resolve().parent.parent / "model" / "examples" / f"{case}.toml"
+    return builtin if builtin.is_file() else None
+
+
+def cached_fmu(case: str, cache_dir, fmi_version: int = 2, n_modes: int | None = None) -> Path:
+    """Export the case's FMU once and reuse it: the file name carries a hash of the case file
+    and of the FMU sources (``fmu/*.py``, ``fmu/c/**``), so any change re-exports.
+
+    Raises
+    ------
+    RunError
+        Unknown case.
+    """
+    cf = _case_file(case)
+    if cf is None:
+        raise RunError(f"case: got {case!r}; expected a case file or a built-in example name")
+    h = hashlib.sha256(cf.read_bytes())
+    root = Path(__file__).resolve().parent.parent / "fmu"
+    for src in sorted(list(root.glob("*.py")) + list(root.glob("c/**/*.[ch]"))):
+        h.update(src.name.encode() + src.read_bytes())
+    h.update(f"{fmi_version}-{n_modes}".encode())
+    cache = Path(cache_dir)
+    cache.mkdir(parents=True, exist_ok=True)
+    path = cache / f"{cf.stem}-fmi{fmi_version}-{h.hexdigest()[:12]}.fmu"
+    if not path.is_file():
+        from fmu.export import export_fmu
+        tmp = path.with_suffix(".tmp.fmu")
+        if n_modes is None:
+            export_fmu(case, tmp, fmi_version)
+        else:
+            export_fmu(case, tmp, fmi_version, n_modes)
+        tmp.replace(path)
+    return path
+
+
+def _parse_set(items) -> dict:
+    out = {}
+    for it in items or []:
+        name, sep, value = it.partition("=")
+        if not sep:
+            raise RunError(f"--set: got {it!r}; expected NAME=VALUE")
+        try:
+            out[name] = int(value) if value.strip().lstrip("-").isdigit() else float(value)
+        except ValueError:
+            raise RunError(f"--set {name}: got {value!r}; expected a number") from None
+    return out
+
+
+def add_run_parser(subparsers) -> None:
+    """``drillstring run CASE --scenario SCENARIO --out logs/NAME.mcap [...]``."""
+    p = subparsers.add_parser("run", help="co-simulate a scenario on the case's FMU, log to MCAP")
+    p.add_argument("case", help="case file or built-in example name")
+    p.add_argument("--scenario", required=True, help="scenario TOML file or built-in name")
+    p.add_argument("--out", required=True, help="output log (.mcap)")
+    p.add_argument("--fmu", default=None, help="use this FMU instead of exporting the case")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version to export")
+    p.add_argument("--modes", type=int, default=None, help="modes of the exported FMU")
+    p.add_argument("--campbell", default=None,
+                   help="folder with campbell.json (computed there if missing); enables compare")
+    p.add_argument("--compare-from", type=float, default=None,
+                   help="start of the spectral window [s] (default: half the run)")
+    p.add_argument("--ssp", default=None, help="also write the system as an SSP 1.0 file")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="FMU parameter")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=handle_run)
+
+
+def handle_run(args) -> int:
+    """Handler of ``drillstring run``; returns 130 after Ctrl-C, 1 after an FMU failure."""
+    sc = load_scenario(args.scenario)
+    out = Path(args.out)
+    if out.suffix != ".mcap":
+        raise RunError(f"--out: got {str(out)!r}; expected a file name ending in .mcap")
+    fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
+                                                          args.fmi, args.modes)
+    campbell = None
+    if args.campbell:
+        from cosim.spectra import load_campbell
+        cdir = Path(args.campbell)
+        if not (cdir / "campbell.json").is_file():
+            from cosim.campbell_report import run_campbell
+            run_campbell(args.case, cdir, n_modes=args.modes)
+        campbell = load_campbell(cdir)
+    params = _parse_set(args.set)
+    if args.ssp:
+        from cosim.ssp import write_ssp
+        write_ssp(args.ssp, fmu_path, sc, parameters={**sc.parameters, **params})
+    res = run_cosim(fmu_path, sc, out, parameters=params, case_name=str(args.case),
+                    progress=not args.no_progress, campbell=campbell,
+                    compare_from=args.compare_from)
+    print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
+          f"(logging {res.log_time:.2f} s) -> {out}")
+    if campbell is not None and res.steps > 0 and not res.failed:
+        from cosim.compare import compare
+        t_from = sc.start_time + (sc.duration / 2 if args.compare_from is None
+                                  else args.compare_from)
+        cmp_dir = out.with_name(out.stem + "-compare")
+        r = compare(out, args.campbell, cmp_dir, t_start=t_from)
+        print(f"compare: {sum(p['branch'] >= 0 for p in r['peaks'])}/{len(r['peaks'])} peaks "
+              f"matched at {r['rpm']:.1f} rpm -> {cmp_dir / 'compare.json'}")
+    if res.failed:
+        print(f"run: stopped: {res.failed}")
+        return 1
+    return 130 if res.interrupted else 0

@@ -1,0 +1,141 @@
+"""Spectra vs Campbell: peak finding and matching on signals with known frequencies, the
+compare command's outputs, and (when the drillstring FMU can be exported) the impulse test of
+issue 5: a small impulse around the quasi-static state at constant speed gives dominant peaks
+within 2 % of the Campbell frequencies."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cosim.compare import compare
+from cosim.mcap_log import McapLog
+from cosim.run import write_campbell
+from cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, load_campbell,
+                           match_peaks, welch)
+
+FS = 1000.0
+
+
+def _campbell(tmp_path=None):
+    # branch 0 linear in speed: f = 2 + 0.01 rpm (3.2 Hz at 120 rpm); branch 1 constant 11 Hz
+    data = {"speeds_rpm": [0.0, 100.0, 200.0], "modes": [
+        {"branch": 0, "f_hz": [2.0, 3.0, 4.0], "alpha": [-0.1] * 3, "type": ["F"] * 3,
+         "whirl": ["forward"] * 3},
+        {"branch": 1, "f_hz": [11.0] * 3, "alpha": [-0.1] * 3, "type": ["T"] * 3,
+         "whirl": ["none"] * 3}], "critical_speeds": [{"branch": 0, "order": 1, "rpm": 120.0,
+                                                        "f_hz": 2.0, "type": "F"}]}
+    if tmp_path is not None:
+        (tmp_path / "campbell.json").write_text(json.dumps(data))
+    return data
+
+
+def test_welch_peaks_are_found_to_a_fraction_of_a_bin():
+    rng = np.random.default_rng(1)
+    t = np.arange(0, 30, 1 / FS)
+    x = (1e-3 * np.sin(2 * np.pi * 3.2 * t) + 4e-4 * np.sin(2 * np.pi * 11.37 * t + 1)
+         + 1e-6 * rng.standard_normal(t.size) + 0.01 * t)  # drift removed by the detrend
+    f, p = welch(x, FS)
+    df = f[1] - f[0]
+    peaks = find_peaks(f, p, n_peaks=4)
+    assert len(peaks) == 2
+    assert abs(peaks[0][0] - 3.2) < 0.2 * df and abs(peaks[1][0] - 11.37) < 0.2 * df
+
+
+def test_peaks_match_the_nearest_branch_with_signed_relative_error():
+    branches = CampbellData(np.array([0.0, 200.0]), (
+        Branch(0, np.array([2.0, 4.0]), np.zeros(2), ("F", "F"), ("forward",) * 2),
+        Branch(1, np.array([11.0, 11.0]), np.zeros(2), ("T", "T"), ("none",) * 2))).at(100.0)
+    assert [b["f_hz"] for b in branches] == [3.0, 11.0]
+    got = match_peaks("x", [(3.03, 1.0), (10.89, 0.5), (6.0, 0.1)], branches, max_rel=0.1)
+    assert (got[0].branch, got[0].type) == (0, "F") and got[0].rel_error == pytest.approx(0.01)
+    assert got[1].branch == 1 and got[1].rel_error == pytest.approx(-0.01)
+    assert got[2].branch == -1 and math.isnan(got[2].rel_error)  # 6 Hz: 50 % from both
+
+
+def test_campbell_file_errors_are_named(tmp_path):
+    with pytest.raises(CompareError, match="expected a folder with campbell.json"):
+        load_campbell(tmp_path)
+    bad = _campbell()
+    bad["modes"][1]["f_hz"] = [1.0, 2.0]
+    (tmp_path / "campbell.json").write_text(json.dumps(bad))
+    with pytest.raises(CompareError, match=r"modes\[1\].f_hz: got 2 values; expected 3"):
+        load_campbell(tmp_path)
+    _campbell(tmp_path)
+    with pytest.raises(CompareError, match="rpm: got 300; expected within the Campbell speeds"):
+        load_campbell(tmp_path).at(300.0)
+
+
+def test_compare_writes_json_and_png_with_matched_peaks(tmp_path):
+    _campbell(tmp_path)
+    md = np.array([50.0, 150.0])
+    omega = 120 * 2 * math.pi / 60
+    with McapLog(tmp_path / "run.mcap", start_ns=0) as log:
+        log.nodes(md)
+        write_campbell(log, load_campbell(tmp_path), 0.0)
+        for k in range(20000):
+            t = k / FS
+            lat = np.array([1e-3 * math.sin(2 * math.pi * 3.2 * t),
+                            5e-4 * math.sin(2 * math.pi * 3.2 * t) + 2e-4 * math.sin(
+                                2 * math.pi * 11.0 * t)])
+            log.scalars("/bit", t, (omega + 0.1 * math.sin(2 * math.pi * 11.0 * t), 0.0, 1e4,
+                                    lat[0], 0.0, 0.0))
+            log.scalars("/surface", t, (omega, omega, 1e3, 0.0))
+            log.scalars("/hook", t, (1e6, 1e4, 0.0))
+            log.profile(t, lat, np.zeros(2), np.zeros(2), np.zeros(2))
+    res = compare(tmp_path / "run.mcap", tmp_path, tmp_path / "cmp", t_start=1.0)
+    assert (tmp_path / "cmp" / "compare.png").stat().st_size > 10000
+    on_disk = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert on_disk["rpm"] == pytest.approx(120.0)
+    assert on_disk["window_s"][0] == pytest.approx(1.0)
+    assert {b["branch"] for b in on_disk["branches_at_rpm"]} == {0, 1}
+    for key in ("signal", "frequency_hz", "psd", "branch", "campbell_f_hz", "type", "rel_error"):
+        assert all(key in p for p in on_disk["peaks"])
+    by_sig = {}
+    for p in on_disk["peaks"]:
+        by_sig.setdefault(p["signal"], []).append(p)
+    top = lambda s: max(by_sig[s], key=lambda p: p["psd"])
+    assert top("lateral@50.0m")["branch"] == 0 and top("lateral@50.0m")["type"] == "F"
+    assert abs(top("lateral@50.0m")["rel_error"]) < 0.005  # exact 3.2 Hz, 0.12 Hz bins
+    assert top("bit.omega")["branch"] == 1 and abs(top("bit.omega")["rel_error"]) < 0.005
+    assert {p["branch"] for p in by_sig["lateral@150.0m"]} >= {0, 1}
+    assert res == on_disk
+
+
+def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
+    """Issue 5 item 4 on the real FMU: academic-2 at its static speed, small WOB/rpm pulses."""
+    export = pytest.importorskip("fmu.export")
+    report = pytest.importorskip("cosim.campbell_report")
+    try:
+        fmu = export.export_fmu("academic-2", tmp_path / "a2.fmu", 2)
+    except ImportError as exc:  # the reduction stage has not landed
+        pytest.skip(f"FMU export unavailable: {exc}")
+    from cosim.run import run_cosim
+    from cosim.scenario import load_scenario
+    from fmpy import read_model_description
+    md = read_model_description(str(fmu), validate=False)
+    omega0 = float([v for v in md.modelVariables if v.name == "omega_td_set"][0].start)
+    rpm0 = omega0 * 60 / (2 * math.pi)
+    report.run_campbell("academic-2", tmp_path / "camp", speeds_rpm=np.linspace(
+        max(rpm0 - 20, 0), rpm0 + 20, 9), plots=False)
+    campbell = load_campbell(tmp_path / "camp")
+    # the built-in impulse scenario (kick of mode 1 + rpm pulse), free response over 10 s
+    sc = load_scenario("constant-speed-impulse").model_copy(update={"duration": 10.0,
+                                                                    "pulses": ()})
+    res = run_cosim(fmu, sc, tmp_path / "run.mcap", progress=False, campbell=campbell,
+                    compare_from=0.0)
+    assert not res.failed
+    out = compare(tmp_path / "run.mcap", tmp_path / "camp", tmp_path / "cmp")
+    tops = {}
+    for p in out["peaks"]:
+        if p["signal"].startswith("lateral@") and (p["signal"] not in tops
+                                                    or p["psd"] > tops[p["signal"]]["psd"]):
+            tops[p["signal"]] = p
+    # nodes that the kicked mode moves (a node at rest only shows round-off: PSD < 1e-6 max)
+    biggest = max(p["psd"] for p in tops.values())
+    moving = {s: p for s, p in tops.items() if p["psd"] > 1e-6 * biggest}
+    assert moving
+    for sig, p in moving.items():
+        assert p["branch"] >= 0 and p["type"] == "F" and abs(p["rel_error"]) < 0.02, (sig, p)
