@@ -36,6 +36,45 @@ from cosim.mcap_log import McapLog
 from cosim.scenario import Scenario, load_scenario, setpoints
 
 
+
+#: instance name -> message sink of the running FMI 2 units (see ``_fmi2_logger``)
+_LOG_SINKS: dict = {}
+_LOGGER = None
+
+
+def _fmi2_logger():
+    """The one FMI 2 logger callback of this process.
+
+    fmpy formats the variadic FMI 2 log messages in a native proxy that keeps a single, global
+    pointer to the Python logger (``fmpy.logging.addLoggerProxy``); a callback owned by one unit
+    would dangle there after the unit is freed and crash the next FMU that logs. So the proxy is
+    pointed once at a module-level dispatcher, which routes messages by instance name and falls
+    back to fmpy's default printer.
+    """
+    global _LOGGER
+    if _LOGGER is None:
+        import ctypes
+
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
+
+        def dispatch(env, instance_name, status, category, message):
+            sink = _LOG_SINKS.get(instance_name.decode("utf-8", "replace") if instance_name else "")
+            if sink is None:
+                printLogMessage(env, instance_name, status, category, message)
+            else:
+                sink(status, category, message)
+
+        holder = fmi2CallbackFunctions()
+        holder.logger = fmi2CallbackLoggerTYPE(dispatch)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(holder))
+        except Exception:  # pragma: no cover - proxy library missing: messages stay unformatted
+            pass
+        _LOGGER = (holder, holder.logger)  # keep both alive for the life of the process
+    return _LOGGER[0].logger
+
 class RunError(ValueError):
     """A run that cannot start or an FMU that does not fit (one line, names the variable)."""
 
@@ -129,17 +168,13 @@ class FmuUnit:
             self._fmu = FMU3Slave(**kw)
             self._fmu.instantiate(logMessage=lambda env, st, cat, msg: self._logger(st, cat, msg))
         else:
-            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-                fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackAllocateMemoryTYPE, \
+                fmi2CallbackFreeMemoryTYPE, calloc, free
             cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+            cb.logger = _fmi2_logger()
             cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            try:
-                from fmpy.logging import addLoggerProxy
-                addLoggerProxy(ctypes.byref(cb))
-            except Exception:  # pragma: no cover - proxy library missing
-                pass
+            _LOG_SINKS[self.name] = self._logger
             self._callbacks = cb
             self._fmu = FMU2Slave(**kw)
             self._fmu.instantiate(callbacks=cb)
@@ -212,6 +247,8 @@ class FmuUnit:
                 pass
             self._fmu.freeInstance()
             self._fmu = None
+            if _LOG_SINKS.get(self.name) == self._logger:
+                del _LOG_SINKS[self.name]
         shutil.rmtree(self._unzipdir, ignore_errors=True)
 
 

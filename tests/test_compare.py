@@ -106,12 +106,10 @@ def test_compare_writes_json_and_png_with_matched_peaks(tmp_path):
 
 def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
     """Issue 5 item 4 on the real FMU: academic-2 at its static speed, small WOB/rpm pulses."""
-    export = pytest.importorskip("fmu.export")
-    report = pytest.importorskip("cosim.campbell_report")
-    try:
-        fmu = export.export_fmu("academic-2", tmp_path / "a2.fmu", 2)
-    except ImportError as exc:  # the reduction stage has not landed
-        pytest.skip(f"FMU export unavailable: {exc}")
+    from cosim import campbell_report as report
+    from fmu import export
+
+    fmu = export.export_fmu("academic-2", tmp_path / "a2.fmu", 2)
     from cosim.run import run_cosim
     from cosim.scenario import load_scenario
     from fmpy import read_model_description

@@ -26,8 +26,6 @@ from cosim.mcap_log import read_log
 from cosim.run import FmuUnit, RunError, run_cosim
 from cosim.scenario import parse_scenario
 
-pytestmark = pytest.mark.skipif(
-    __import__("shutil").which("gcc") is None, reason="needs gcc to build the test FMU")
 
 TOY_C = r"""
 /* Toy drillstring FMU (FMI 2.0 Co-Simulation) for the co-simulation master tests.

@@ -1,0 +1,273 @@
+"""Reduction of the linearised drillstring to the data of the transient FMU (docs/fmu.md).
+
+The transient is written in ``delta = delta_s + T q`` about the quasi-static state. The basis
+``T (n_free, n)`` is built from
+
+1. the ``n_modes`` lowest modes of ``(K_a + K_geo + K_b, M)`` (contacts closed, as in Campbell),
+2. the ``n_torsion`` lowest torsional modes (theta_z dofs only) and ``n_axial`` axial modes
+   (w dofs only), so that the top drive, stick-slip and bit bounce are represented whatever the
+   lateral mode count,
+3. static correction (attachment) modes ``(K_a + K_geo)^-1 e`` for unit loads on the bit u, v, w,
+   theta_z and the inertial spin-up load ``M 1_theta``,
+4. the ``n_static`` lowest-frequency vectors of the attachment space of the contact candidates
+   (u and v unit loads at every candidate, M-orthogonalised against 1-3): they let contact
+   nodes leave and re-join the wall, which the permanent-contact modes alone cannot do,
+
+then M-orthonormalised and diagonalised on ``K_a + K_geo`` (so ``m = I`` and ``k0`` is diagonal
+when ``K_geo`` is symmetric). The transient stiffness is ``K(Omega) = K_a + K_geo + Omega^2 K_fe``
+(no ``K_b`` at the candidates, whose contacts are explicit; see below), the damping ``C(Omega) = C_ad + Omega G`` plus the modal
+fluid damping ``c_eta`` of §3.2 (computed with the basis frequencies).
+
+Contact candidates: nodes with a wall stop whose static gap ``G_s = r_s - j0 > -margin j0``. When
+there are more than ``max_candidates`` of them they are split in runs of consecutive nodes and
+each run is represented by its node closest to the wall. Hybrid contact: the candidates carry the
+nonlinear law (they can open, close, rub), the other nodes in contact at the static state keep the
+permanent-contact stiffness ``K_b`` (linearised, as in the Campbell model), so the transient
+stiffness is ``K_a + K_geo + K_b(non-candidates) + Omega^2 K_fe``. ``f_bias = -T^T (F_cs(candidates)
++ F_bit,s)`` removes the static contact forces of the candidates and the static bit loads, which
+the FMU's own laws carry in the transient; the static contact forces (normal and friction) of the
+non-candidate nodes stay as constant loads.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .reduced import ReducedModel
+
+__all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates"]
+
+
+def select_candidates(mesh, static, margin: float, max_candidates: int):
+    """Candidate nodes and their group sizes.
+
+    Returns
+    -------
+    nodes : (nc,) int, representatives (mesh node indices, increasing MD)
+    weight : (nc,) float, number of mesh nodes each representative stands for
+    """
+    G = static.radial_displacement - mesh.clearance
+    near = np.flatnonzero(mesh.can_contact & (G > -margin * mesh.clearance))
+    if near.size <= max_candidates:
+        return near, np.ones(near.size)
+    groups = np.array_split(near, max_candidates)
+    reps = np.array([g[np.argmax(G[g])] for g in groups])
+    return reps, np.array([float(g.size) for g in groups])
+
+
+def _subspace_modes(K, M, dofs, k):
+    """``k`` lowest modes of the pencil restricted to ``dofs`` (embedded in the full vector)."""
+    if dofs.size == 0 or k <= 0:
+        return np.zeros((K.shape[0], 0))
+    Ks, Ms = K[dofs][:, dofs], M[dofs][:, dofs]
+    Ks = 0.5 * (Ks + Ks.T)
+    k = min(k, dofs.size - 1)
+    if dofs.size <= 300:
+        w, V = sla.eigh(Ks.toarray(), Ms.toarray())
+        V = V[:, :k]
+    else:
+        w, V = spla.eigsh(Ks.tocsc(), k=k, M=Ms.tocsc(), sigma=-1.0, which="LM")
+    out = np.zeros((K.shape[0], V.shape[1]))
+    out[dofs] = V
+    return out
+
+
+def _m_orthonormal(V, M, K, tol=1e-10):
+    """M-orthonormal basis of span(V), diagonalising sym(K): returns (T, omega^2)."""
+    Mr = V.T @ (M @ V)
+    Mr = 0.5 * (Mr + Mr.T)
+    lam, U = np.linalg.eigh(Mr)
+    keep = lam > tol * lam.max()
+    W = V @ (U[:, keep] / np.sqrt(lam[keep]))
+    Kr = W.T @ (K @ W)
+    Kr = 0.5 * (Kr + Kr.T)
+    w2, Z = np.linalg.eigh(Kr)
+    return W @ Z, w2
+
+
+def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_a_full=None,
+                         n_static: int = 16, n_torsion: int = 3, n_axial: int = 2, margin: float = 0.1,
+                         max_candidates: int = 48, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5,
+                         full_order: bool = False):
+    """Reduce a LinearModel to a :class:`ReducedModel` and the profile data.
+
+    Parameters
+    ----------
+    case : Case (contact law, loads)
+    lm : LinearModel (with ``mesh`` and ``static``)
+    n_modes : int, permanent-contact modes in the basis
+    static_problem : StaticProblem giving ``F_s`` (gravity, buoyancy, WOB, TOB) [N]
+    K_a_full : (n_dofs, n_dofs) elastic stiffness on all dofs (support reactions)
+    n_static, n_torsion, n_axial : int, basis enrichment (module docstring)
+    margin : float, candidate gap margin as a fraction of the clearance
+    max_candidates : int, largest number of contact candidates (grouping beyond)
+    n_out : int, output nodes equally spaced along MD (added to the candidates)
+    k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
+    full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
+        the same transient equations unreduced, to measure the reduction error
+
+    Returns
+    -------
+    (ReducedModel, dict) the reduced model and the profile arrays (``resources/profile.npz``).
+    """
+    mesh, st = lm.mesh, lm.static
+    free = np.asarray(lm.free)
+    nf = free.size
+    pos = -np.ones(mesh.n_dofs, int)
+    pos[free] = np.arange(nf)
+    M = lm.M.tocsr()
+    Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
+
+    # candidates and output nodes
+    cand, weight = select_candidates(mesh, st, margin, max_candidates)
+    weight = np.ones(cand.size)
+    contact_nodes = np.flatnonzero(mesh.can_contact)
+    out_nodes = np.array([], int)
+    if n_out and contact_nodes.size:
+        pick = np.unique(np.linspace(0, contact_nodes.size - 1, n_out).round().astype(int))
+        out_nodes = contact_nodes[pick]
+    extra = np.setdiff1d(out_nodes, cand)
+    cand = np.concatenate([cand, extra])
+    weight = np.concatenate([weight, np.ones(extra.size)])
+    order = np.argsort(cand)
+    cand, weight = cand[order], weight[order]
+    out_idx = np.searchsorted(cand, out_nodes)
+    # hybrid contact: permanent (linearised) contact K_b at the static contact nodes that are not
+    # candidates, explicit nonlinear contact at the candidates
+    keep = np.ones(nf)
+    for i in cand:
+        for a in (0, 1):
+            if pos[6 * i + a] >= 0:
+                keep[pos[6 * i + a]] = 0.0
+    D = sp.diags(keep)
+    Kt = (lm.K_a + lm.K_geo + D @ lm.K_b @ D).tocsr()
+
+    # basis
+    from model.modes import modal_basis
+
+    basis = modal_basis(lm, min(n_modes, nf - 1))
+    dof_of = lambda nodes, k: np.array([pos[6 * i + k] for i in nodes if pos[6 * i + k] >= 0], int)  # noqa: E731
+    all_nodes = np.arange(mesh.n_nodes)
+    parts = [basis.Phi,
+             _subspace_modes(Kb, M, dof_of(all_nodes, 5), n_torsion),
+             _subspace_modes(Kb, M, dof_of(all_nodes, 2), n_axial)]
+    try:
+        lu = spla.splu(Kt.tocsc())
+        solve = lu.solve
+        probe = solve(np.ones(nf))
+        if not np.all(np.isfinite(probe)):
+            raise RuntimeError
+    except Exception:  # singular without the contacts: regularise with K_b
+        lu = spla.splu(Kb.tocsc())
+        solve = lu.solve
+    bit = mesh.n_nodes - 1
+    loads = []
+    for k in (0, 1, 2, 5):
+        if pos[6 * bit + k] >= 0:
+            e = np.zeros(nf)
+            e[pos[6 * bit + k]] = 1.0
+            loads.append(e)
+    one_theta = np.zeros(nf)
+    one_theta[dof_of(all_nodes, 5)] = 1.0
+    loads.append(M @ one_theta)
+    parts.append(np.column_stack([solve(e) for e in loads]))
+    V = np.column_stack(parts)
+    V, _ = _m_orthonormal(V, M, Kb)
+    if n_static > 0 and cand.size:
+        E = np.zeros((nf, 2 * cand.size))
+        for j, i in enumerate(cand):
+            for a in (0, 1):
+                if pos[6 * i + a] >= 0:
+                    E[pos[6 * i + a], 2 * j + a] = 1.0
+        X = np.column_stack([solve(E[:, c]) for c in range(E.shape[1]) if E[:, c].any()])
+        X = X - V @ (V.T @ (M @ X))
+        R, w2 = _m_orthonormal(X, M, Kt)
+        V = np.column_stack([V, R[:, :n_static]])
+    T, w2 = _m_orthonormal(V, M, Kt)
+    if full_order:  # identity basis on the free dofs: the same equations unreduced (validation)
+        T = np.eye(nf)
+        w2 = np.zeros(nf)
+    n = T.shape[1]
+
+    # reduced matrices
+    proj = lambda A: np.asarray(T.T @ (A @ T))  # noqa: E731
+    k0 = proj(Kt)
+    off = k0 - np.diag(np.diag(k0))
+    if np.abs(off).max() < 1e-9 * np.abs(np.diag(k0)).max():
+        k0 = np.diag(np.diag(k0))
+    from model.modes import ModalBasis, modal_fluid_damping
+
+    c_eta = modal_fluid_damping(lm, ModalBasis(Phi=T, omega=np.sqrt(np.maximum(w2, 0.0)), sigma=0.0))
+    rows = lambda i, k: T[pos[6 * i + k]] if pos[6 * i + k] >= 0 else np.zeros(n)  # noqa: E731
+    P_c = np.array([[rows(i, 0), rows(i, 1), rows(i, 5)] for i in cand]).reshape(cand.size, 3, n)
+    d = st.delta.reshape(-1, 6)
+    c_static = d[cand][:, [0, 1, 5]] if cand.size else np.zeros((0, 3))
+    law = case.contact
+    loads_c = case.loads
+
+    # constant loads: f_bias = T^T (F_s - F_bit_s - K_a delta_s) = -T^T (F_cs + F_bit_s)
+    from model.loads import bit_loads
+
+    sense = float(np.sign(lm.Omega0)) if lm.Omega0 != 0 else 1.0
+    F_bit = bit_loads(mesh, loads_c.wob, loads_c.tob, sense)
+    if static_problem is not None and K_a_full is not None:
+        from model.static import contact_forces
+
+        F_cs = contact_forces(static_problem, st.delta)[0]
+        F_cand = np.zeros(mesh.n_dofs)
+        for a in (0, 1, 5):
+            F_cand[6 * cand + a] = F_cs[6 * cand + a]
+        f_bias = -T.T @ (F_cand + F_bit)[free]
+        T_row = (K_a_full[5][:, free] @ T).ravel() if pos[5] < 0 else np.zeros(n)
+        H_row = -(K_a_full[2][:, free] @ T).ravel() if pos[2] < 0 else np.zeros(n)
+    else:
+        f_bias, T_row, H_row = np.zeros(n), np.zeros(n), np.zeros(n)
+    e_w = np.zeros(nf)
+    c_ax = 0.0
+    if pos[6 * bit + 2] >= 0:
+        e_w[pos[6 * bit + 2]] = 1.0
+        c_ax = float(solve(e_w)[pos[6 * bit + 2]])
+    mass = float(np.sum(M.diagonal()[dof_of(all_nodes, 0)]))
+    rm = ReducedModel(
+        m=proj(M) if full_order else np.eye(n), c0=proj(lm.C_ad) + np.diag(c_eta), g=proj(lm.G), k0=k0, k2=proj(lm.K_fe),
+        r_theta=T.T @ (M @ one_theta), f_bias=f_bias, T_row=T_row, H_row=H_row,
+        P_bit=np.array([rows(bit, 0), rows(bit, 1), rows(bit, 2), rows(bit, 5)]), bit_static=d[bit, [0, 1, 2, 5]].copy(),
+        P_c=P_c, c_static=c_static,
+        j0=mesh.clearance[cand], R_e=mesh.contact_radius[cand], k_c=law.k_c * weight,
+        lam_k=np.full(cand.size, law.lambda_k), c_c=law.c_c * weight, lam_c=np.full(cand.size, law.lambda_c),
+        mu_s=mesh.mu_s[cand], mu_d=mesh.mu_d[cand], v_r=np.full(cand.size, law.v_r),
+        out_idx=out_idx.astype(int), Omega0=float(lm.Omega0), T_s=float(st.surface_torque), H_s=float(st.hook_load),
+        WOB_s=float(loads_c.wob), TOB_s=float(loads_c.tob), R_b=float(mesh.hole_radius[bit]), k_bit=k_bit, c_bit=c_bit,
+        c_ax=c_ax, q_ref=1e-4 * np.sqrt(max(mass, 1e-12)), name=getattr(case, "name", "drillstring") or "drillstring",
+        cand_nodes=cand, info={"omega2": w2, "weight": weight, "out_nodes": out_nodes, "T": T},
+    )
+    shapes = np.zeros((mesh.n_dofs, n))
+    shapes[free] = T
+    profile = {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
+               "delta_static": d, "shapes": shapes.reshape(mesh.n_nodes, 6, n), "cand_nodes": cand,
+               "out_nodes": out_nodes, "omega2": w2}
+    return rm, profile
+
+
+def reduce_case(case, n_modes: int = 24, **kw):
+    """The whole chain for a case (Case, path or example name): returns (ReducedModel, profile)."""
+    from model.linearize import linearize
+    from model.pipeline import build_model, contact_law, rotary_speed, solve_model_static
+    from model.static import static_problem
+
+    model = build_model(case)
+    st = solve_model_static(model)
+    lm = linearize(model.case, model.mesh, model.matrices, model.dofs, st)
+    c = model.case
+    prob = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
+                          g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob, Omega=rotary_speed(c), friction=True)
+    return reduce_for_transient(c, lm, n_modes, static_problem=prob, K_a_full=sp.csr_matrix(model.matrices.K_a), **kw)
+
+
+def with_defaults(rm: ReducedModel, **changes) -> ReducedModel:
+    """Copy of ``rm`` with fields changed (thin wrapper of dataclasses.replace)."""
+    return replace(rm, **changes)

@@ -1,0 +1,239 @@
+"""The one variable table of the drillstring FMU.
+
+Everything a host sees comes from :func:`variable_table`: both ``modelDescription.xml`` files
+(FMI 2.0 and 3.0, :mod:`fmu.model_description`), the C value-reference header
+``fmu/c/variables.h`` (:func:`c_header`) and ``docs/fmu-variables.md`` (:func:`render_markdown`),
+so that they cannot drift.  Value references follow table order, starting at 1.  The first
+``N_FIXED`` variables have the same value reference in every exported FMU; the per-node outputs
+(``lateral_k``, ``contact_force_k``, k = 1..n_out) and the modal coordinates (``q_i``, ``qd_i``,
+i = 1..n) follow, their count depends on the export (the C core reads ``n_out`` and ``n`` from
+``resources/``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+#: Units declared in the model description: name -> SI base-unit exponents.
+UNITS: dict[str, dict[str, int]] = {
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "rad/s": {"rad": 1, "s": -1},
+    "m/s": {"m": 1, "s": -1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar FMU variable.
+
+    ``kind`` is ``"Real"`` (Float64 in FMI 3) or ``"Integer"`` (Int32); ``causality`` one of
+    ``input``, ``output``, ``parameter``; ``variability`` ``continuous``, ``discrete``, ``fixed``
+    or ``tunable``; ``unit`` a key of :data:`UNITS` or ``""`` (dimensionless); ``start`` the
+    start value (inputs and parameters), ``None`` for outputs.
+    """
+
+    name: str
+    vr: int
+    kind: str
+    causality: str
+    variability: str
+    unit: str
+    start: float | int | None
+    description: str
+
+
+# name, kind, causality, variability, unit, default start, description
+_FIXED: tuple[tuple, ...] = (
+    ("omega_td_set", "Real", "input", "continuous", "rad/s", "Omega0",
+     "top-drive speed set-point (drive_mode 0); the top drive follows it with time constant tau_td"),
+    ("torque_motor", "Real", "input", "continuous", "N.m", "surface_torque",
+     "top-drive motor torque on the inertia J_td (drive_mode 1)"),
+    ("wob_set", "Real", "input", "continuous", "N", "wob_static",
+     "weight-on-bit set-point: the hook moves so that the quasi-static WOB equals it"),
+    ("omega_bit", "Real", "output", "continuous", "rad/s", None,
+     "bit rotary speed Omega + d(theta_z)/dt at the bit"),
+    ("omega_surface", "Real", "output", "continuous", "rad/s", None, "top-drive (surface) speed Omega"),
+    ("torque_surface", "Real", "output", "continuous", "N.m", None,
+     "torque transmitted by the top drive to the string"),
+    ("tob", "Real", "output", "continuous", "N.m", None, "torque on bit (resisting, positive)"),
+    ("wob", "Real", "output", "continuous", "N", None, "weight on bit: axial bit-rock contact force"),
+    ("hook_load", "Real", "output", "continuous", "N", None, "hook load: axial tension at the top"),
+    ("bit_lateral", "Real", "output", "continuous", "m", None, "radial displacement of the bit node"),
+    ("bit_axial", "Real", "output", "continuous", "m", None,
+     "axial bit displacement from its quasi-static position, positive downhole"),
+    ("contact_force_max", "Real", "output", "continuous", "N", None,
+     "largest wall normal contact force over the contact candidate nodes"),
+    ("n_contacts", "Integer", "output", "discrete", "", None,
+     "number of candidate nodes in wall contact (penetration > 0)"),
+    ("ssi", "Real", "output", "continuous", "", None,
+     "stick-slip index (omega_max - omega_min)/(2 omega_mean) of the bit speed over the trailing ssi_window"),
+    ("energy", "Real", "output", "continuous", "J", None,
+     "mechanical energy of the reduced motion in the frame turning at Omega (kinetic + elastic + contact - load work)"),
+    ("drive_mode", "Integer", "parameter", "fixed", "", 0,
+     "0: imposed top-drive speed (omega_td_set); 1: motor torque torque_motor on inertia J_td"),
+    ("tau_td", "Real", "parameter", "tunable", "s", 0.05, "time constant of the top-drive speed loop (drive_mode 0)"),
+    ("J_td", "Real", "parameter", "tunable", "kg.m2", 1000.0, "top-drive inertia (drive_mode 1)"),
+    ("mu_scale", "Real", "parameter", "tunable", "", 1.0, "factor on the wall friction coefficients mu_s, mu_d"),
+    ("damping_scale", "Real", "parameter", "tunable", "", 1.0,
+     "factor on the structural (Rayleigh) and modal fluid damping"),
+    ("contact_damping_scale", "Real", "parameter", "tunable", "", 1.0,
+     "factor on the wall contact damping c_c and the bit-rock damping c_bit"),
+    ("bit_law", "Integer", "parameter", "tunable", "", 0,
+     "0: TOB = WOB R_b mu_b(omega_bit R_b) (eq. 4 form); 1: cutting + friction (Detournay type)"),
+    ("mu_bs", "Real", "parameter", "tunable", "", 0.8, "bit static friction coefficient (bit_law 0)"),
+    ("mu_bd", "Real", "parameter", "tunable", "", 0.5, "bit dynamic friction coefficient (bit_law 0)"),
+    ("v_rb", "Real", "parameter", "tunable", "m/s", 0.005, "bit regularisation speed v_r of eq. 4 (bit_law 0)"),
+    ("cut_eps", "Real", "parameter", "tunable", "Pa", 60.0e6, "intrinsic specific energy of the rock (bit_law 1)"),
+    ("cut_zeta", "Real", "parameter", "tunable", "", 0.6, "cutting force inclination zeta (bit_law 1)"),
+    ("cut_mu_gamma", "Real", "parameter", "tunable", "", 0.6,
+     "friction coefficient times bit geometry factor mu*gamma (bit_law 1)"),
+    ("rop", "Real", "parameter", "tunable", "m/s", 0.005, "rate of penetration, sets the depth of cut (bit_law 1)"),
+    ("omega_reg", "Real", "parameter", "tunable", "rad/s", 0.05,
+     "regularisation speed of the sign of the bit torque (bit_law 1)"),
+    ("k_bit", "Real", "parameter", "tunable", "N/m", "k_bit", "axial bit-rock contact stiffness"),
+    ("c_bit", "Real", "parameter", "tunable", "N.s/m", "c_bit", "axial bit-rock contact damping"),
+    ("rtol", "Real", "parameter", "tunable", "", 1.0e-4, "relative tolerance of the internal integrator"),
+    ("h_max", "Real", "parameter", "tunable", "s", 1.0e-3, "largest internal step of the integrator"),
+    ("ssi_window", "Real", "parameter", "fixed", "s", 5.0, "trailing window of the stick-slip index"),
+    ("init_equilibrium", "Integer", "parameter", "fixed", "", 1,
+     "1: start from the reduced equilibrium at the initial speed (Newton); 0: start at q = 0"),
+    ("kick_mode", "Integer", "parameter", "fixed", "", 0,
+     "initial modal velocity qd_i = kick_qd for i = kick_mode (0: none); a free-response test input"),
+    ("kick_qd", "Real", "parameter", "fixed", "", 0.0, "initial modal velocity of mode kick_mode"),
+    ("substeps", "Real", "output", "discrete", "", None, "cumulative number of accepted internal integrator steps"),
+)
+
+#: Number of variables whose value reference is the same in every export.
+N_FIXED = len(_FIXED)
+#: Value reference of the first per-node output (``lateral_1``).
+VR_DYN_BASE = N_FIXED + 1
+
+
+def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None = None) -> tuple[Variable, ...]:
+    """Return the ordered variable table of an FMU with ``n_modes`` modal coordinates.
+
+    Parameters
+    ----------
+    n_modes : int
+        Size n of the reduced basis (``q_1..q_n``, ``qd_1..qd_n``).
+    n_out : int
+        Number of output nodes (``lateral_k``, ``contact_force_k``, k = 1..n_out).
+    defaults : dict, optional
+        Start values that depend on the case: ``Omega0`` [rad/s], ``surface_torque`` [N m],
+        ``wob_static`` [N], ``k_bit`` [N/m], ``c_bit`` [N s/m]; any other name overrides that
+        variable's default start.  Missing case values fall back to neutral numbers.
+
+    Returns
+    -------
+    tuple of Variable
+        Value references 1, 2, ... in table order.
+    """
+    d = {"Omega0": 0.0, "surface_torque": 0.0, "wob_static": 0.0, "k_bit": 1.0e8, "c_bit": 1.0e5}
+    d.update(defaults or {})
+    out: list[Variable] = []
+    for name, kind, caus, var, unit, start, desc in _FIXED:
+        if isinstance(start, str):
+            start = d[start]
+        if name in d and caus != "output":
+            start = d[name]
+        if start is not None:
+            start = int(start) if kind == "Integer" else float(start)
+        out.append(Variable(name, len(out) + 1, kind, caus, var, unit, start, desc))
+    for k in range(1, n_out + 1):
+        out.append(Variable(f"lateral_{k}", len(out) + 1, "Real", "output", "continuous", "m", None,
+                            f"radial displacement at output node {k}"))
+    for k in range(1, n_out + 1):
+        out.append(Variable(f"contact_force_{k}", len(out) + 1, "Real", "output", "continuous", "N", None,
+                            f"wall normal contact force at output node {k}"))
+    for i in range(1, n_modes + 1):
+        out.append(Variable(f"q_{i}", len(out) + 1, "Real", "output", "continuous", "", None,
+                            f"modal coordinate {i} (mass-normalised, kg^0.5 m for translations)"))
+    for i in range(1, n_modes + 1):
+        out.append(Variable(f"qd_{i}", len(out) + 1, "Real", "output", "continuous", "", None,
+                            f"modal velocity {i}"))
+    return tuple(out)
+
+
+def c_header() -> str:
+    """C header with the value references of the fixed variables and the per-node layout."""
+    lines = [
+        "/* Generated by fmu/variables.py: do not edit. Value references of the drillstring FMU. */",
+        "#ifndef DS_VARIABLES_H", "#define DS_VARIABLES_H", "",
+        "enum ds_vr {",
+    ]
+    for i, row in enumerate(_FIXED):
+        lines.append(f"    VR_{row[0].upper()} = {i + 1},")
+    lines += [
+        f"    VR_N_FIXED = {N_FIXED},",
+        f"    VR_DYN_BASE = {VR_DYN_BASE}  /* lateral_1; then contact_force_k, q_i, qd_i in blocks */",
+        "};", "",
+        "/* per-node and modal blocks: lateral_k = VR_DYN_BASE + k-1, contact_force_k = VR_DYN_BASE + n_out + k-1,",
+        "   q_i = VR_DYN_BASE + 2 n_out + i-1, qd_i = VR_DYN_BASE + 2 n_out + n + i-1 */",
+    ]
+    caus = {"input": 0, "output": 1, "parameter": 2}
+    var = {"continuous": 0, "discrete": 1, "fixed": 2, "tunable": 3}
+    starts, kinds, causes, varis = [], [], [], []
+    for v in variable_table(0, 0):
+        starts.append(repr(float(v.start)) if isinstance(v.start, (int, float)) else "0.0")
+        kinds.append("1" if v.kind == "Integer" else "0")
+        causes.append(str(caus[v.causality]))
+        varis.append(str(var[v.variability]))
+    lines += [
+        "/* per fixed variable, index vr-1: start (case-dependent ones are overridden from resources),",
+        "   1 if Integer, causality (0 input, 1 output, 2 parameter),",
+        "   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable) */",
+        f"static const double DS_START[{N_FIXED}] = {{{', '.join(starts)}}};",
+        f"static const unsigned char DS_IS_INT[{N_FIXED}] = {{{', '.join(kinds)}}};",
+        f"static const unsigned char DS_CAUSALITY[{N_FIXED}] = {{{', '.join(causes)}}};",
+        f"static const unsigned char DS_VARIABILITY[{N_FIXED}] = {{{', '.join(varis)}}};",
+        "#endif", "",
+    ]
+    return "\n".join(lines)
+
+
+def write_c_header(path: str | Path) -> Path:
+    """Write :func:`c_header` to ``path`` and return it."""
+    path = Path(path)
+    path.write_text(c_header())
+    return path
+
+
+def render_markdown(n_modes_example: int = 2, n_out_example: int = 2) -> str:
+    """Markdown table of the variables (``docs/fmu-variables.md``)."""
+    rows = variable_table(n_modes_example, n_out_example)
+    txt = [
+        "# Drillstring FMU variables",
+        "",
+        "Generated from `fmu/variables.py` (`python -m fmu.variables` rewrites this page).",
+        "Value references are given in table order. The first "
+        f"{N_FIXED} are the same in every exported FMU; the per-node outputs and the modal",
+        "coordinates follow, their number depends on the export (`n_out` output nodes, `n` modes):",
+        "`lateral_k` = " f"{VR_DYN_BASE} + k-1, `contact_force_k` = {VR_DYN_BASE} + n_out + k-1, "
+        f"`q_i` = {VR_DYN_BASE} + 2 n_out + i-1, `qd_i` = {VR_DYN_BASE} + 2 n_out + n + i-1.",
+        "Starts written `case` are taken from the quasi-static state of the exported case.",
+        "Physics, laws and units: `docs/fmu.md`. Shown for n_out = "
+        f"{n_out_example}, n = {n_modes_example}.",
+        "",
+        "| vr | name | type | causality | variability | unit | start | description |",
+        "|---:|---|---|---|---|---|---|---|",
+    ]
+    case_dependent = {"omega_td_set", "torque_motor", "wob_set", "k_bit", "c_bit"}
+    for v in rows:
+        start = "case" if v.name in case_dependent else ("" if v.start is None else f"{v.start:g}")
+        txt.append(f"| {v.vr} | `{v.name}` | {v.kind} | {v.causality} | {v.variability} | "
+                   f"{v.unit or '-'} | {start} | {v.description} |")
+    return "\n".join(txt) + "\n"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    root = Path(__file__).resolve().parents[1]
+    (root / "docs" / "fmu-variables.md").write_text(render_markdown())
+    write_c_header(root / "fmu" / "c" / "variables.h")

@@ -1,0 +1,152 @@
+"""Dynamics of the FMU core on the lumped test strings (fmu/lumped.py): integrator against an
+independent scipy solution of the same reduced equations (fmu/reference.py), energy in the
+conservative limit, linear-limit frequencies, stick-slip at low speed only, bit bounce."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from fmu.export import package_fmu
+from fmu.lumped import lumped_string
+from fmu.reference import default_params, linear_jacobian, mu_law, rhs
+from fmu.slave import open_slave, unzip
+
+
+@pytest.fixture(scope="module")
+def lumped(tmp_path_factory):
+    d = tmp_path_factory.mktemp("dyn")
+    out = {}
+    for n in (3, 5):
+        rm = lumped_string(n_nodes=n)
+        out[n] = (rm, unzip(package_fmu(rm, d / f"l{n}.fmu", 2), d / f"l{n}"))
+    return out
+
+
+def test_mu_law_peak_slope_and_limit():
+    # notes §3: mu(0) = 0, slope 1/v_r at 0, peak mu_s at 2 v_r mu_d / (xi (1 - xi)), limit mu_d
+    mu_s, mu_d, v_r = 0.3, 0.2, 0.01
+    xi = np.sqrt(1 - mu_d / mu_s)
+    v_peak = 2 * v_r * mu_d / (xi * (1 - xi))
+    assert mu_law(0.0, mu_s, mu_d, v_r) == 0.0
+    assert np.isclose(mu_law(1e-9, mu_s, mu_d, v_r) / 1e-9, 1 / v_r, rtol=1e-6)
+    assert np.isclose(mu_law(v_peak, mu_s, mu_d, v_r), mu_s, rtol=1e-12)
+    assert np.isclose(mu_law(1e6, mu_s, mu_d, v_r), mu_d, rtol=1e-4)
+
+
+def test_integrator_matches_scipy_reference(lumped):
+    rm, d = lumped[3]
+    p = default_params(rm)
+    y0 = np.zeros(2 * rm.n + 1)
+    y0[rm.n + 2] = 0.05
+    y0[-1] = rm.Omega0
+    t_eval = np.arange(1, 501) * 1e-3
+    ref = solve_ivp(rhs(rm, p), (0, 0.5), y0, method="DOP853", rtol=1e-10, atol=1e-13, t_eval=t_eval)
+    assert ref.status == 0
+    s = open_slave(d)
+    s.init(kick_mode=3, kick_qd=0.05, rtol=1e-7, init_equilibrium=0)
+    _, y = s.run(0.5, 1e-3, tuple(f"q_{i + 1}" for i in range(rm.n)))
+    s.free()
+    err = np.abs(y.T - ref.y[: rm.n]).max() / np.abs(ref.y[: rm.n]).max()
+    # trapezoidal rule, local error h^2/12 |a1 - a0| held below rtol (|q| + q_ref) per step;
+    # over ~500+ steps the global error stays within 1e3 rtol (measured 4.5e-5 at rtol 1e-7)
+    assert err < 1e3 * 1e-7
+
+
+def _energy_drift(d, rtol):
+    s = open_slave(d)
+    # no damping (structural, modal, contact, bit), no friction; gyroscopic and fluid inertia stay
+    s.init(kick_mode=2, kick_qd=12.0, rtol=rtol, damping_scale=0, contact_damping_scale=0, mu_scale=0,
+           mu_bs=0, mu_bd=0)
+    _, y = s.run(3.0, 1e-3, ("energy", "n_contacts"))
+    s.free()
+    return np.abs(y[:, 0] - y[0, 0]).max(), np.unique(y[:, 1])
+
+
+def test_energy_drift_in_the_conservative_limit_is_set_by_the_tolerance(lumped):
+    rm, d = lumped[5]
+    kinetic0 = 0.5 * 12.0**2  # the kick in mass-normalised coordinates [J]
+    drifts = {}
+    for rtol in (1e-6, 1e-8):
+        drifts[rtol], contacts = _energy_drift(d, rtol)
+        assert contacts.size > 1  # contacts open and close during the run
+    # the trapezoidal rule conserves the energy of a linear conservative system exactly; the
+    # contact impacts leave an error of the order of the local tolerance, which shrinks with
+    # rtol (second-order steps under a per-step error bound: ~ rtol^(2/3), measured 15x for 100x)
+    assert drifts[1e-8] < drifts[1e-6] / 5
+    assert drifts[1e-8] < 1e-4 * kinetic0
+
+
+def _peak_frequencies(t, x, n_peaks):
+    """Strongest spectral peaks (Hann window, 8x zero padding, parabolic interpolation), each at
+    least 4/T from a stronger one so that window side lobes are not taken for modes."""
+    x = x - x.mean()
+    T = t[-1] - t[0]
+    X = np.abs(np.fft.rfft(x * np.hanning(x.size), 8 * x.size))
+    f = np.fft.rfftfreq(8 * x.size, t[1] - t[0])
+    idx = [i for i in range(1, X.size - 1) if X[i] > X[i - 1] and X[i] >= X[i + 1]]
+    out = []
+    for i in sorted(idx, key=lambda i: -X[i]):
+        a, b, c = np.log(X[i - 1]), np.log(X[i]), np.log(X[i + 1])
+        fi = f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0])
+        if all(abs(fi - g) > 4 / T for g in out):
+            out.append(fi)
+        if len(out) == n_peaks:
+            break
+    return np.array(out)
+
+
+def test_linear_limit_free_response_frequencies_equal_eigenfrequencies(lumped):
+    """Small motion, contacts closed (node 2 pressed on the wall), no friction, no damping: the
+    spectrum of the free response shows the eigenfrequencies of the linearised reduced model at
+    the operating speed (gyroscopic and fluid terms included)."""
+    rm, d = lumped[5]
+    s = open_slave(d)
+    changes = dict(mu_scale=0.0, mu_bs=0.0, mu_bd=0.0, damping_scale=0.0, contact_damping_scale=0.0)
+    s.init(kick_mode=1, kick_qd=1e-3, rtol=1e-8, **changes)
+    q0 = s.get(*[f"q_{i + 1}" for i in range(rm.n)])
+    t, y = s.run(40.0, 2e-3, ("bit_lateral", "omega_bit", "q_1"), every=1)
+    s.free()
+    A = linear_jacobian(rm, default_params(rm, **changes), q0, rm.Omega0)
+    lam = np.linalg.eigvals(A)
+    f_eig = np.sort(np.abs(lam.imag[lam.imag > 1e-6])) / (2 * np.pi)
+    for sig in (y[:, 0], y[:, 1], y[:, 2]):
+        for f in _peak_frequencies(t, sig, 1):
+            # FFT of a 40 s record (0.025 Hz bins, Hann, parabolic interpolation): < 1 % error
+            assert np.min(np.abs(f_eig - f) / f) < 0.01
+
+
+@pytest.mark.parametrize("speed, stick", [(5.0, True), (20.0, False)])
+def test_stick_slip_at_low_speed_only(lumped, speed, stick):
+    """Vertical-well lumped string with velocity-weakening bit (bit_law 0) at WOB 100 kN and
+    damping_scale 20 (torsional damping ratio ~1 %): full stick-slip at 5 rad/s, none at 20."""
+    rm, d = lumped[5]
+    s = open_slave(d)
+    s.init(omega_td_set=speed, wob_set=1e5, kick_mode=int(np.argmax(np.abs(rm.r_theta))) + 1, kick_qd=0.1,
+           damping_scale=20.0)
+    t, y = s.run(40.0, 1e-3, ("omega_bit", "ssi"), every=5)
+    s.free()
+    late = y[t > 20]
+    if stick:
+        assert late[:, 0].min() < 0.05 * speed  # the bit stops
+        assert np.mean(late[:, 0] < 0.05 * speed) > 0.1  # for a part of each cycle
+        assert late[-1, 1] > 0.5
+    else:
+        assert np.ptp(y[t > 35, 0]) < 1e-3 * speed  # the initial kick has died out
+        assert late[-1, 1] < 1e-3
+
+
+def test_bit_bounce_when_the_hook_lifts(lumped):
+    """wob_set below zero pulls the bit off the rock: WOB drops to 0 (unilateral contact)."""
+    rm, d = lumped[5]
+    s = open_slave(d)
+    s.init()
+    s.run(0.1, 1e-3, ("wob",))
+    s.set(wob_set=-2e4)
+    t, y = s.run(2.0, 1e-3, ("wob", "bit_axial"), t0=0.1)
+    s.free()
+    # off the rock the smoothed penalty leaves k_bit eps^2 / (4 gap) (eps = 1e-7 m): < 0.01 N
+    assert y[-1, 0] < 1e-2
+    # relieved of WOB the hanging chain extends by c_ax WOB_s (axial vibration damped by then)
+    # (mean over the last 0.5 s, about 11 periods of the slowly decaying axial mode)
+    assert np.isclose(y[t > 1.5, 1].mean(), rm.c_ax * rm.WOB_s, rtol=0.03)
