@@ -1,8 +1,13 @@
 """Top-drive speed controller as a co-simulation unit: PI and torque-feedback "soft torque".
 
-The unit has the step interface of every unit of the master (:mod:`cosim.run`):
-``set_inputs`` / ``outputs`` (algebraic, from the inputs and the state at ``t``) / ``do_step``
-(advance the state over ``[t, t + h]`` with the inputs held, zero-order hold).
+The law is written once, in docs/cosim.md ("Top-drive controller"); :func:`torque_command` and
+:func:`advance` implement it here, and the native controller FMU
+(``fmu/c/controller/controller_model.c``, built by :mod:`cosim.controller_fmu`) performs the same
+floating-point operations in the same order, so the two give the same torque sequence on the same
+inputs (test). The unit :class:`TopDriveController` has the step interface of every unit of the
+master (:mod:`cosim.run`): ``set_inputs`` / ``output_values`` (algebraic, from the inputs and the
+state at ``t``) / ``do_step`` (advance the state over ``[t, t + h]`` with the inputs held,
+zero-order hold).
 
 Inputs: ``omega_set`` [rad/s] (scenario set-point), ``omega_surface`` [rad/s] and
 ``torque_surface`` [N m] (measured on the string, outputs of the drillstring FMU),
@@ -28,7 +33,9 @@ SoftTorque systems of top drives)::
 When the bit sticks and the string winds up, the top drive gives way instead of acting as a
 fixed end, so torsional waves are absorbed at the surface rather than reflected. In steady state
 ``T_bar = torque_surface`` and the speed error vanishes, as with the plain PI; ``k_T = 0`` is the
-plain PI exactly.
+plain PI exactly. ``T_bar(t0) = I(t0) = torque0`` (the static surface torque): the start does
+not depend on the first measurement (FMI hosts differ in what they feed a unit before its first
+step; fmpy's SSP master feeds zeros).
 
 Over one step the integrator is advanced exactly for held inputs (``I += k_i e h``) and the
 low-pass exactly (``T_bar += (1 - exp(-h / tau_T)) (T - T_bar)``).
@@ -39,6 +46,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+#: controller modes; the index is the controller FMU's ``mode`` parameter
+MODES = ("pi", "soft_torque")
 
 
 @dataclass(frozen=True)
@@ -68,7 +78,7 @@ class ControllerParams:
     torque_limit: float = 1.0e5
 
     def __post_init__(self):
-        if self.mode not in ("pi", "soft_torque"):
+        if self.mode not in MODES:
             raise ValueError(f"drive.mode: got {self.mode!r}; expected 'pi' or 'soft_torque'")
         for name in ("kp", "tau_torque", "torque_limit"):
             v = getattr(self, name)
@@ -78,6 +88,49 @@ class ControllerParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"drive.{name}: got {v}; expected a finite value >= 0")
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """State of the controller: integrator ``integral`` I [N m] and mean string torque
+    ``t_bar`` T_bar [N m] (used by the soft torque only)."""
+
+    integral: float
+    t_bar: float
+
+
+def speed_error(p: ControllerParams, s: ControllerState, u) -> float:
+    """Speed error ``e = omega_ref - omega_surface`` [rad/s] for inputs ``u = (omega_set,
+    omega_surface, torque_surface, torque_ff)``; ``omega_ref = omega_set - k_T (torque_surface -
+    T_bar)`` in soft torque, ``omega_set`` in PI."""
+    omega_set, omega_s, torque_s, _ = u
+    ref = omega_set
+    if p.mode == "soft_torque":
+        ref = omega_set - p.k_torque * (torque_s - s.t_bar)
+    return ref - omega_s
+
+
+def torque_command(p: ControllerParams, s: ControllerState, u) -> tuple[float, int]:
+    """Motor torque ``sat(k_p e + I + torque_ff, +-torque_limit)`` [N m] and the saturation side
+    (0 inside the limits, +1 / -1 at the upper / lower limit)."""
+    raw = p.kp * speed_error(p, s, u) + s.integral + u[3]
+    lim = p.torque_limit
+    command = min(max(raw, -lim), lim)
+    return command, (0 if raw == command else (1 if raw > 0 else -1))
+
+
+def advance(p: ControllerParams, s: ControllerState, u, h: float) -> ControllerState:
+    """State after a step ``h`` [s] with the inputs ``u`` held: ``I += k_i e h`` unless the
+    command is saturated and ``e`` pushes it further (anti-windup); in soft torque
+    ``T_bar += (1 - exp(-h / tau_T)) (torque_surface - T_bar)``."""
+    e = speed_error(p, s, u)
+    _, saturated = torque_command(p, s, u)
+    integral, t_bar = s.integral, s.t_bar
+    if not (saturated * e > 0):
+        integral += p.ki * e * h
+    if p.mode == "soft_torque":
+        t_bar += (1.0 - math.exp(-h / p.tau_torque)) * (u[2] - t_bar)
+    return ControllerState(integral, t_bar)
 
 
 class TopDriveController:
@@ -97,44 +150,27 @@ class TopDriveController:
 
     def __init__(self, params: ControllerParams, torque0: float = 0.0):
         self.p = params
-        self.integral = float(torque0)
-        self.t_bar: float | None = None  # initialised from the first torque measurement
+        self.state = ControllerState(float(torque0), float(torque0))
         self.u = np.zeros(4)
-        self.command = float(torque0)
-        self._saturated = 0
+
+    def reset(self, torque0: float) -> None:
+        """Restart from ``I = T_bar = torque0`` [N m]."""
+        self.state = ControllerState(float(torque0), float(torque0))
 
     def start(self, t0: float, t_stop: float) -> None:
-        """Nothing to set up (the state is set in the constructor)."""
+        """Nothing to set up (the state is set in the constructor or by :meth:`reset`)."""
 
     def set_inputs(self, values) -> None:
         """Set ``(omega_set, omega_surface, torque_surface, torque_ff)``."""
         self.u[:] = values
-        if self.t_bar is None:
-            self.t_bar = float(values[2])
-
-    def _error(self) -> float:
-        omega_set, omega_s, torque_s, _ = self.u
-        ref = omega_set
-        if self.p.mode == "soft_torque":
-            ref = omega_set - self.p.k_torque * (torque_s - self.t_bar)
-        return ref - omega_s
 
     def output_values(self, k: int = 0) -> np.ndarray:
         """Motor torque command [N m] at the current time from the inputs and the state."""
-        e = self._error()
-        raw = self.p.kp * e + self.integral + self.u[3]
-        lim = self.p.torque_limit
-        self.command = min(max(raw, -lim), lim)
-        self._saturated = 0 if raw == self.command else (1 if raw > 0 else -1)
-        return np.array([self.command])
+        return np.array([torque_command(self.p, self.state, self.u)[0]])
 
     def do_step(self, t: float, h: float) -> None:
         """Advance the integrator and the torque low-pass over [t, t + h] (inputs held)."""
-        e = self._error()
-        if not (self._saturated * e > 0):  # anti-windup: hold while saturated and pushing out
-            self.integral += self.p.ki * e * h
-        if self.p.mode == "soft_torque":
-            self.t_bar += (1.0 - math.exp(-h / self.p.tau_torque)) * (self.u[2] - self.t_bar)
+        self.state = advance(self.p, self.state, self.u, h)
 
     def terminate(self) -> None:
         """Nothing to release."""

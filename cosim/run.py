@@ -12,7 +12,11 @@ The master uses a fixed communication step ``h``; time is counted by an integer,
 The wiring (:func:`wiring`) depends on the drive: ``speed`` (the scenario's speed set-point goes
 to the FMU's ``omega_td_set``, FMU ``drive_mode`` 0) or ``pi`` / ``soft_torque`` (the controller
 closes the loop on ``omega_surface`` and ``torque_surface`` and commands ``torque_motor``,
-``drive_mode`` 1). The same wiring is written as SSP by :mod:`cosim.ssp`.
+``drive_mode`` 1). The controller is the Python unit :class:`cosim.controller.TopDriveController`
+(``controller="python"``, default) or the native controller FMU of :mod:`cosim.controller_fmu`
+stepped like the drillstring FMU (``controller="fmu"``); both compute the same torques. The same
+wiring is written as SSP by :mod:`cosim.ssp`. The command line (``drillstring run``) and the FMU
+cache are in :mod:`cosim.run_cli`.
 
 Results stream to MCAP (:mod:`cosim.mcap_log`) while the run goes; events (stick phases, bit
 bounce, solver trouble, interruption) are logged as they happen. Ctrl-C (SIGINT) stops the run
@@ -21,7 +25,6 @@ at the end of the current step and closes a valid log.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import json
 import shutil
 import signal
@@ -33,7 +36,7 @@ import numpy as np
 
 from cosim.controller import ControllerParams, TopDriveController
 from cosim.mcap_log import McapLog
-from cosim.scenario import Scenario, load_scenario, setpoints
+from cosim.scenario import Scenario, setpoints
 
 
 
@@ -74,6 +77,7 @@ def _fmi2_logger():
             pass
         _LOGGER = (holder, holder.logger)  # keep both alive for the life of the process
     return _LOGGER[0].logger
+
 
 class RunError(ValueError):
     """A run that cannot start or an FMU that does not fit (one line, names the variable)."""
@@ -367,10 +371,46 @@ class RunResult:
     extras: dict = field(default_factory=dict)
 
 
+def controller_unit(sc: Scenario, torque0: float, controller: str = "python",
+                    controller_fmu=None, *, fmi_version: int = 2, cache_dir=None):
+    """The top-drive controller unit of a ``pi`` / ``soft_torque`` scenario.
+
+    ``controller="python"``: :class:`cosim.controller.TopDriveController`; ``"fmu"``: the
+    native controller FMU (``controller_fmu``, or built once into ``cache_dir``) stepped as an
+    :class:`FmuUnit` named ``controller`` with the same parameters. ``torque0`` [N m] is the
+    start value ``I(t0) = T_bar(t0)``; :func:`run_cosim` replaces it by the string's measured
+    torque at ``t0`` (:func:`set_start_torque`) before the unit starts.
+
+    Raises
+    ------
+    RunError
+        ``controller`` is neither ``"python"`` nor ``"fmu"``.
+    """
+    d = sc.drive
+    params = ControllerParams(d.mode, d.kp, d.ki, d.k_torque, d.tau_torque, d.torque_limit)
+    if controller == "python":
+        return TopDriveController(params, torque0)
+    if controller != "fmu":
+        raise RunError(f"controller: got {controller!r}; expected 'python' or 'fmu'")
+    from cosim.controller_fmu import cached_controller_fmu, fmu_parameters
+    path = controller_fmu or cached_controller_fmu(cache_dir or ".fmu-cache", fmi_version)
+    return FmuUnit(path, inputs=TopDriveController.inputs, outputs=TopDriveController.outputs,
+                   parameters=fmu_parameters(params, torque0), name="controller")
+
+
+def set_start_torque(unit, torque0: float) -> None:
+    """Set the controller's ``I(t0) = T_bar(t0)`` [N m] before its ``start`` (Python unit or
+    controller FMU parameter ``torque_init``)."""
+    if isinstance(unit, FmuUnit):
+        unit.parameters["torque_init"] = torque0
+    else:
+        unit.reset(torque0)
+
+
 def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=None,
               case_name: str = "", progress: bool = True, start_ns: int | None = None,
-              compression: str = "zstd", campbell=None, compare_from: float | None = None
-              ) -> RunResult:
+              compression: str = "zstd", campbell=None, compare_from: float | None = None,
+              controller: str = "python", controller_fmu=None) -> RunResult:
     """Run a scenario on an FMU and stream the results to an MCAP log.
 
     Parameters
@@ -395,6 +435,12 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
         Campbell result: written to ``/campbell`` at the start, and at the end the Welch
         spectra of the run (from ``compare_from``, default half the duration) are matched to
         it and written to ``/spectra`` before the log is closed.
+    controller : {"python", "fmu"}
+        Top-drive controller of the ``pi`` / ``soft_torque`` drives: the Python unit or the
+        native controller FMU (same law, same torques).
+    controller_fmu : str or Path, optional
+        Controller FMU to use with ``controller="fmu"`` (default: built once into
+        ``<out folder>/.fmu-cache/``, same FMI version as the drillstring FMU).
 
     Returns
     -------
@@ -417,11 +463,11 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
     fmu.outputs = FMU_OUTPUTS + prof_vars
     scen = ScenarioUnit(sc, fmu.start_value("omega_td_set"), fmu.start_value("wob_set"))
     units = [fmu, scen]
-    torque0 = fmu.start_value("torque_motor")
+    torque0 = fmu.start_value("torque_motor")  # replaced by the measured torque at t0
     if drive != "speed":
-        d = sc.drive
-        units.append(TopDriveController(ControllerParams(drive, d.kp, d.ki, d.k_torque,
-                                                         d.tau_torque, d.torque_limit), torque0))
+        units.append(controller_unit(sc, torque0, controller, controller_fmu,
+                                     fmi_version=3 if fmu.fmi3 else 2,
+                                     cache_dir=Path(out).parent / ".fmu-cache"))
     # signal table: every unit output has a slot
     slots, pos = {}, 0
     for u in units:
@@ -454,7 +500,8 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
     t0, h, n_steps = sc.start_time, sc.step, sc.n_steps
     log = McapLog(out, start_ns=start_ns, compression=compression)
     log.metadata("run", {"case": case_name, "scenario": sc.name, "fmu": fmu.path.name,
-                         "step": repr(h), "duration": repr(sc.duration), "drive": drive})
+                         "step": repr(h), "duration": repr(sc.duration), "drive": drive,
+                         "controller": controller if drive != "speed" else ""})
     log.message("/run/info", t0, case_name=case_name, scenario=sc.name, fmu=fmu.path.name,
                 step=h, duration=sc.duration, start_unix_ns=log.start_ns,
                 schema_version="drillstring.v1", drive=drive)
@@ -489,6 +536,11 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
     g = lambda n: sig[i_fmu[n]]
     try:
         fmu.start(t0, t0 + sc.duration)
+        if drive != "speed":  # bumpless: I(t0) = T_bar(t0) = the string's torque at t0
+            set_start_torque(units[2], float(fmu.output_values(0)[
+                fmu.outputs.index("torque_surface")]))
+        for u in units[1:]:
+            u.start(t0, t0 + sc.duration)
         log.event(t0, "run_start", f"run {sc.name!r} on {fmu.path.name}, drive {drive}",
                   name="master")
         while True:
@@ -607,111 +659,13 @@ def write_spectra(log: McapLog, campbell, t_start: float, t_end: float) -> list:
     return spectra
 
 
-def _case_file(case: str) -> Path | None:
-    p = Path(case)
-    if p.is_file():
-        return p
-    builtin = Path(__file__).resolve().parent.parent / "model" / "examples" / f"{case}.toml"
-    return builtin if builtin.is_file() else None
+def add_run_parser(subparsers) -> None:
+    """``drillstring run ...`` (defined in :mod:`cosim.run_cli`; kept here for ``cosim.cli``)."""
+    from cosim.run_cli import add_run_parser as add
+    add(subparsers)
 
 
 def cached_fmu(case: str, cache_dir, fmi_version: int = 2, n_modes: int | None = None) -> Path:
-    """Export the case's FMU once and reuse it: the file name carries a hash of the case file
-    and of the FMU sources (``fmu/*.py``, ``fmu/c/**``), so any change re-exports.
-
-    Raises
-    ------
-    RunError
-        Unknown case.
-    """
-    cf = _case_file(case)
-    if cf is None:
-        raise RunError(f"case: got {case!r}; expected a case file or a built-in example name")
-    h = hashlib.sha256(cf.read_bytes())
-    root = Path(__file__).resolve().parent.parent / "fmu"
-    for src in sorted(list(root.glob("*.py")) + list(root.glob("c/**/*.[ch]"))):
-        h.update(src.name.encode() + src.read_bytes())
-    h.update(f"{fmi_version}-{n_modes}".encode())
-    cache = Path(cache_dir)
-    cache.mkdir(parents=True, exist_ok=True)
-    path = cache / f"{cf.stem}-fmi{fmi_version}-{h.hexdigest()[:12]}.fmu"
-    if not path.is_file():
-        from fmu.export import export_fmu
-        tmp = path.with_suffix(".tmp.fmu")
-        if n_modes is None:
-            export_fmu(case, tmp, fmi_version)
-        else:
-            export_fmu(case, tmp, fmi_version, n_modes)
-        tmp.replace(path)
-    return path
-
-
-def _parse_set(items) -> dict:
-    out = {}
-    for it in items or []:
-        name, sep, value = it.partition("=")
-        if not sep:
-            raise RunError(f"--set: got {it!r}; expected NAME=VALUE")
-        try:
-            out[name] = int(value) if value.strip().lstrip("-").isdigit() else float(value)
-        except ValueError:
-            raise RunError(f"--set {name}: got {value!r}; expected a number") from None
-    return out
-
-
-def add_run_parser(subparsers) -> None:
-    """``drillstring run CASE --scenario SCENARIO --out logs/NAME.mcap [...]``."""
-    p = subparsers.add_parser("run", help="co-simulate a scenario on the case's FMU, log to MCAP")
-    p.add_argument("case", help="case file or built-in example name")
-    p.add_argument("--scenario", required=True, help="scenario TOML file or built-in name")
-    p.add_argument("--out", required=True, help="output log (.mcap)")
-    p.add_argument("--fmu", default=None, help="use this FMU instead of exporting the case")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version to export")
-    p.add_argument("--modes", type=int, default=None, help="modes of the exported FMU")
-    p.add_argument("--campbell", default=None,
-                   help="folder with campbell.json (computed there if missing); enables compare")
-    p.add_argument("--compare-from", type=float, default=None,
-                   help="start of the spectral window [s] (default: half the run)")
-    p.add_argument("--ssp", default=None, help="also write the system as an SSP 1.0 file")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="FMU parameter")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=handle_run)
-
-
-def handle_run(args) -> int:
-    """Handler of ``drillstring run``; returns 130 after Ctrl-C, 1 after an FMU failure."""
-    sc = load_scenario(args.scenario)
-    out = Path(args.out)
-    if out.suffix != ".mcap":
-        raise RunError(f"--out: got {str(out)!r}; expected a file name ending in .mcap")
-    fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
-                                                          args.fmi, args.modes)
-    campbell = None
-    if args.campbell:
-        from cosim.spectra import load_campbell
-        cdir = Path(args.campbell)
-        if not (cdir / "campbell.json").is_file():
-            from cosim.campbell_report import run_campbell
-            run_campbell(args.case, cdir, n_modes=args.modes)
-        campbell = load_campbell(cdir)
-    params = _parse_set(args.set)
-    if args.ssp:
-        from cosim.ssp import write_ssp
-        write_ssp(args.ssp, fmu_path, sc, parameters={**sc.parameters, **params})
-    res = run_cosim(fmu_path, sc, out, parameters=params, case_name=str(args.case),
-                    progress=not args.no_progress, campbell=campbell,
-                    compare_from=args.compare_from)
-    print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
-          f"(logging {res.log_time:.2f} s) -> {out}")
-    if campbell is not None and res.steps > 0 and not res.failed:
-        from cosim.compare import compare
-        t_from = sc.start_time + (sc.duration / 2 if args.compare_from is None
-                                  else args.compare_from)
-        cmp_dir = out.with_name(out.stem + "-compare")
-        r = compare(out, args.campbell, cmp_dir, t_start=t_from)
-        print(f"compare: {sum(p['branch'] >= 0 for p in r['peaks'])}/{len(r['peaks'])} peaks "
-              f"matched at {r['rpm']:.1f} rpm -> {cmp_dir / 'compare.json'}")
-    if res.failed:
-        print(f"run: stopped: {res.failed}")
-        return 1
-    return 130 if res.interrupted else 0
+    """The case's FMU, exported once (:func:`cosim.run_cli.cached_fmu`)."""
+    from cosim.run_cli import cached_fmu as cached
+    return cached(case, cache_dir, fmi_version, n_modes)

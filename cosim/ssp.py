@@ -1,32 +1,42 @@
 """SSP 1.0 export of the co-simulation system, so that other FMI hosts can run it.
 
 ``write_ssp(path, fmu, scenario)`` writes a ``.ssp`` archive (zip) holding
-``SystemStructure.ssd`` and ``resources/drillstring.fmu``. The SSD describes:
+``SystemStructure.ssd`` and the FMUs under ``resources/``. The SSD describes:
 
-* the component ``drillstring`` (the FMU) with its connectors (inputs, the logged outputs and
-  the ``drive_mode`` parameter),
-* the system connectors: the set-points the scenario provides (``omega_set``, ``wob_set``, and
-  ``torque_motor`` in the controller drives) and the system outputs,
-* the connections between them (:func:`cosim.run.wiring`),
-* the parameter values (``drive_mode`` and any extra FMU parameter) as an inline
-  ``ssv:ParameterSet`` binding,
-* the default experiment (``ssd:DefaultExperiment`` start and stop time).
-
-The top-drive controller of the ``pi`` / ``soft_torque`` drives is a Python unit (no FMU of it
-exists); in those drives the system exposes ``torque_motor`` as an input and the surface speed
-and torque as outputs, and the controller's mode and gains are recorded in an annotation of type
-``org.drillstring.controller`` so that a host can close the same loop.
+* the component ``drillstring`` (``resources/drillstring.fmu``) with its connectors (inputs,
+  the logged outputs and its parameters),
+* in the ``pi`` / ``soft_torque`` drives, the component ``controller``: the native top-drive
+  controller FMU (``resources/controller.fmu``, :mod:`cosim.controller_fmu`) with its inputs
+  ``omega_set``, ``omega_surface``, ``torque_surface``, ``torque_ff``, its output
+  ``torque_motor`` and its parameters,
+* the system connectors: the scenario set-points as system inputs (``omega_set``, ``wob_set``,
+  and ``torque_pulse`` in the controller drives) and the system outputs (the drillstring
+  outputs, and ``torque_motor`` in the controller drives),
+* the connections between them: exactly those of the master, :func:`cosim.run.wiring`, with
+  the master's ``scenario`` unit as the system itself,
+* the parameter values as one inline ``ssv:ParameterSet`` binding: ``drillstring.drive_mode``
+  (0 speed, 1 motor torque) and any extra drillstring parameter; ``controller.mode`` (0 PI, 1 soft
+  torque), its gains and limits, and ``controller.torque_init`` = the drillstring FMU's start
+  ``torque_motor`` (the static surface torque: bumpless start),
+* the default experiment (``ssd:DefaultExperiment`` start and stop time), and an annotation
+  ``org.drillstring.controller`` repeating the drive mode and gains for readers of the file.
 
 :func:`read_ssp` parses the archive back with ``fmpy.ssp.ssd.read_ssd``, which validates it
-against the SSP 1.0 XML schema shipped with fmpy.
+against the SSP 1.0 XML schema shipped with fmpy. fmpy's SSP simulator
+(``fmpy.ssp.simulation.simulate_ssp``, FMI 2 only) does not apply the SSD's parameter bindings
+by itself: pass ``parameter_set=system_parameter_set(path)``. It also starts every connector at
+0 and passes values on after each step (a Jacobi scheme, one step of delay on every connection),
+so its first step sees zero inputs.
 """
 from __future__ import annotations
 
+import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from cosim.run import FMU_OUTPUTS, wiring
+from cosim.run import FMU_INPUTS, FMU_OUTPUTS, wiring
 from cosim.scenario import Scenario
 
 NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
@@ -35,9 +45,23 @@ NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
 UNITS = {"omega_td_set": "rad/s", "omega_set": "rad/s", "torque_motor": "N.m", "wob_set": "N",
          "omega_bit": "rad/s", "omega_surface": "rad/s", "torque_surface": "N.m",
          "tob": "N.m", "wob": "N", "hook_load": "N", "bit_lateral": "m", "bit_axial": "m",
-         "contact_force_max": "N", "ssi": ""}
+         "contact_force_max": "N", "ssi": "", "torque_ff": "N.m", "torque_pulse": "N.m",
+         "kp": "N.m.s/rad", "ki": "N.m/rad", "k_torque": "rad/(s.N.m)", "tau_torque": "s",
+         "torque_limit": "N.m", "torque_init": "N.m"}
 _UNIT_DEF = {"rad/s": 'rad="1" s="-1"', "N.m": 'kg="1" m="2" s="-2"', "N": 'kg="1" m="1" s="-2"',
-             "m": 'm="1"'}
+             "m": 'm="1"', "s": 's="1"', "N.m.s/rad": 'kg="1" m="2" s="-1" rad="-1"',
+             "N.m/rad": 'kg="1" m="2" s="-2" rad="-1"', "rad/(s.N.m)": 'kg="-1" m="-2" s="1" rad="1"'}
+CONTROLLER_INPUTS = ("omega_set", "omega_surface", "torque_surface", "torque_ff")
+
+
+@dataclass(frozen=True)
+class SspComponent:
+    """One FMU of the system: name, archive path, connectors and parameter values."""
+    name: str
+    source: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    parameters: tuple[tuple[str, int | float], ...]
 
 
 def _connector(name: str, kind: str, typ: str = "Real") -> str:
@@ -47,47 +71,53 @@ def _connector(name: str, kind: str, typ: str = "Real") -> str:
             f'<ssc:{typ}{u}/></ssd:Connector>')
 
 
-def system_description(scenario: Scenario, fmu_source: str = "resources/drillstring.fmu",
-                       fmu_inputs=("omega_td_set", "torque_motor", "wob_set"),
-                       outputs=FMU_OUTPUTS, parameters=None) -> str:
-    """The ``SystemStructure.ssd`` XML text of the system for ``scenario``'s drive."""
-    drive = scenario.drive.mode
-    params = {"drive_mode": 0 if drive == "speed" else 1, **(parameters or {})}
-    sys_inputs = ["omega_set", "wob_set"] if drive == "speed" else ["torque_motor", "wob_set"]
-    comp = [_connector(n, "input") for n in fmu_inputs]
-    comp += [_connector(n, "output") for n in outputs]
-    comp += [_connector(n, "parameter", "Integer" if isinstance(v, int) else "Real")
-             for n, v in params.items()]
+def _typ(v) -> str:
+    return "Integer" if isinstance(v, int) else "Real"
+
+
+def system_connections(drive: str) -> list[tuple[str, str, str, str]]:
+    """``(startElement, startConnector, endElement, endConnector)`` of the system for a drive:
+    :func:`cosim.run.wiring` with the scenario unit as the system (element ``""``)."""
+    el = lambda unit: "" if unit == "scenario" else unit
+    return [(el(c.start_unit), c.start_var, el(c.end_unit), c.end_var) for c in wiring(drive)]
+
+
+def system_description(scenario: Scenario, components: tuple[SspComponent, ...],
+                       connections, sys_inputs, sys_outputs) -> str:
+    """The ``SystemStructure.ssd`` XML text.
+
+    ``connections`` are ``(startElement, startConnector, endElement, endConnector)`` with ``""``
+    for the system; ``sys_outputs`` are ``(element, connector)`` pairs exposed as system outputs
+    of the same name."""
     sysc = [_connector(n, "input") for n in sys_inputs]
-    sysc += [_connector(n, "output") for n in outputs]
-    conns = []
-    if drive == "speed":
-        conns.append(("", "omega_set", "drillstring", "omega_td_set"))
-    else:
-        conns.append(("", "torque_motor", "drillstring", "torque_motor"))
-    conns.append(("", "wob_set", "drillstring", "wob_set"))
-    conns += [("drillstring", n, "", n) for n in outputs]
+    sysc += [_connector(n, "output") for _, n in sys_outputs]
+    conns = list(connections) + [(e, n, "", n) for e, n in sys_outputs]
     conn_xml = []
     for se, sc_, ee, ec in conns:
         a = (f' startElement="{se}"' if se else "") + f' startConnector="{sc_}"'
         a += (f' endElement="{ee}"' if ee else "") + f' endConnector="{ec}"'
         conn_xml.append(f"<ssd:Connection{a}/>")
-    pvals = []
-    for n, v in params.items():
-        typ = "Integer" if isinstance(v, int) else "Real"
-        pvals.append(f'<ssv:Parameter name="drillstring.{n}"><ssv:{typ} value="{v!r}"/>'
-                     f"</ssv:Parameter>")
+    elements, pvals = [], []
+    for c in components:
+        con = [_connector(n, "input") for n in c.inputs]
+        con += [_connector(n, "output") for n in c.outputs]
+        con += [_connector(n, "parameter", _typ(v)) for n, v in c.parameters]
+        elements.append(f'<ssd:Component name="{c.name}" type="application/x-fmu-sharedlibrary" '
+                        f'source="{c.source}"><ssd:Connectors>{"".join(con)}</ssd:Connectors>'
+                        '</ssd:Component>')
+        pvals += [f'<ssv:Parameter name="{c.name}.{n}"><ssv:{_typ(v)} value="{v!r}"/>'
+                  "</ssv:Parameter>" for n, v in c.parameters]
     units = [f'<ssc:Unit name="{u}"><ssc:BaseUnit {d}/></ssc:Unit>' for u, d in _UNIT_DEF.items()]
-    d = scenario.drive
-    ctl = ""
+    drive, d = scenario.drive.mode, scenario.drive
+    ann = ""
     if drive != "speed":
         wiring_txt = "".join(f'<connection from="{c.start_unit}.{c.start_var}" '
                              f'to="{c.end_unit}.{c.end_var}"/>' for c in wiring(drive))
-        ctl = ('<ssd:Annotations><ssc:Annotation type="org.drillstring.controller">'
+        ann = ('<ssd:Annotations><ssc:Annotation type="org.drillstring.controller">'
                f'<controller xmlns="urn:drillstring:controller" mode="{drive}" kp="{d.kp!r}" '
                f'ki="{d.ki!r}" k_torque="{d.k_torque!r}" tau_torque="{d.tau_torque!r}" '
-               f'torque_limit="{d.torque_limit!r}">{wiring_txt}</controller>'
-               "</ssc:Annotation></ssd:Annotations>")
+               f'torque_limit="{d.torque_limit!r}" component="controller">{wiring_txt}'
+               "</controller></ssc:Annotation></ssd:Annotations>")
     t0, t1 = scenario.start_time, scenario.start_time + scenario.duration
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
@@ -98,32 +128,68 @@ def system_description(scenario: Scenario, fmu_source: str = "resources/drillstr
         f'<ssv:ParameterSet version="1.0" name="parameters"><ssv:Parameters>{"".join(pvals)}'
         '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'
         '</ssd:ParameterBindings>'
-        '<ssd:Elements>'
-        f'<ssd:Component name="drillstring" type="application/x-fmu-sharedlibrary" '
-        f'source="{fmu_source}"><ssd:Connectors>{"".join(comp)}</ssd:Connectors></ssd:Component>'
-        '</ssd:Elements>'
+        f'<ssd:Elements>{"".join(elements)}</ssd:Elements>'
         f'<ssd:Connections>{"".join(conn_xml)}</ssd:Connections>'
         '</ssd:System>'
         f'<ssd:Units>{"".join(units)}</ssd:Units>'
         f'<ssd:DefaultExperiment startTime="{t0!r}" stopTime="{t1!r}"/>'
-        f"{ctl}"
+        f"{ann}"
         "</ssd:SystemStructureDescription>\n")
 
 
-def write_ssp(path, fmu_path, scenario: Scenario, parameters=None) -> Path:
-    """Write the ``.ssp`` archive (SSD + the FMU under ``resources/``); returns its path."""
+def write_ssp(path, fmu_path, scenario: Scenario, parameters=None, controller_fmu=None) -> Path:
+    """Write the ``.ssp`` archive (SSD + the FMUs under ``resources/``); returns its path.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.ssp`` to write.
+    fmu_path : str or Path
+        Drillstring FMU (variables of docs/fmu-variables.md).
+    scenario : Scenario
+        Drive mode and gains, start and stop time.
+    parameters : dict, optional
+        Extra drillstring parameter values (names the FMU does not have are left out).
+    controller_fmu : str or Path, optional
+        Controller FMU for the ``pi`` / ``soft_torque`` drives (default: built now, same FMI
+        version as the drillstring FMU).
+    """
     from fmpy import read_model_description
+
+    from cosim.controller import ControllerParams
+    from cosim.controller_fmu import build_controller_fmu, fmu_parameters
     md = read_model_description(str(fmu_path), validate=False)
     names = {v.name: v for v in md.modelVariables}
-    outputs = [n for n in FMU_OUTPUTS if n in names]
-    inputs = [n for n in ("omega_td_set", "torque_motor", "wob_set") if n in names]
-    params = {k: v for k, v in (parameters or {}).items() if k in names}
-    xml = system_description(scenario, fmu_inputs=inputs, outputs=outputs, parameters=params)
+    drive = scenario.drive.mode
+    params = {"drive_mode": 0 if drive == "speed" else 1,
+              **{k: v for k, v in (parameters or {}).items() if k in names}}
+    ds = SspComponent("drillstring", "resources/drillstring.fmu",
+                      tuple(n for n in FMU_INPUTS if n in names),
+                      tuple(n for n in FMU_OUTPUTS if n in names), tuple(params.items()))
+    components, sys_outputs = [ds], [("drillstring", n) for n in ds.outputs]
+    conns = [c for c in system_connections(drive) if c[2] != "drillstring" or c[3] in ds.inputs]
+    sys_inputs = list(dict.fromkeys(c[1] for c in conns if c[0] == ""))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", xml)
-        z.write(fmu_path, "resources/drillstring.fmu")
+    with tempfile.TemporaryDirectory() as tmp:
+        if drive != "speed":
+            d = scenario.drive
+            cp = ControllerParams(drive, d.kp, d.ki, d.k_torque, d.tau_torque, d.torque_limit)
+            v = names.get("torque_motor")
+            torque0 = float(v.start) if v is not None and v.start not in (None, "") else 0.0
+            if controller_fmu is None:
+                controller_fmu = build_controller_fmu(Path(tmp) / "controller.fmu",
+                                                      3 if md.fmiVersion.startswith("3") else 2)
+            components.append(SspComponent("controller", "resources/controller.fmu",
+                                           CONTROLLER_INPUTS, ("torque_motor",),
+                                           tuple(fmu_parameters(cp, torque0).items())))
+            sys_outputs.append(("controller", "torque_motor"))
+        xml = system_description(scenario, tuple(components), conns, sys_inputs, sys_outputs)
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd", xml)
+            z.write(fmu_path, "resources/drillstring.fmu")
+            if drive != "speed":
+                z.write(controller_fmu, "resources/controller.fmu")
     return path
 
 
@@ -131,3 +197,9 @@ def read_ssp(path):
     """Parse and schema-validate an ``.ssp`` (``fmpy.ssp.ssd.read_ssd``); returns its SSD."""
     from fmpy.ssp.ssd import read_ssd
     return read_ssd(str(path), validate=True)
+
+
+def system_parameter_set(path):
+    """The SSD's inline system ``ParameterSet`` (fmpy object), for
+    ``fmpy.ssp.simulation.simulate_ssp(..., parameter_set=...)``."""
+    return read_ssp(path).system.parameterBindings[0].parameterValues[0]

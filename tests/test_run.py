@@ -404,3 +404,28 @@ def test_cli_run_with_a_given_fmu(toy_fmu, tmp_path, capsys):
                              str(tmp_path / "x.log"), "--fmu", str(toy_fmu)])
     with pytest.raises(RunError, match="--out: got .*expected a file name ending in .mcap"):
         bad.func(bad)
+
+
+def test_cli_controller_fmu_gives_the_torques_of_the_python_unit(toy_fmu, tmp_path):
+    import argparse
+    from cosim.run import add_run_parser
+    parser = argparse.ArgumentParser()
+    add_run_parser(parser.add_subparsers())
+    sc_file = tmp_path / "pi.toml"
+    sc_file.write_text('name = "pi"\nduration = "1 s"\nstep = "1 ms"\n[drive]\nmode = "soft_torque"\n'
+                       'k_torque = 2e-3\n[rpm]\nchanges = [ { at = "0.1 s", to = "90 rpm", '
+                       'ramp = "0.3 s" } ]\n')
+    logs = {}
+    for c in ("python", "fmu"):
+        args = parser.parse_args(["run", "toy", "--scenario", str(sc_file), "--out",
+                                  str(tmp_path / f"{c}.mcap"), "--fmu", str(toy_fmu),
+                                  "--no-progress", "--controller", c])
+        assert args.func(args) == 0
+        logs[c] = read_log(tmp_path / f"{c}.mcap").series["/surface"]
+    # the controller FMU was built once into the cache next to the log
+    assert len(list((tmp_path / ".fmu-cache").glob("topdrive_controller-fmi2-*.fmu"))) == 1
+    assert np.ptp(logs["python"]["torque_motor"]) > 100.0  # the controller acts
+    # the same law in C and Python (tests/test_controller_fmu.py): equal to round-off
+    np.testing.assert_allclose(logs["fmu"]["torque_motor"], logs["python"]["torque_motor"],
+                               rtol=0, atol=1e-9 * 1e5)
+    np.testing.assert_allclose(logs["fmu"]["omega"], logs["python"]["omega"], rtol=1e-12)

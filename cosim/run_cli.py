@@ -1,0 +1,130 @@
+"""``drillstring run``: the command line of the co-simulation master and the FMU cache.
+
+``add_run_parser`` adds the sub-command (``cosim.run.add_run_parser`` forwards here, for
+:mod:`cosim.cli`); ``handle_run`` runs it; ``cached_fmu`` exports a case's FMU once into
+``<out folder>/.fmu-cache/`` (the file name carries a hash of the case file and of the FMU
+sources). The master itself is :func:`cosim.run.run_cosim`.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from cosim.run import RunError, run_cosim
+from cosim.scenario import load_scenario
+
+
+def _case_file(case: str) -> Path | None:
+    p = Path(case)
+    if p.is_file():
+        return p
+    builtin = Path(__file__).resolve().parent.parent / "model" / "examples" / f"{case}.toml"
+    return builtin if builtin.is_file() else None
+
+
+def cached_fmu(case: str, cache_dir, fmi_version: int = 2, n_modes: int | None = None) -> Path:
+    """Export the case's FMU once and reuse it: the file name carries a hash of the case file
+    and of the FMU sources (``fmu/*.py``, ``fmu/c/**`` but the controller core in
+    ``fmu/c/controller/``), so any change re-exports.
+
+    Raises
+    ------
+    RunError
+        Unknown case.
+    """
+    cf = _case_file(case)
+    if cf is None:
+        raise RunError(f"case: got {case!r}; expected a case file or a built-in example name")
+    h = hashlib.sha256(cf.read_bytes())
+    root = Path(__file__).resolve().parent.parent / "fmu"
+    for src in sorted(list(root.glob("*.py")) + list(root.glob("c/**/*.[ch]"))):
+        if src.parent.name == "controller":
+            continue
+        h.update(src.name.encode() + src.read_bytes())
+    h.update(f"{fmi_version}-{n_modes}".encode())
+    cache = Path(cache_dir)
+    cache.mkdir(parents=True, exist_ok=True)
+    path = cache / f"{cf.stem}-fmi{fmi_version}-{h.hexdigest()[:12]}.fmu"
+    if not path.is_file():
+        from fmu.export import export_fmu
+        tmp = path.with_suffix(".tmp.fmu")
+        if n_modes is None:
+            export_fmu(case, tmp, fmi_version)
+        else:
+            export_fmu(case, tmp, fmi_version, n_modes)
+        tmp.replace(path)
+    return path
+
+
+def _parse_set(items) -> dict:
+    out = {}
+    for it in items or []:
+        name, sep, value = it.partition("=")
+        if not sep:
+            raise RunError(f"--set: got {it!r}; expected NAME=VALUE")
+        try:
+            out[name] = int(value) if value.strip().lstrip("-").isdigit() else float(value)
+        except ValueError:
+            raise RunError(f"--set {name}: got {value!r}; expected a number") from None
+    return out
+
+
+def add_run_parser(subparsers) -> None:
+    """``drillstring run CASE --scenario SCENARIO --out logs/NAME.mcap [...]``."""
+    p = subparsers.add_parser("run", help="co-simulate a scenario on the case's FMU, log to MCAP")
+    p.add_argument("case", help="case file or built-in example name")
+    p.add_argument("--scenario", required=True, help="scenario TOML file or built-in name")
+    p.add_argument("--out", required=True, help="output log (.mcap)")
+    p.add_argument("--fmu", default=None, help="use this FMU instead of exporting the case")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version to export")
+    p.add_argument("--modes", type=int, default=None, help="modes of the exported FMU")
+    p.add_argument("--campbell", default=None,
+                   help="folder with campbell.json (computed there if missing); enables compare")
+    p.add_argument("--compare-from", type=float, default=None,
+                   help="start of the spectral window [s] (default: half the run)")
+    p.add_argument("--ssp", default=None, help="also write the system as an SSP 1.0 file")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="FMU parameter")
+    p.add_argument("--controller", choices=("python", "fmu"), default="python",
+                   help="top-drive controller of the pi / soft_torque drives: the Python unit "
+                        "(default) or the native controller FMU (same law, same torques)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=handle_run)
+
+
+def handle_run(args) -> int:
+    """Handler of ``drillstring run``; returns 130 after Ctrl-C, 1 after an FMU failure."""
+    sc = load_scenario(args.scenario)
+    out = Path(args.out)
+    if out.suffix != ".mcap":
+        raise RunError(f"--out: got {str(out)!r}; expected a file name ending in .mcap")
+    fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
+                                                          args.fmi, args.modes)
+    campbell = None
+    if args.campbell:
+        from cosim.spectra import load_campbell
+        cdir = Path(args.campbell)
+        if not (cdir / "campbell.json").is_file():
+            from cosim.campbell_report import run_campbell
+            run_campbell(args.case, cdir, n_modes=args.modes)
+        campbell = load_campbell(cdir)
+    params = _parse_set(args.set)
+    if args.ssp:
+        from cosim.ssp import write_ssp
+        write_ssp(args.ssp, fmu_path, sc, parameters={**sc.parameters, **params})
+    res = run_cosim(fmu_path, sc, out, parameters=params, case_name=str(args.case),
+                    progress=not args.no_progress, campbell=campbell,
+                    compare_from=args.compare_from, controller=args.controller)
+    print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
+          f"(logging {res.log_time:.2f} s) -> {out}")
+    if campbell is not None and res.steps > 0 and not res.failed:
+        from cosim.compare import compare
+        t_from = sc.start_time + (sc.duration / 2 if args.compare_from is None
+                                  else args.compare_from)
+        cmp_dir = out.with_name(out.stem + "-compare")
+        r = compare(out, args.campbell, cmp_dir, t_start=t_from)
+        print(f"compare: {sum(p['branch'] >= 0 for p in r['peaks'])}/{len(r['peaks'])} peaks "
+              f"matched at {r['rpm']:.1f} rpm -> {cmp_dir / 'compare.json'}")
+    if res.failed:
+        print(f"run: stopped: {res.failed}")
+        return 1
+    return 130 if res.interrupted else 0
