@@ -143,9 +143,14 @@ def welch(x, fs: float, nperseg: int | None = None):
 
 
 def spectrogram(x, fs: float, nperseg: int | None = None):
-    """Spectrogram of ``x``: ``(f [Hz], t [s from the first sample], S (n_f, n_t))``."""
+    """Spectrogram of ``x``: ``(f [Hz], t [s from the first sample], S (n_f, n_t))``.
+
+    Default segment: the largest power of two up to a quarter of the record (with 3/4 overlap,
+    about 13 columns or more): drillstring modes are a fraction of a hertz apart, so frequency
+    resolution ``fs / nperseg`` matters more than time resolution here.
+    """
     x = np.asarray(x, float)
-    n = nperseg or max(16, min(len(x), 2 ** int(np.floor(np.log2(max(len(x) / 16, 16))))))
+    n = nperseg or max(16, min(len(x), 2 ** int(np.floor(np.log2(max(len(x) / 4, 16))))))
     return sps.spectrogram(x, fs=fs, window="hann", nperseg=n, noverlap=(3 * n) // 4,
                            detrend="linear", scaling="density")
 
