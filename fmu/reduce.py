@@ -39,7 +39,8 @@ import scipy.sparse.linalg as spla
 
 from .reduced import ReducedModel
 
-__all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates"]
+__all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "transient_system",
+           "transient_basis", "project", "case_linear_model"]
 
 
 def select_candidates(mesh, static, margin: float, max_candidates: int):
@@ -89,38 +90,30 @@ def _m_orthonormal(V, M, K, tol=1e-10):
     return W @ Z, w2
 
 
-def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_a_full=None,
-                         n_static: int = 16, n_torsion: int = 3, n_axial: int = 2, margin: float = 0.1,
-                         max_candidates: int = 48, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5,
-                         full_order: bool = False):
-    """Reduce a LinearModel to a :class:`ReducedModel` and the profile data.
+def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: float = 0.1,
+                     max_candidates: int = 48, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5):
+    """The unreduced transient equations on the free dofs (sparse), before any basis is chosen.
 
-    Parameters
-    ----------
-    case : Case (contact law, loads)
-    lm : LinearModel (with ``mesh`` and ``static``)
-    n_modes : int, permanent-contact modes in the basis
-    static_problem : StaticProblem giving ``F_s`` (gravity, buoyancy, WOB, TOB) [N]
-    K_a_full : (n_dofs, n_dofs) elastic stiffness on all dofs (support reactions)
-    n_static, n_torsion, n_axial : int, basis enrichment (module docstring)
-    margin : float, candidate gap margin as a fraction of the clearance
-    max_candidates : int, largest number of contact candidates (grouping beyond)
-    n_out : int, output nodes equally spaced along MD (added to the candidates)
-    k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
-    full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
-        the same transient equations unreduced, to measure the reduction error
+    ``M xdd + (C_ad + Omega G) xd + (K_t + Omega^2 K_fe) x + M 1_theta dOmega/dt
+    = f_bias + sum_j P_j^T F_j + P_bit^T F_bit`` with ``K_t = K_a + K_geo + K_b`` (non-candidates),
+    ``f_bias = -(F_cs(candidates) + F_bit,s)``; the contact candidates, output nodes and laws are
+    those of :func:`reduce_for_transient` (same parameters). :func:`reduce_for_transient`
+    projects exactly this system on its basis ``T``; ``fmu.full_order`` integrates it unreduced.
 
     Returns
     -------
-    (ReducedModel, dict) the reduced model and the profile arrays (``resources/profile.npz``).
+    TransientSystem (fmu/full_order.py), ``n = n_free``, ``P_c``/``P_bit`` sparse selectors.
     """
+    from model.loads import bit_loads
+
+    from .full_order import TransientSystem
+
     mesh, st = lm.mesh, lm.static
     free = np.asarray(lm.free)
     nf = free.size
     pos = -np.ones(mesh.n_dofs, int)
     pos[free] = np.arange(nf)
     M = lm.M.tocsr()
-    Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
 
     # candidates and output nodes
     cand, weight = select_candidates(mesh, st, margin, max_candidates)
@@ -146,9 +139,119 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     D = sp.diags(keep)
     Kt = (lm.K_a + lm.K_geo + D @ lm.K_b @ D).tocsr()
 
-    # basis
+    def selector(nodes, comps):
+        rows, cols = [], []
+        for r, (i, k) in enumerate((i, k) for i in nodes for k in comps):
+            if pos[6 * i + k] >= 0:
+                rows.append(r)
+                cols.append(pos[6 * i + k])
+        return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(nodes) * len(comps), nf))
+
+    bit = mesh.n_nodes - 1
+    one_theta = np.zeros(nf)
+    th = np.array([pos[6 * i + 5] for i in range(mesh.n_nodes) if pos[6 * i + 5] >= 0], int)
+    one_theta[th] = 1.0
+    d = st.delta.reshape(-1, 6)
+    law = case.contact
+    loads_c = case.loads
+    # constant loads: f_bias = F_s - F_bit_s - K_a delta_s = -(F_cs + F_bit_s) on the free dofs
+    sense = float(np.sign(lm.Omega0)) if lm.Omega0 != 0 else 1.0
+    F_bit = bit_loads(mesh, loads_c.wob, loads_c.tob, sense)
+    if static_problem is not None and K_a_full is not None:
+        from model.static import contact_forces
+
+        F_cs = contact_forces(static_problem, st.delta)[0]
+        F_cand = np.zeros(mesh.n_dofs)
+        for a in (0, 1, 5):
+            F_cand[6 * cand + a] = F_cs[6 * cand + a]
+        f_bias = -(F_cand + F_bit)[free]
+        K_a_full = sp.csr_matrix(K_a_full)
+        T_row = K_a_full[5][:, free].toarray().ravel() if pos[5] < 0 else np.zeros(nf)
+        H_row = -K_a_full[2][:, free].toarray().ravel() if pos[2] < 0 else np.zeros(nf)
+    else:
+        f_bias, T_row, H_row = np.zeros(nf), np.zeros(nf), np.zeros(nf)
+    mass = float(np.sum(M.diagonal()[[pos[6 * i] for i in range(mesh.n_nodes) if pos[6 * i] >= 0]]))
+    return TransientSystem(
+        M=M, C0=lm.C_ad.tocsr(), G=lm.G.tocsr(), K0=Kt, K2=lm.K_fe.tocsr(), r_theta=M @ one_theta,
+        f_bias=f_bias, T_row=T_row, H_row=H_row, P_bit=selector([bit], (0, 1, 2, 5)),
+        bit_static=d[bit, [0, 1, 2, 5]].copy(), P_c=selector(cand, (0, 1, 5)),
+        c_static=d[cand][:, [0, 1, 5]] if cand.size else np.zeros((0, 3)),
+        j0=mesh.clearance[cand], R_e=mesh.contact_radius[cand], k_c=law.k_c * weight,
+        lam_k=np.full(cand.size, law.lambda_k), c_c=law.c_c * weight, lam_c=np.full(cand.size, law.lambda_c),
+        mu_s=mesh.mu_s[cand], mu_d=mesh.mu_d[cand], v_r=np.full(cand.size, law.v_r),
+        out_idx=out_idx.astype(int), Omega0=float(lm.Omega0), T_s=float(st.surface_torque), H_s=float(st.hook_load),
+        WOB_s=float(loads_c.wob), TOB_s=float(loads_c.tob), R_b=float(mesh.hole_radius[bit]), k_bit=k_bit,
+        c_bit=c_bit, c_ax=0.0, q_ref=1e-4 * np.sqrt(max(mass, 1e-12)), cand_nodes=cand, out_nodes=out_nodes,
+        weight=weight, free=free, one_theta=one_theta,
+    )
+
+
+def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_a_full=None,
+                         n_static: int = 16, n_torsion: int = 3, n_axial: int = 2, margin: float = 0.1,
+                         max_candidates: int = 48, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5,
+                         full_order: bool = False):
+    """Reduce a LinearModel to a :class:`ReducedModel` and the profile data.
+
+    The unreduced equations are :func:`transient_system`; this builds the basis ``T`` (module
+    docstring) and projects them: ``m = T^T M T``, ``c0 = T^T C_ad T + c_eta``, ``g = T^T G T``,
+    ``k0 = T^T K_t T``, ``k2 = T^T K_fe T``, ``P_c = S_c T``, ``P_bit = S_bit T``.
+
+    Parameters
+    ----------
+    case : Case (contact law, loads)
+    lm : LinearModel (with ``mesh`` and ``static``)
+    n_modes : int, permanent-contact modes in the basis
+    static_problem : StaticProblem giving ``F_s`` (gravity, buoyancy, WOB, TOB) [N]
+    K_a_full : (n_dofs, n_dofs) elastic stiffness on all dofs (support reactions)
+    n_static, n_torsion, n_axial : int, basis enrichment (module docstring)
+    margin : float, candidate gap margin as a fraction of the clearance
+    max_candidates : int, largest number of contact candidates (grouping beyond)
+    n_out : int, output nodes equally spaced along MD (added to the candidates)
+    k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
+    full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
+        the same transient equations unreduced, to measure the reduction error (the sparse
+        full-order integrator of ``fmu/full_order.py`` is the fast way to do this)
+
+    Returns
+    -------
+    (ReducedModel, dict) the reduced model and the profile arrays (``resources/profile.npz``).
+    """
+    ts = transient_system(case, lm, static_problem=static_problem, K_a_full=K_a_full, margin=margin,
+                          max_candidates=max_candidates, n_out=n_out, k_bit=k_bit, c_bit=c_bit)
+    T, w2, c_ax = transient_basis(lm, ts, n_modes, n_static=n_static, n_torsion=n_torsion, n_axial=n_axial)
+    if full_order:  # identity basis on the free dofs: the same equations unreduced (validation)
+        T = np.eye(ts.n)
+        w2 = np.zeros(ts.n)
+    rm = project(ts, T, w2, lm, c_ax=c_ax, name=getattr(case, "name", "drillstring") or "drillstring",
+                 m_identity=not full_order)
+    mesh = lm.mesh
+    shapes = np.zeros((mesh.n_dofs, T.shape[1]))
+    shapes[ts.free] = T
+    profile = {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
+               "delta_static": lm.static.delta.reshape(-1, 6), "shapes": shapes.reshape(mesh.n_nodes, 6, T.shape[1]),
+               "cand_nodes": ts.cand_nodes, "out_nodes": ts.out_nodes, "omega2": w2}
+    return rm, profile
+
+
+def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int = 3, n_axial: int = 2):
+    """The basis ``T (n_free, n)`` of the module docstring for the system ``ts``.
+
+    Returns
+    -------
+    T : (n_free, n) M-orthonormal, diagonalising ``K_t``; w2 : (n,) its ``omega^2`` [rad^2/s^2];
+    c_ax : axial static compliance ``K_t^-1`` at the bit w [m/N] (0 when the bit w is held).
+    """
     from model.modes import modal_basis
 
+    mesh = lm.mesh
+    free = ts.free
+    nf = free.size
+    pos = -np.ones(mesh.n_dofs, int)
+    pos[free] = np.arange(nf)
+    M = ts.M
+    Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
+    Kt = ts.K0
+    cand = ts.cand_nodes
     basis = modal_basis(lm, min(n_modes, nf - 1))
     dof_of = lambda nodes, k: np.array([pos[6 * i + k] for i in nodes if pos[6 * i + k] >= 0], int)  # noqa: E731
     all_nodes = np.arange(mesh.n_nodes)
@@ -171,9 +274,7 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
             e = np.zeros(nf)
             e[pos[6 * bit + k]] = 1.0
             loads.append(e)
-    one_theta = np.zeros(nf)
-    one_theta[dof_of(all_nodes, 5)] = 1.0
-    loads.append(M @ one_theta)
+    loads.append(ts.r_theta)
     parts.append(np.column_stack([solve(e) for e in loads]))
     V = np.column_stack(parts)
     V, _ = _m_orthonormal(V, M, Kb)
@@ -188,84 +289,72 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
         R, w2 = _m_orthonormal(X, M, Kt)
         V = np.column_stack([V, R[:, :n_static]])
     T, w2 = _m_orthonormal(V, M, Kt)
-    if full_order:  # identity basis on the free dofs: the same equations unreduced (validation)
-        T = np.eye(nf)
-        w2 = np.zeros(nf)
-    n = T.shape[1]
+    c_ax = 0.0
+    if pos[6 * bit + 2] >= 0:
+        e_w = np.zeros(nf)
+        e_w[pos[6 * bit + 2]] = 1.0
+        c_ax = float(solve(e_w)[pos[6 * bit + 2]])
+    return T, w2, c_ax
 
-    # reduced matrices
+
+def project(ts, T: np.ndarray, w2: np.ndarray, lm=None, *, c_ax: float | None = None, name: str = "drillstring",
+            m_identity: bool = True) -> ReducedModel:
+    """:class:`ReducedModel` of the system ``ts`` on the M-orthonormal basis ``T`` (``w2`` its
+    ``omega^2``, for the modal fluid damping ``c_eta`` of §3.2 when ``lm`` has fluid data)."""
+    from model.modes import ModalBasis, modal_fluid_damping
+
+    n = T.shape[1]
     proj = lambda A: np.asarray(T.T @ (A @ T))  # noqa: E731
-    k0 = proj(Kt)
+    k0 = proj(ts.K0)
     off = k0 - np.diag(np.diag(k0))
     if np.abs(off).max() < 1e-9 * np.abs(np.diag(k0)).max():
         k0 = np.diag(np.diag(k0))
-    from model.modes import ModalBasis, modal_fluid_damping
-
-    c_eta = modal_fluid_damping(lm, ModalBasis(Phi=T, omega=np.sqrt(np.maximum(w2, 0.0)), sigma=0.0))
-    rows = lambda i, k: T[pos[6 * i + k]] if pos[6 * i + k] >= 0 else np.zeros(n)  # noqa: E731
-    P_c = np.array([[rows(i, 0), rows(i, 1), rows(i, 5)] for i in cand]).reshape(cand.size, 3, n)
-    d = st.delta.reshape(-1, 6)
-    c_static = d[cand][:, [0, 1, 5]] if cand.size else np.zeros((0, 3))
-    law = case.contact
-    loads_c = case.loads
-
-    # constant loads: f_bias = T^T (F_s - F_bit_s - K_a delta_s) = -T^T (F_cs + F_bit_s)
-    from model.loads import bit_loads
-
-    sense = float(np.sign(lm.Omega0)) if lm.Omega0 != 0 else 1.0
-    F_bit = bit_loads(mesh, loads_c.wob, loads_c.tob, sense)
-    if static_problem is not None and K_a_full is not None:
-        from model.static import contact_forces
-
-        F_cs = contact_forces(static_problem, st.delta)[0]
-        F_cand = np.zeros(mesh.n_dofs)
-        for a in (0, 1, 5):
-            F_cand[6 * cand + a] = F_cs[6 * cand + a]
-        f_bias = -T.T @ (F_cand + F_bit)[free]
-        T_row = (K_a_full[5][:, free] @ T).ravel() if pos[5] < 0 else np.zeros(n)
-        H_row = -(K_a_full[2][:, free] @ T).ravel() if pos[2] < 0 else np.zeros(n)
-    else:
-        f_bias, T_row, H_row = np.zeros(n), np.zeros(n), np.zeros(n)
-    e_w = np.zeros(nf)
-    c_ax = 0.0
-    if pos[6 * bit + 2] >= 0:
-        e_w[pos[6 * bit + 2]] = 1.0
-        c_ax = float(solve(e_w)[pos[6 * bit + 2]])
-    mass = float(np.sum(M.diagonal()[dof_of(all_nodes, 0)]))
-    rm = ReducedModel(
-        m=proj(M) if full_order else np.eye(n), c0=proj(lm.C_ad) + np.diag(c_eta), g=proj(lm.G), k0=k0, k2=proj(lm.K_fe),
-        r_theta=T.T @ (M @ one_theta), f_bias=f_bias, T_row=T_row, H_row=H_row,
-        P_bit=np.array([rows(bit, 0), rows(bit, 1), rows(bit, 2), rows(bit, 5)]), bit_static=d[bit, [0, 1, 2, 5]].copy(),
-        P_c=P_c, c_static=c_static,
-        j0=mesh.clearance[cand], R_e=mesh.contact_radius[cand], k_c=law.k_c * weight,
-        lam_k=np.full(cand.size, law.lambda_k), c_c=law.c_c * weight, lam_c=np.full(cand.size, law.lambda_c),
-        mu_s=mesh.mu_s[cand], mu_d=mesh.mu_d[cand], v_r=np.full(cand.size, law.v_r),
-        out_idx=out_idx.astype(int), Omega0=float(lm.Omega0), T_s=float(st.surface_torque), H_s=float(st.hook_load),
-        WOB_s=float(loads_c.wob), TOB_s=float(loads_c.tob), R_b=float(mesh.hole_radius[bit]), k_bit=k_bit, c_bit=c_bit,
-        c_ax=c_ax, q_ref=1e-4 * np.sqrt(max(mass, 1e-12)), name=getattr(case, "name", "drillstring") or "drillstring",
-        cand_nodes=cand, info={"omega2": w2, "weight": weight, "out_nodes": out_nodes, "T": T},
+    c_eta = np.zeros(n) if lm is None else modal_fluid_damping(
+        lm, ModalBasis(Phi=T, omega=np.sqrt(np.maximum(w2, 0.0)), sigma=0.0))
+    nc = ts.nc
+    return ReducedModel(
+        m=np.eye(n) if m_identity else proj(ts.M), c0=proj(ts.C0) + np.diag(c_eta), g=proj(ts.G), k0=k0,
+        k2=proj(ts.K2), r_theta=T.T @ ts.r_theta, f_bias=T.T @ ts.f_bias, T_row=ts.T_row @ T, H_row=ts.H_row @ T,
+        P_bit=np.asarray(ts.P_bit @ T), bit_static=ts.bit_static, P_c=np.asarray(ts.P_c @ T).reshape(nc, 3, n),
+        c_static=ts.c_static, j0=ts.j0, R_e=ts.R_e, k_c=ts.k_c, lam_k=ts.lam_k, c_c=ts.c_c, lam_c=ts.lam_c,
+        mu_s=ts.mu_s, mu_d=ts.mu_d, v_r=ts.v_r, out_idx=ts.out_idx, Omega0=ts.Omega0, T_s=ts.T_s, H_s=ts.H_s,
+        WOB_s=ts.WOB_s, TOB_s=ts.TOB_s, R_b=ts.R_b, k_bit=ts.k_bit, c_bit=ts.c_bit,
+        c_ax=ts.c_ax if c_ax is None else c_ax, q_ref=ts.q_ref, name=name, cand_nodes=ts.cand_nodes,
+        info={"omega2": w2, "weight": ts.weight, "out_nodes": ts.out_nodes, "T": T},
     )
-    shapes = np.zeros((mesh.n_dofs, n))
-    shapes[free] = T
-    profile = {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
-               "delta_static": d, "shapes": shapes.reshape(mesh.n_nodes, 6, n), "cand_nodes": cand,
-               "out_nodes": out_nodes, "omega2": w2}
-    return rm, profile
 
 
-def reduce_case(case, n_modes: int = 24, **kw):
-    """The whole chain for a case (Case, path or example name): returns (ReducedModel, profile)."""
+def case_linear_model(case, *, contact_model: str = "isotropic", friction: bool = True):
+    """The chain up to the linear model: ``(model, static, lm, static_problem)``.
+
+    ``contact_model`` is the K_b reading of ``model.linearize`` ("isotropic" default, "tangent" =
+    the consistent tangent of eq. (2), which is what the FMU's nonlinear contact law linearises
+    to at a closed candidate); ``friction=False`` solves the frictionless static state (no mu_s
+    forces), about which the FMU run with ``mu_scale = 0`` starts in exact equilibrium.
+    """
     from model.linearize import linearize
     from model.pipeline import build_model, contact_law, rotary_speed, solve_model_static
     from model.static import static_problem
 
     model = build_model(case)
-    st = solve_model_static(model)
-    lm = linearize(model.case, model.mesh, model.matrices, model.dofs, st)
+    st = solve_model_static(model, friction=friction)
+    lm = linearize(model.case, model.mesh, model.matrices, model.dofs, st, contact_model=contact_model)
     c = model.case
     prob = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
-                          g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob, Omega=rotary_speed(c), friction=True)
-    return reduce_for_transient(c, lm, n_modes, static_problem=prob, K_a_full=sp.csr_matrix(model.matrices.K_a), **kw)
+                          g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob, Omega=rotary_speed(c),
+                          friction=friction)
+    return model, st, lm, prob
+
+
+def reduce_case(case, n_modes: int = 24, *, contact_model: str = "isotropic", friction: bool = True, **kw):
+    """The whole chain for a case (Case, path or example name): returns (ReducedModel, profile).
+
+    ``contact_model``, ``friction``: see :func:`case_linear_model` (defaults: the FMU export's);
+    ``kw`` go to :func:`reduce_for_transient`.
+    """
+    model, _, lm, prob = case_linear_model(case, contact_model=contact_model, friction=friction)
+    return reduce_for_transient(model.case, lm, n_modes, static_problem=prob,
+                                K_a_full=sp.csr_matrix(model.matrices.K_a), **kw)
 
 
 def with_defaults(rm: ReducedModel, **changes) -> ReducedModel:

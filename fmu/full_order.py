@@ -1,0 +1,408 @@
+"""Full-order reference transient of the drillstring FMU's equations (validation of the basis).
+
+The FMU integrates ``delta = delta_s + T q`` (``fmu/reduce.py``). Here the same equations are
+integrated with the identity basis on the free dofs, on the sparse matrices (docs/fmu.md,
+docs/fmu-validation.md):
+
+.. math::
+
+    M \\ddot x + (s_d C_{ad} + \\Omega G)\\dot x + (K_t + \\Omega^2 K_{fe}) x + M 1_\\theta \\dot\\Omega
+        = f_{bias} + S_c^T F_c(S_c x, S_c \\dot x, \\Omega) + S_{bit}^T F_{bit}
+
+with ``x`` the displacements from the quasi-static state on the free dofs [m, rad], ``S_c``,
+``S_bit`` the 0/1 selectors of (u, v, theta_z) at the contact candidates and (u, v, w, theta_z) at
+the bit, and the wall and bit-rock laws of ``fmu/reference.py`` (eqs. 2-4). The reduced model
+is exactly this system projected on ``T`` (``reduce.project``), so reduced and full order differ
+only by the basis. The modal fluid damping ``c_eta`` (§3.2) is defined per mode and has no
+full-order counterpart: the full-order system has none (compare dry cases).
+
+Integrator: HHT-alpha (``alpha = 0``: the trapezoidal rule / Newmark average acceleration of the
+C core) with Newton on the accelerations; iteration matrix
+``S = M + (1 + alpha) (gamma h (C - J_v) + beta h^2 (K - J_x))`` (``J`` the local
+contact and bit Jacobians by central differences, assembled through the selectors), factorised
+with ``scipy.sparse.linalg.splu`` (dense LU for a reduced system) and kept while the step size,
+the speed and the set of closed contacts stay the same (modified Newton); refreshed when Newton
+is slow. Step size: uniform sub-steps ``H/N`` inside each output interval ``H``, ``N`` adapted
+with the Zienkiewicz-Xie estimate ``e = (beta - 1/6) h^2 (a_1 - a_0)`` in the mass norm,
+``||e||_M <= rtol (||x||_M + x_ref)``. Top drive: ``drive_mode`` 0 only (speed loop).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .reference import Params, bit_forces, wall_forces
+
+__all__ = ["TransientSystem", "Transient", "full_order_system", "reduced_system", "integrate", "equilibrium",
+           "node_selector"]
+
+
+@dataclass(frozen=True, eq=False)
+class TransientSystem:
+    """Transient equations ``M xdd + (s_d C0 + Omega G) xd + (K0 + Omega^2 K2) x + r_theta dOmega/dt
+    = f_bias + P_c^T F_c + P_bit^T F_bit`` (module docstring), in physical coordinates on the free
+    dofs (sparse, :func:`full_order_system`) or in modal coordinates (dense, :func:`reduced_system`).
+
+    ``M, C0, G, K0, K2`` (n, n) [kg, N s/m, N/m]; ``r_theta = M 1_theta`` (n,); ``f_bias`` (n,) [N];
+    ``T_row``, ``H_row`` (n,) top reactions; ``P_c`` (3 nc, n) rows (u, v, theta_z) per candidate,
+    ``P_bit`` (4, n) rows (u, v, w, theta_z) at the bit; the candidate and bit data as in
+    :class:`fmu.reduced.ReducedModel` (same names, same units). ``weight`` candidates' group sizes,
+    ``free`` the free global dofs, ``one_theta`` (n,) the rigid rotation about the axis.
+    """
+
+    M: object
+    C0: object
+    G: object
+    K0: object
+    K2: object
+    r_theta: np.ndarray
+    f_bias: np.ndarray
+    T_row: np.ndarray
+    H_row: np.ndarray
+    P_bit: object
+    bit_static: np.ndarray
+    P_c: object
+    c_static: np.ndarray
+    j0: np.ndarray
+    R_e: np.ndarray
+    k_c: np.ndarray
+    lam_k: np.ndarray
+    c_c: np.ndarray
+    lam_c: np.ndarray
+    mu_s: np.ndarray
+    mu_d: np.ndarray
+    v_r: np.ndarray
+    out_idx: np.ndarray
+    Omega0: float
+    T_s: float
+    H_s: float
+    WOB_s: float
+    TOB_s: float
+    R_b: float
+    k_bit: float
+    c_bit: float
+    c_ax: float
+    q_ref: float
+    cand_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    out_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    weight: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    free: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    one_theta: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return int(self.M.shape[0])
+
+    @property
+    def nc(self) -> int:
+        return int(self.j0.shape[0])
+
+    @property
+    def n_out(self) -> int:
+        return int(self.out_idx.shape[0])
+
+    @property
+    def sparse(self) -> bool:
+        return sp.issparse(self.M)
+
+
+def full_order_system(case, lm, **kw) -> TransientSystem:
+    """Unreduced system of ``reduce.transient_system`` with the axial bit compliance ``c_ax``
+    (``K_t^-1`` at the bit w [m/N]) filled in; ``kw`` as :func:`fmu.reduce.transient_system`."""
+    from dataclasses import replace
+
+    from .reduce import transient_system
+
+    ts = transient_system(case, lm, **kw)
+    bit_w = ts.P_bit[2].toarray().ravel()
+    c_ax = 0.0
+    if bit_w.any():
+        K = ts.K0.tocsc()
+        try:
+            c_ax = float(bit_w @ spla.splu(K).solve(bit_w))
+        except RuntimeError:  # singular without the contacts: as reduce.transient_basis
+            c_ax = float(bit_w @ spla.splu((lm.K_a + lm.K_geo + lm.K_b).tocsc()).solve(bit_w))
+    return replace(ts, c_ax=c_ax)
+
+
+def reduced_system(rm) -> TransientSystem:
+    """A :class:`fmu.reduced.ReducedModel` as a (dense) :class:`TransientSystem`."""
+    names = [f for f in TransientSystem.__dataclass_fields__ if hasattr(rm, f) and f not in ("out_nodes", "weight",
+                                                                                          "free", "one_theta")]
+    kw = {f: getattr(rm, f) for f in names if f not in ("M", "C0", "K0", "K2", "P_c")}
+    return TransientSystem(M=rm.m, C0=rm.c0, G=rm.g, K0=rm.k0, K2=rm.k2, P_c=rm.P_c.reshape(3 * rm.nc, rm.n), **kw)
+
+
+def node_selector(ts: TransientSystem, lm, nodes, comps) -> sp.csr_matrix:
+    """Sparse ``(len(nodes) len(comps), n_free)`` selector of dofs ``6 i + k`` (k in comps) on the free
+    dofs (zero rows for held dofs). For a reduced system multiply by its basis ``T``."""
+    pos = -np.ones(lm.mesh.n_dofs, int)
+    pos[np.asarray(lm.free)] = np.arange(len(lm.free))
+    pairs = [(r, pos[6 * i + k]) for r, (i, k) in enumerate((i, k) for i in nodes for k in comps) if pos[6 * i + k] >= 0]
+    r, c = (np.array(a, int) for a in zip(*pairs)) if pairs else (np.zeros(0, int), np.zeros(0, int))
+    return sp.csr_matrix((np.ones(r.size), (r, c)), shape=(len(nodes) * len(comps), len(lm.free)))
+
+
+@dataclass(frozen=True, eq=False)
+class Transient:
+    """Samples at ``t (K,)`` [s]: ``y (K, m)`` = observation matrix times x; ``N (K, nc)`` normal
+    contact forces [N], ``gap (K, nc)`` penetrations G = r - j0 [m] at the candidates; ``omega``,
+    ``omega_bit`` (K,) [rad/s]; ``substeps`` (K,) sub-steps per output interval; ``x``, ``v`` the final state; counters ``n_steps``, ``n_newton``,
+    ``n_factor``, ``n_reject``."""
+
+    t: np.ndarray
+    y: np.ndarray
+    N: np.ndarray
+    gap: np.ndarray
+    omega: np.ndarray
+    omega_bit: np.ndarray
+    substeps: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    n_steps: int
+    n_newton: int
+    n_factor: int
+    n_reject: int
+
+
+def _local_forces(ts: TransientSystem, p: Params, Y, Om):
+    """Local laws at the candidates and the bit from ``Y = P [x, xd]`` (``P = [P_c; P_bit]``).
+
+    Returns the local generalised forces ``(3 nc + 4,)`` (candidates' (F_x, F_y, T_z), then
+    (0, 0, -WOB, -TOB) on the bit's (u, v, w, theta_z)), N, G (nc,), the bit's theta_z rate and
+    the bit-rock penetration (-1 when the axial contact is off)."""
+    nc3 = 3 * ts.nc
+    F, N, G = wall_forces(ts, p, Y[:nc3, 0].reshape(-1, 3), Y[:nc3, 1].reshape(-1, 3), Om)
+    b, bd = Y[nc3:, 0], Y[nc3:, 1]
+    WOB, TOB = bit_forces(ts, p, ts.bit_static[2] + b[2], bd[2], Om + bd[3])
+    pen = -1.0
+    if p.k_bit > 0:
+        pen = b[2] + ts.WOB_s / p.k_bit + (p.wob_set - ts.WOB_s) * (ts.c_ax + 1 / p.k_bit)
+    return np.concatenate([F.ravel(), [0.0, 0.0, -WOB, -TOB]]), N, G, bd[3], pen
+
+
+def _local_jacobians(ts: TransientSystem, p: Params, x, v, Om, du=1e-9, dv=1e-6):
+    """``(J_x, J_v)`` of the nonlinear force by central differences of the local laws (the laws
+    depend on (u, v) and (u_dot, v_dot, theta_z_dot) at each candidate and on (w, w_dot, theta_z_dot)
+    at the bit), assembled as ``P^T D P`` (sparse or dense like the system)."""
+    nc = ts.nc
+    y3 = (ts.P_c @ x).reshape(-1, 3)
+    yd3 = (ts.P_c @ v).reshape(-1, 3)
+    Dx = np.zeros((nc, 3, 3))
+    Dv = np.zeros((nc, 3, 3))
+    for k in range(3):
+        for D, base, other, h, is_x in ((Dx, y3, yd3, du, True), (Dv, yd3, y3, dv, False)):
+            if is_x and k == 2:
+                continue  # the laws do not depend on theta_z
+            e = np.zeros(3)
+            e[k] = h
+            args_p = (base + e, other) if is_x else (other, base + e)
+            args_m = (base - e, other) if is_x else (other, base - e)
+            Fp = wall_forces(ts, p, *args_p, Om)[0]
+            Fm = wall_forces(ts, p, *args_m, Om)[0]
+            D[:, :, k] = (Fp - Fm) / (2 * h)
+    b, bd = ts.P_bit @ x, ts.P_bit @ v
+    Bx, Bv = np.zeros((4, 4)), np.zeros((4, 4))
+
+    def fb(w, wd, th):
+        W, T = bit_forces(ts, p, ts.bit_static[2] + w, wd, Om + th)
+        return np.array([0.0, 0.0, -W, -T])
+
+    hw = 1e-9
+    Bx[:, 2] = (fb(b[2] + hw, bd[2], bd[3]) - fb(b[2] - hw, bd[2], bd[3])) / (2 * hw)
+    Bv[:, 2] = (fb(b[2], bd[2] + dv, bd[3]) - fb(b[2], bd[2] - dv, bd[3])) / (2 * dv)
+    Bv[:, 3] = (fb(b[2], bd[2], bd[3] + dv) - fb(b[2], bd[2], bd[3] - dv)) / (2 * dv)
+    if ts.sparse:
+        Jx = ts.P_c.T @ sp.block_diag(list(Dx), format="csr") @ ts.P_c + ts.P_bit.T @ sp.csr_matrix(Bx) @ ts.P_bit
+        Jv = ts.P_c.T @ sp.block_diag(list(Dv), format="csr") @ ts.P_c + ts.P_bit.T @ sp.csr_matrix(Bv) @ ts.P_bit
+        return Jx, Jv
+    P = ts.P_c.reshape(nc, 3, -1)
+    Jx = np.einsum("jan,jab,jbm->nm", P, Dx, P) + ts.P_bit.T @ Bx @ ts.P_bit
+    Jv = np.einsum("jan,jab,jbm->nm", P, Dv, P) + ts.P_bit.T @ Bv @ ts.P_bit
+    return Jx, Jv
+
+
+def _factor(A):
+    if sp.issparse(A):
+        return spla.splu(sp.csc_matrix(A)).solve
+    lu = sla.lu_factor(A)
+    return lambda b: sla.lu_solve(lu, b)
+
+
+def integrate(ts: TransientSystem, p: Params, t_end: float, dt_out: float, *, x0=None, v0=None, obs=None,
+              rtol: float = 1e-4, h_max: float = 1e-3, alpha: float = 0.0, newton_tol: float = 1e-9,
+              max_newton: int = 25) -> Transient:
+    """Integrate the transient from ``(x0, v0)`` (default 0) at ``Omega = p.omega_td_set`` to ``t_end``.
+
+    Parameters
+    ----------
+    ts : TransientSystem; p : Params (laws, scales, inputs; ``drive_mode`` must be 0)
+    t_end, dt_out : end time and output interval [s]
+    x0, v0 : (n,) initial displacements / velocities about the quasi-static state
+    obs : (m, n) observation matrix (sparse or dense): ``y = obs @ x`` is recorded
+    rtol : relative tolerance of the local error estimate; h_max : largest sub-step [s]
+    alpha : HHT-alpha parameter in [-1/3, 0]; 0 is the trapezoidal rule of the C core, < 0 damps
+        the response at frequencies near 1/h (second order accurate; ``beta = (1 - alpha)^2/4``,
+        ``gamma = 1/2 - alpha``)
+    newton_tol : Newton stops when ``||dx||_M <= newton_tol (||x||_M + x_ref)``
+
+    Returns
+    -------
+    Transient, samples at ``t = 0, dt_out, 2 dt_out, ...``.
+    """
+    if p.drive_mode != 0:
+        raise ValueError(f"drive_mode: got {p.drive_mode}; expected 0 (imposed speed) in the reference integrator")
+    if not (dt_out > 0 and t_end > 0):
+        raise ValueError(f"dt_out, t_end: got {dt_out}, {t_end}; expected > 0")
+    if not -1.0 / 3.0 <= alpha <= 0.0:
+        raise ValueError(f"alpha: got {alpha}; expected a number in [-1/3, 0]")
+    n = ts.n
+    M = ts.M
+    dense = not ts.sparse
+    stack = np.vstack if dense else (lambda A: sp.vstack(A, format="csr"))
+    hstack = np.hstack if dense else (lambda A: sp.hstack(A, format="csr"))
+    P = stack([ts.P_c, ts.P_bit])
+    PT = P.T if dense else P.T.tocsr()
+    x = np.zeros(n) if x0 is None else np.array(x0, float)
+    v = np.zeros(n) if v0 is None else np.array(v0, float)
+    obs = sp.csr_matrix((0, n)) if obs is None else obs
+    Om = float(p.omega_td_set)
+    tau, w_set, sd, x_ref = p.tau_td, p.omega_td_set, p.damping_scale, ts.q_ref
+    beta, gamma = (1 - alpha) ** 2 / 4, (1 - 2 * alpha) / 2
+    c_err = beta - 1.0 / 6.0  # Zienkiewicz-Xie: e = h^2 (beta - 1/6) (a1 - a0)
+    mats = {}
+
+    def operators(Om):
+        """``(K, C, H)`` at speed Om, ``H = [K, C]`` so that ``H [x; v] = K x + C v`` in one product."""
+        key = round(Om, 9)  # Omega to 1e-9 rad/s: round-off does not rebuild or refactor
+        if key not in mats:
+            K = ts.K0 + Om**2 * ts.K2
+            C = sd * ts.C0 + Om * ts.G
+            mats.clear()
+            mats[key] = (K, C, hstack([K, C]))
+        return mats[key]
+
+    def forces(x1, v1, Om1, Omd1):
+        """``g = K x + C v + r_theta dOmega/dt - f_nl`` (the equations are ``M a + g = 0``) and
+        the local law outputs."""
+        loc, N, G, thb, pen = _local_forces(ts, p, P @ np.column_stack([x1, v1]), Om1)
+        g = operators(Om1)[2] @ np.concatenate([x1, v1]) + ts.r_theta * Omd1 - ts.f_bias - PT @ loc
+        return g, (N, G, thb, pen)
+
+    g0, (N, G, thb, pen) = forces(x, v, Om, (w_set - Om) / tau)
+    a = _factor(M)(-g0)
+    K_out = int(round(t_end / dt_out))
+    rec = {"y": [obs @ x], "N": [N], "G": [G], "om": [Om], "omb": [Om + thb], "sub": [0]}
+    n_base = max(1, int(np.ceil(dt_out / h_max)))
+    n_sub = n_base
+    cache = {"key": None}
+    counts = dict(steps=0, newton=0, factor=0, reject=0)
+
+    def iteration_matrix(h, Om, x, v, active):
+        key = (h, round(Om, 9), active)
+        if cache["key"] != key:
+            Jx, Jv = _local_jacobians(ts, p, x, v, Om)
+            K, C, _ = operators(Om)
+            cache["solve"] = _factor(M + (1 + alpha) * (gamma * h * (C - Jv) + beta * h * h * (K - Jx)))
+            cache["key"] = key
+            counts["factor"] += 1
+        return cache["solve"]
+
+    def step(h, x, v, a, Om, g0):
+        # top drive (drive_mode 0) by the same trapezoidal rule, solved in closed form
+        Om1 = (Om + h / 2 * (w_set - Om) / tau + h / (2 * tau) * w_set) / (1 + h / (2 * tau))
+        Omd1 = (w_set - Om1) / tau
+        a1 = a.copy()
+        active = None
+        for it in range(max_newton):
+            x1 = x + h * v + h * h * ((0.5 - beta) * a + beta * a1)
+            v1 = v + h * ((1 - gamma) * a + gamma * a1)
+            g1, (N, G, thb, pen) = forces(x1, v1, Om1, Omd1)
+            act = (tuple(G > 0), pen > 0)
+            if act != active or it in (8, 16):
+                if it in (8, 16):
+                    cache["key"] = None  # slow: refresh the Jacobian at the current iterate
+                active = act
+            R = M @ a1 + (1 + alpha) * g1 - alpha * g0  # HHT-alpha (alpha = 0: trapezoidal rule)
+            da = -iteration_matrix(h, Om1, x1, v1, active)(R)
+            a1 = a1 + da
+            counts["newton"] += 1
+            Mz = M @ np.column_stack([da, x1, a1 - a])
+            nda, nx = np.sqrt(max(da @ Mz[:, 0], 0.0)), np.sqrt(max(x1 @ Mz[:, 1], 0.0))
+            if beta * h * h * nda <= newton_tol * (nx + x_ref):
+                # the state is updated with the last correction; the forces of the last
+                # evaluation differ from those at the update by O(newton_tol)
+                x1 = x + h * v + h * h * ((0.5 - beta) * a + beta * a1)
+                v1 = v + h * ((1 - gamma) * a + gamma * a1)
+                g1 = (alpha * g0 - M @ a1) / (1 + alpha)  # R = 0 to the Newton tolerance
+                err = abs(c_err) * h * h * np.sqrt(max((a1 - a) @ Mz[:, 2], 0.0)) / (rtol * (nx + x_ref))
+                return True, err, (x1, v1, a1, Om1, N, G, thb, g1)
+        return False, np.inf, None
+
+    for k in range(K_out):
+        done = 0
+        while done < n_sub:
+            ok, err, new = step(dt_out / n_sub, x, v, a, Om, g0)
+            if not ok or err > 1.0:
+                counts["reject"] += 1
+                g = 4 if (not ok or err > 8.0) else 2  # local error ~ h^3
+                if n_sub * g > 2**22:
+                    raise RuntimeError(f"integrate: step size below {dt_out / 2**22:g} s at t = {k * dt_out:g} s")
+                n_sub, done = n_sub * g, done * g  # the steps taken so far stay on the finer grid
+                continue
+            x, v, a, Om, N, G, thb, g0 = new
+            done += 1
+            counts["steps"] += 1
+            if done == n_sub and err < 0.1 and n_sub > n_base and n_sub % 2 == 0:
+                n_sub //= 2  # grow the step at the end of an output interval (keeps the grid)
+        rec["y"].append(obs @ x)
+        rec["N"].append(N)
+        rec["G"].append(G)
+        rec["om"].append(Om)
+        rec["omb"].append(Om + thb)
+        rec["sub"].append(n_sub)
+    t = np.arange(K_out + 1) * dt_out
+    return Transient(t=t, y=np.array(rec["y"]), N=np.array(rec["N"]), gap=np.array(rec["G"]),
+                     omega=np.array(rec["om"]), omega_bit=np.array(rec["omb"]), substeps=np.array(rec["sub"]), x=x, v=v,
+                     n_steps=counts["steps"], n_newton=counts["newton"], n_factor=counts["factor"],
+                     n_reject=counts["reject"])
+
+
+def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: float = 1e-12, max_iter: int = 60):
+    """Equilibrium ``x`` of ``(K0 + Omega^2 K2) x = f_nl(x, 0, Omega)`` at constant speed (the
+    FMU's ``init_equilibrium``), by Newton with backtracking on the residual norm.
+
+    Raises
+    ------
+    RuntimeError
+        when Newton does not converge (with the residual).
+    """
+    Om = float(p.omega_td_set if Om is None else Om)
+    P = np.vstack([ts.P_c, ts.P_bit]) if not ts.sparse else sp.vstack([ts.P_c, ts.P_bit], format="csr")
+    K = ts.K0 + Om**2 * ts.K2
+    z = np.zeros(ts.n)
+
+    def res(x):
+        loc = _local_forces(ts, p, P @ np.column_stack([x, z]), Om)[0]
+        return K @ x - ts.f_bias - P.T @ loc
+
+    x = z.copy()
+    R = res(x)
+    r0 = np.linalg.norm(ts.f_bias) + 1e-300
+    for _ in range(max_iter):
+        Jx, _ = _local_jacobians(ts, p, x, z, Om)
+        dx = -_factor(K - Jx)(R)
+        lam = 1.0
+        while True:
+            Rt = res(x + lam * dx)
+            if np.linalg.norm(Rt) <= (1 - 1e-4 * lam) * np.linalg.norm(R) or lam < 1e-4:
+                break
+            lam /= 2
+        x, R = x + lam * dx, Rt
+        if np.linalg.norm(R) <= tol * r0 or np.linalg.norm(lam * dx) <= tol * (np.linalg.norm(x) + ts.q_ref):
+            return x
+    raise RuntimeError(f"equilibrium: Newton did not converge; residual {np.linalg.norm(R):.3g} N")

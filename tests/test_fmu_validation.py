@@ -1,0 +1,286 @@
+"""Validation of the drillstring FMU on FE cases (issue 4, items 2 and 6; docs/fmu-validation.md):
+reduced transient against a full-order transient while a contact opens and closes, linear-limit
+frequencies against the Campbell diagram, stick-slip on a vertical well built from a case file,
+penetration at the nodes that carry no nonlinear contact law."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from fmu.export import export_fmu, package_fmu
+from fmu.full_order import equilibrium, full_order_system, integrate, node_selector, reduced_system
+from fmu.reduce import case_linear_model, reduce_for_transient
+from fmu.reference import default_params
+from fmu.slave import open_slave, unzip
+from model.campbell import campbell
+
+RPM = 2.0 * np.pi / 60.0
+
+
+# ---------------------------------------------------------------- reduced vs full order (item 2)
+@pytest.fixture(scope="module")
+def academic1(tmp_path_factory):
+    model, st, lm, prob = case_linear_model("academic-1")
+    kw = dict(static_problem=prob, K_a_full=sp.csr_matrix(model.matrices.K_a))
+    ts = full_order_system(model.case, lm, **kw)
+    rm, profile = reduce_for_transient(model.case, lm, 24, **kw)
+    d = tmp_path_factory.mktemp("a1")
+    fmu_dir = unzip(package_fmu(rm, d / "a1.fmu", 2, profile=profile), d / "u")
+    return model, st, lm, ts, rm, fmu_dir
+
+
+def _landing(t, r, j0):
+    """First time after lift-off at which the gap closes again (r back to j0), interpolated."""
+    k0 = np.flatnonzero(r < j0)[0]
+    k = k0 + np.flatnonzero(r[k0:] >= j0)[0]
+    return t[k - 1] + (j0 - r[k - 1]) / (r[k] - r[k - 1]) * (t[k] - t[k - 1])
+
+
+def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(academic1):
+    """academic-1 (600 free dofs, one stop at mid-span, gravity presses the tube on it): a kick of
+    0.4 m/s away from the wall in the lowest basis mode lifts the mid-span 5.4 mm off the stop, it
+    flies, lands and bounces. Full order (fmu/full_order.py on the sparse system) against the
+    reduced model (28 coordinates) integrated by the same Python integrator and by the FMU."""
+    model, st, lm, ts, rm, fmu_dir = academic1
+    mid = int(np.flatnonzero(lm.mesh.can_contact)[0])
+    j0 = lm.mesh.clearance[mid]
+    T = rm.info["T"]
+    S = node_selector(ts, lm, [mid], (0, 1))
+    d = st.delta.reshape(-1, 6)[mid, :2]
+    qd = -0.4 / ((d / np.linalg.norm(d)) @ (S @ T)[:, 0])  # 0.4 m/s along the inner normal
+    p = default_params(rm)
+    dt, t_end = 2.5e-4, 0.3
+    # same scheme for both: HHT alpha = -0.1 (damps the impact ringing near 1/h, second order)
+    full = integrate(ts, p, t_end, dt, x0=equilibrium(ts, p), v0=qd * T[:, 0], obs=S, rtol=1e-5, alpha=-0.1)
+    red = integrate(reduced_system(rm), p, t_end, dt, x0=equilibrium(reduced_system(rm), p),
+                    v0=qd * np.eye(rm.n)[0], obs=S @ T, rtol=1e-5, alpha=-0.1)
+    s = open_slave(fmu_dir)
+    s.init(kick_mode=1, kick_qd=qd, rtol=1e-7)
+    r0, n0 = s.get("lateral_1", "contact_force_1")
+    _, y = s.run(t_end, dt, ("lateral_1", "contact_force_1"))
+    s.free()
+    t = full.t
+    r_full = np.linalg.norm(full.y + d, axis=1)
+    r_red = np.linalg.norm(red.y + d, axis=1)
+    r_fmu = np.r_[r0, y[:, 0]]
+    N_full, N_red, N_fmu = (np.maximum(a, 0.0) for a in (full.N[:, 0], red.N[:, 0], np.r_[n0, y[:, 1]]))
+
+    # the contact opens at once and closes again, then bounces (opens and closes again)
+    assert r_full[1] < j0 and r_full[-1] > 0.99 * j0
+    changes = np.count_nonzero(np.diff((r_full > j0).astype(int)))
+    assert changes >= 3
+    lift = j0 - r_full.min()
+    assert lift > 0.4 * j0
+    t_land = _landing(t, r_full, j0)
+    # Flight (open contact): a free linear string; the kick lies in the basis, the loads at the
+    # node (friction, contact damping at lift-off) are carried by its static corrections, so the
+    # basis error is that of the modes above the cut-off (f_24 ~ 500 Hz against a ~7 Hz motion):
+    # well below 1 % of the lift (measured 0.2 %, 1.1e-5 m). The integrators' own error at
+    # rtol 1e-5 is below 1e-5 m (full order at rtol 1e-6 as reference).
+    fl = t < t_land - 1e-3
+    for r in (r_red, r_fmu):
+        assert np.abs(r[fl] - r_full[fl]).max() < 0.01 * lift
+        assert abs((j0 - r.min()) - lift) < 0.01 * lift
+        # landing time within 1 % of the flight time (measured 0.4 %)
+        assert abs(_landing(t, r, j0) - t_land) < 0.01 * t_land
+    # After landing the bounce sequence depends on modes outside the basis (impact ringing), so
+    # the closing/opening instants differ after the first landing. The contact impulse over the
+    # bounce phase (3.5 flight times) is the static load share N_s W plus the momentum exchanged
+    # with the bouncing motion, which the basis carries up to that ringing: within 5 % (measured
+    # 2.0 % Python reduced, 0.7 % FMU; 8 % and 4 % over a window half as long). The peak impact
+    # force is NOT reproduced (reduced 1.4-1.6x the full order: the local contact mass of two
+    # static corrections), see docs/fmu-validation.md.
+    after = t >= t_land - 2e-3
+    J_full = np.trapezoid(N_full[after], t[after])
+    for N in (N_red, N_fmu):
+        assert abs(np.trapezoid(N[after], t[after]) - J_full) < 0.05 * J_full
+
+
+# ---------------------------------------------------------------- linear limit vs Campbell (item 6)
+def _peaks(t, x, n_peaks, floor=1e-2):
+    """Spectral peaks above ``floor`` times the strongest (Hann window, 8x zero padding, parabolic
+    interpolation of the log amplitude), each more than 4/T from a stronger one (side lobes)."""
+    x = x - x.mean()
+    T = t[-1] - t[0]
+    X = np.abs(np.fft.rfft(x * np.hanning(x.size), 8 * x.size))
+    f = np.fft.rfftfreq(8 * x.size, t[1] - t[0])
+    idx = [i for i in range(1, X.size - 1) if X[i] > X[i - 1] and X[i] >= X[i + 1]]
+    out = []
+    for i in sorted(idx, key=lambda i: -X[i]):
+        if X[i] < floor * X[idx].max() or len(out) == n_peaks:
+            break
+        a, b, c = np.log(X[i - 1]), np.log(X[i]), np.log(X[i + 1])
+        fi = f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0])
+        if all(abs(fi - g) > 4 / T for g in out):
+            out.append(fi)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("case", ["academic-1", "academic-2"])
+def test_linear_limit_free_response_frequencies_equal_campbell(case, tmp_path):
+    """Small kicks about the frictionless static state, contacts closed: the free response's
+    spectral peaks equal the frequencies of ``model.campbell.campbell`` at the same speed.
+
+    Consistent models (docs/fmu-validation.md): both linearise about the same frictionless
+    static state; Campbell with ``contact_model="tangent"`` (the tangent of eq. 2, which the FMU's
+    law has at a closed candidate, and the K_b the FMU keeps at non-candidates); FMU with
+    ``mu_scale = 0`` and bit friction off (Campbell does not linearise friction), ``k_bit = 0``
+    (no bit-rock spring in Campbell), no contact damping (none in Campbell); the Rayleigh damping
+    and the gyroscopic terms are in both."""
+    model, st, lm, prob = case_linear_model(case, contact_model="tangent", friction=False)
+    rpm = model.case.loads.rpm
+    f_c = np.sort(campbell(lm, [rpm - 1.0, rpm, rpm + 1.0], 16).f_hz[:, 1])
+    rm, profile = reduce_for_transient(model.case, lm, 24, static_problem=prob,
+                                       K_a_full=sp.csr_matrix(model.matrices.K_a))
+    fmu_dir = unzip(package_fmu(rm, tmp_path / "c.fmu", 2, profile=profile), tmp_path / "u")
+    found = []
+    for k in range(1, 10):  # one small kick per basis mode (in turn: each excites a few modes)
+        s = open_slave(fmu_dir)
+        s.init(kick_mode=k, kick_qd=1e-3, rtol=1e-8, h_max=2.5e-4, mu_scale=0.0, mu_bs=0.0, mu_bd=0.0,
+               k_bit=0.0, contact_damping_scale=0.0)
+        t, y = s.run(8.0, 2e-3, (f"q_{k}", "n_contacts"))
+        s.free()
+        assert np.ptp(y[:, 1]) == 0  # contacts stay closed (linear limit)
+        for f in _peaks(t, y[:, 0], 3):
+            # 8 s record: 0.125 Hz bins; Hann + parabolic interpolation locate an isolated peak
+            # to ~1 % of a bin, 1e-3 Hz, i.e. < 0.03 % at the lowest mode (5.4 Hz); the trapezoidal
+            # rule lengthens periods by (2 pi f h)^2/12 < 9e-4 below 65 Hz at h <= 2.5e-4 s. So
+            # 1 % tests the consistency of the two models, not the resolution (measured <= 6e-4)
+            rel = np.min(np.abs(f_c - f) / f_c)
+            assert rel < 0.01, (k, f, f_c)
+            found.append(f)
+    # every Campbell mode below 65 Hz is seen in some free response (degenerate pairs as one)
+    for fc in f_c[f_c < 65.0]:
+        assert np.min(np.abs(np.array(found) - fc)) < 0.01 * fc, (fc, sorted(found))
+
+
+# ---------------------------------------------------------------- stick-slip, vertical well (item 6)
+VERTICAL_CASE = """
+name = "vertical-1000"
+description = "1000 m vertical well, dry: bit, 100 m of collars, drill pipe (torsional stick-slip)"
+
+[well]
+survey = { md = [0.0, 1000.0], inc = [0.0, 0.0], azi = [0.0, 0.0], angle_unit = "deg" }
+
+[[well.sections]]
+kind = "open_hole"
+name = "open hole"
+bottom_md = 1000.0
+inner_diameter = 0.216
+mu_s = 0.3
+
+[[string]]
+kind = "bit"
+name = "bit"
+length = 0.5
+outer_diameter = 0.159
+inner_diameter = 0.071
+blade_diameter = 0.214
+
+[[string]]
+kind = "collar"
+name = "drill collars"
+length = 10.0
+outer_diameter = 0.159
+inner_diameter = 0.071
+count = 10
+
+[[string]]
+kind = "pipe"
+name = "drill pipe"
+length = 9.5
+outer_diameter = 0.127
+inner_diameter = 0.108
+count = 94
+
+[[string]]
+kind = "pipe"
+name = "pup joint"
+length = 6.5
+outer_diameter = 0.127
+inner_diameter = 0.108
+
+[material]
+rho = 7860.0
+E = 2.1e11
+nu = 0.3
+
+[contact]
+k_c = 1.0e9
+lambda_k = 7.0e9
+stops = "all"
+
+[damping]
+c_M = 0.03
+c_K = 0.0
+
+[loads]
+gravity = 9.81
+wob = "40 kN"
+tob = "2.2 kN*m"
+rpm = "100 rpm"
+
+[boundary]
+top = ["u", "v", "w", "theta_x", "theta_y", "theta_z"]
+bottom = []
+
+[mesh]
+max_element_length = 10.0
+"""
+
+
+@pytest.fixture(scope="module")
+def vertical_fmu(tmp_path_factory):
+    d = tmp_path_factory.mktemp("vertical")
+    (d / "vertical-1000.toml").write_text(VERTICAL_CASE)
+    return unzip(export_fmu(str(d / "vertical-1000.toml"), d / "v.fmu", 2), d / "u")
+
+
+@pytest.mark.parametrize("rpm, stick", [(60.0, True), (200.0, False)])
+def test_stick_slip_on_a_vertical_well_at_low_speed_only(vertical_fmu, rpm, stick):
+    """Default damping (c_M = 0.03 1/s), WOB 40 kN, bit_law 0 (velocity weakening): the steady
+    rotation is unstable when the bit's negative damping WOB R_b^2 |mu_b'(omega R_b)| exceeds the
+    torsional damping c_M (first torsional mode, 0.59 Hz, mass-normalised: WOB R_b^2 |mu_b'| phi_bit^2
+    = 7.8 c_M at 60 rpm, 0.75 c_M at 200 rpm; docs/fmu-validation.md).
+    The start (the 100 rpm quasi-static state, a sudden speed change) perturbs both runs."""
+    s = open_slave(vertical_fmu)
+    s.init(omega_td_set=rpm * RPM, wob_set=4e4)
+    t, y = s.run(30.0, 1e-3, ("omega_bit", "ssi"), every=5)
+    s.free()
+    late = y[t > 15.0]
+    mean = late[:, 0].mean()
+    assert abs(mean - rpm * RPM) < 0.05 * rpm * RPM  # the bit turns at the surface speed on average
+    if stick:
+        assert late[:, 0].min() < 0.05 * mean  # the bit stops ...
+        assert np.mean(late[:, 0] < 0.05 * mean) > 0.05  # ... for a part of each cycle (measured 16 %)
+        assert late[-1, 1] > 0.8  # full stick-slip: SSI ~ 1 (measured 1.18)
+    else:
+        assert late[:, 0].min() > 0.9 * mean  # no stick phase
+        assert late[-1, 1] < 0.01  # the initial perturbation has died out (measured 1e-3)
+
+
+# ---------------------------------------------------------------- hybrid contacts (docs/fmu.md)
+def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(tmp_path):
+    """paper-3d at its case point (100 rpm, WOB 40 kN) for 12 s, through the onset of stick-slip
+    and whirl: the nodes that are not contact candidates (no nonlinear law; linear K_b where in
+    static contact, nothing elsewhere) must not enter the wall by more than the candidate margin
+    0.1 j0 (a node that does has left the set the hybrid model assumed: raise max_candidates or
+    margin). Reconstructed along MD from q (profile.npz)."""
+    u = unzip(export_fmu("paper-3d", tmp_path / "p.fmu", 2), tmp_path / "u")
+    prof = np.load(u / "resources" / "profile.npz")
+    n = prof["shapes"].shape[2]
+    s = open_slave(u)
+    s.init()
+    t, y = s.run(12.0, 1e-3, tuple(f"q_{i + 1}" for i in range(n)), every=5)
+    s.free()
+    uv = prof["delta_static"][None, :, :2] + np.einsum("nkm,tm->tnk", prof["shapes"][:, :2, :], y)
+    gap = np.linalg.norm(uv, axis=2) - prof["clearance"][None]
+    from model.pipeline import build_model
+
+    stops = np.flatnonzero(build_model("paper-3d").mesh.can_contact)
+    non = np.setdiff1d(stops, prof["cand_nodes"])
+    worst = (gap[:, non] / prof["clearance"][non]).max()
+    print(f"largest non-candidate penetration {gap[:, non].max():.3g} m = {worst:.3g} j0; "
+          f"candidates {gap[:, prof['cand_nodes']].max():.3g} m")
+    assert worst < 0.1
