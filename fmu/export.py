@@ -20,7 +20,7 @@ from .model_description import (MODEL_IDENTIFIER, build_description_fmi3, model_
 from .reduced import ReducedModel, write_resources
 from .variables import variable_table
 
-DEFAULT_MODES = 24
+DEFAULT_MODES = 16  # paper-3d: n = 42 coordinates; lowest 10 frequencies as with 24 modes (docs/fmu.md)
 
 
 def defaults_of(rm: ReducedModel) -> dict[str, float]:

@@ -5,9 +5,27 @@
  *   dOmega/dt = (omega_td_set - Omega)/tau_td            (drive_mode 0)
  *             = (torque_motor - T_td(q))/J_td            (drive_mode 1)
  *
- * integrated by the trapezoidal (Newmark average-acceleration) rule with Newton iterations on a
- * cached LU of the analytic/finite-difference Jacobian, and adaptive sub-steps inside each
- * communication step (error estimate h^2/12 (a1 - a0), Zienkiewicz-Xie).
+ * Integrator: trapezoidal rule (Newmark average acceleration) on the unknowns x = (a1, dOmega1),
+ *
+ *   q1 = q0 + h v0 + h^2/4 (a0 + a1),  v1 = v0 + h/2 (a0 + a1),  Omega1 = Omega0 + h/2 (w0 + w1),
+ *   R(x) = m a1 + C(Om1) v1 + K(Om1) q1 + r_theta w1 - f(q1, v1, Om1) = 0,  w1 - phi(q1, Om1) = 0,
+ *
+ * solved by a simplified Newton iteration on the iteration matrix
+ *
+ *   A = [ m + h/2 Ct + h^2/4 Kt      r_theta + h/2 cO ]     Kt = K(Om_J) - sum_j P_j^T Dq_j P_j - bit
+ *       [ -h^2/4 dphi/dq             1 - h/2 dphi/dOm ]     Ct = C(Om_J) - sum_j P_j^T Dv_j P_j - bit
+ *
+ * whose tangent blocks Kt, Ct are kept in the state and updated, not rebuilt: the local 3x3 contact
+ * tangents D_j (analytic derivatives of eqs. 2-4) are frozen per candidate, and a candidate's
+ * rank-3 correction P_j^T (D_j,new - D_j,frozen) P_j is applied only when its effect on A,
+ * |P_j|^2 (h^2/4 |dDq| + h/2 |dDv|), exceeds a threshold (opening/closing contacts, stick-slip
+ * transitions). The LU of A is reused across steps and refactored only when h changes or the
+ * tangents were updated. Newton stops on the Hairer contraction estimate (eta |dx| < kappa, eta =
+ * theta/(1-theta)); the starting guess extrapolates the accelerations of the last two steps.
+ * Adaptive sub-steps inside each communication step (local error h^2/12 (a1 - a0), Zienkiewicz-Xie).
+ *
+ * Dense kernels are written as column-oriented axpy loops (contiguous, fixed summation order:
+ * the compiler vectorises them and results do not depend on the vector width).
  */
 #include "drillstring_model.h"
 
@@ -23,21 +41,34 @@
 #define DS_N_SCALARS 16
 #define DS_N_INT_FIXED 8
 #define DS_NB 100 /* bins of the stick-slip window */
-#define DS_STATE_MAGIC 0x44534653u /* "DSFS" */
+#define DS_STATE_MAGIC 0x44534654u /* "DSFT" (state layout 2: tangents in the state) */
 #define PI 3.14159265358979323846
+#define ND 18 /* frozen local tangent per candidate: Dq 3x2 (u, v), Dv 3x3 (ud, vd, thd), DO 3 */
+#define N_AUX 12
 
 typedef struct {
     int n, nc, nout, m_identity, k0_diagonal;
     int *out_idx;
     /* scalars */
     double Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit0, c_bit0, c_ax, q_ref;
-    double *m, *c0, *g, *k0, *k2, *r_theta, *f_bias, *T_row, *H_row;
+    double *m, *c0, *g, *k0, *k2, *r_theta, *f_bias, *T_row, *H_row; /* row-major, as in the file */
     double *P_bit, *bit_s; /* 4 x n rows (u, v, w, theta_z), static (4) */
     double *P_c, *c_s;     /* (3 nc) x n rows (u, v, theta_z per node), static (3 nc) */
     double *j0, *Re, *kc, *lk, *cc, *lc, *mus, *mud, *vr;
-    double *m_lu; int *m_piv; /* LU of m */
-    double *blob;             /* all doubles, owned */
+    double *blob;          /* all doubles of the file, owned */
     int *iblob;
+    /* derived at load time (the resource file format is unchanged) */
+    double *PcT;           /* n x (3 nc): P_c transposed, row j = mode j at every candidate row */
+    double *c0c, *gc, *k2c; /* column-major copies of c0, g, k2 (n x n) */
+    double *k0c, *mc;      /* column-major k0 (only when not diagonal), m (only when not identity) */
+    double *k0d;           /* diagonal of k0 */
+    double *mi_r;          /* m^-1 r_theta */
+    double *m_lu; int *m_piv; /* LU of m (column-major) */
+    double *xi;            /* sqrt(1 - mu_d/mu_s) of eq. 4 per candidate */
+    double *pn;            /* |P_j|_F^2: scale of candidate j's rank-3 term in A */
+    double pn_bit;         /* |P_w|^2 + |P_theta|^2 at the bit */
+    unsigned char *same_lam; /* lam_k == lam_c: one arctan gives K_c and C_c */
+    double *dblk;          /* one block for the derived doubles */
 } DSModel;
 
 struct DSInstance {
@@ -46,13 +77,13 @@ struct DSInstance {
     void *log_env;
     int logging_on;
     DSModel M;
-    /* state block */
+    /* state block: everything that defines the future of the run (copied by Get/SetFMUstate) */
     double *S;
     size_t L;
-    size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_jvalid, o_jh, o_lu, o_piv, o_ssi,
-        o_dyn, o_aux;
+    size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_ap, o_hp, o_jvalid, o_jstale, o_eta,
+        o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux;
     /* workspace (no allocation in doStep) */
-    double *y, *yd, *F, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *Jq, *Jv, *JO, *B;
+    double *y, *yd, *F, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B;
     int *piv;
 };
 
@@ -116,8 +147,7 @@ static char *resource_file(const char *loc) {
     return out;
 }
 
-static int lu_factor(double *A, int *piv, int n);
-static void lu_solve(const double *A, const int *piv, int n, double *b);
+static int derive_model(DSModel *M);
 
 static int load_model(DSInstance *d, const char *loc) {
     DSModel *M = &d->M;
@@ -224,59 +254,109 @@ static int load_model(DSInstance *d, const char *loc) {
         ds_log(d, DS_ERROR, "logStatusError", "resources: q_ref and R_b must be > 0");
         return DS_ERROR;
     }
-    M->m_lu = (double *)malloc(sizeof(double) * n * n);
-    M->m_piv = (int *)malloc(sizeof(int) * n);
-    if (!M->m_lu || !M->m_piv) return DS_FATAL;
-    memcpy(M->m_lu, M->m, sizeof(double) * n * n);
-    if (lu_factor(M->m_lu, M->m_piv, n) != 0) {
-        ds_log(d, DS_ERROR, "logStatusError", "resources: reduced mass matrix is singular");
+    if (derive_model(M) != 0) {
+        ds_log(d, DS_ERROR, "logStatusError", "resources: reduced mass matrix is singular (or out of memory)");
         return DS_ERROR;
     }
     return DS_OK;
 }
 
-/* ------------------------------------------------------------------ dense LU */
+/* ------------------------------------------------------------------ dense kernels */
+/* All square matrices below are column-major: A(i, j) = A[i + j n]. */
+
+/* LU with partial pivoting (right-looking, column axpy updates). Returns 1 if singular. */
 static int lu_factor(double *A, int *piv, int n) {
     int i, j, k, p;
     for (k = 0; k < n; k++) {
-        double amax = 0.0;
+        double amax = 0.0, inv, *ck = A + (size_t)k * n;
         p = k;
-        for (i = k; i < n; i++) if (fabs(A[i * n + k]) > amax) { amax = fabs(A[i * n + k]); p = i; }
+        for (i = k; i < n; i++) if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
         piv[k] = p;
         if (amax == 0.0 || !isfinite(amax)) return 1;
-        if (p != k) for (j = 0; j < n; j++) { double t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t; }
-        for (i = k + 1; i < n; i++) {
-            double l = A[i * n + k] / A[k * n + k];
-            double *ri = A + i * n, *rk = A + k * n;
-            ri[k] = l;
-            for (j = k + 1; j < n; j++) ri[j] -= l * rk[j];
+        if (p != k)
+            for (j = 0; j < n; j++) { double t = A[k + (size_t)j * n]; A[k + (size_t)j * n] = A[p + (size_t)j * n]; A[p + (size_t)j * n] = t; }
+        inv = 1.0 / ck[k];
+        for (i = k + 1; i < n; i++) ck[i] *= inv; /* column k of L */
+        /* trailing update A(k+1:, j) -= L(k+1:, k) A(k, j), four columns per pass over L(:, k) */
+        for (j = k + 1; j + 4 <= n; j += 4) {
+            double *c0 = A + (size_t)j * n, *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
+            double a0 = c0[k], a1 = c1[k], a2 = c2[k], a3 = c3[k];
+            for (i = k + 1; i < n; i++) { double l = ck[i]; c0[i] -= l * a0; c1[i] -= l * a1; c2[i] -= l * a2; c3[i] -= l * a3; }
+        }
+        for (; j < n; j++) {
+            double *cj = A + (size_t)j * n, akj = cj[k];
+            for (i = k + 1; i < n; i++) cj[i] -= ck[i] * akj;
         }
     }
     return 0;
 }
 
+/* solve A x = b in place with the factors of lu_factor */
 static void lu_solve(const double *A, const int *piv, int n, double *b) {
-    int i, j;
-    for (i = 0; i < n; i++) { int p = piv[i]; if (p != i) { double t = b[i]; b[i] = b[p]; b[p] = t; } }
-    for (i = 1; i < n; i++) { double s = b[i]; const double *r = A + i * n; for (j = 0; j < i; j++) s -= r[j] * b[j]; b[i] = s; }
-    for (i = n - 1; i >= 0; i--) { double s = b[i]; const double *r = A + i * n; for (j = i + 1; j < n; j++) s -= r[j] * b[j]; b[i] = s / r[i]; }
+    int i, k;
+    for (k = 0; k < n; k++) { int p = piv[k]; if (p != k) { double t = b[k]; b[k] = b[p]; b[p] = t; } }
+    for (k = 0; k < n; k++) { const double *ck = A + (size_t)k * n; double bk = b[k]; if (bk != 0.0) for (i = k + 1; i < n; i++) b[i] -= ck[i] * bk; }
+    for (k = n - 1; k >= 0; k--) { const double *ck = A + (size_t)k * n; double bk = b[k] / ck[k]; b[k] = bk; if (bk != 0.0) for (i = 0; i < k; i++) b[i] -= ck[i] * bk; }
 }
 
-/* y = A x (A rows x cols) */
-static void matvec(const double *A, const double *x, double *y, int rows, int cols) {
-    int i, j;
-    for (i = 0; i < rows; i++) { const double *r = A + (size_t)i * cols; double s = 0.0; for (j = 0; j < cols; j++) s += r[j] * x[j]; y[i] = s; }
+/* y += a x */
+static void axpy(int n, double a, const double *x, double *y) {
+    int i;
+    for (i = 0; i < n; i++) y[i] += a * x[i];
 }
-/* y += A^T x */
-static void matvec_t_add(const double *A, const double *x, double *y, int rows, int cols) {
+
+static double dot(int n, const double *x, const double *y) {
+    int i; double s = 0.0;
+    for (i = 0; i < n; i++) s += x[i] * y[i];
+    return s;
+}
+
+/* out (column-major n x n) = transpose of the row-major in */
+static void to_colmajor(const double *in, double *out, int n) {
     int i, j;
-    for (i = 0; i < rows; i++) { const double *r = A + (size_t)i * cols; double xi = x[i]; if (xi == 0.0) continue; for (j = 0; j < cols; j++) y[j] += r[j] * xi; }
+    for (i = 0; i < n; i++) for (j = 0; j < n; j++) out[i + (size_t)j * n] = in[(size_t)i * n + j];
+}
+
+/* derived data of the model (load time): transposes for contiguous loops, m LU, law constants */
+static int derive_model(DSModel *M) {
+    int n = M->n, nc = M->nc, R3 = 3 * nc, i, j, r;
+    size_t nn = (size_t)n * n, need = (size_t)n * R3 + 3 * nn + (M->k0_diagonal ? 0 : nn) + 2 * nn + 2 * (size_t)n + 2 * (size_t)nc + 1;
+    double *p;
+    M->dblk = (double *)calloc(need, sizeof(double));
+    M->m_piv = (int *)calloc((size_t)n, sizeof(int));
+    M->same_lam = (unsigned char *)calloc((size_t)nc + 1, 1);
+    if (!M->dblk || !M->m_piv || !M->same_lam) return 1;
+    p = M->dblk;
+    M->PcT = p; p += (size_t)n * R3;
+    M->c0c = p; p += nn; M->gc = p; p += nn; M->k2c = p; p += nn;
+    M->k0c = NULL;
+    if (!M->k0_diagonal) { M->k0c = p; p += nn; to_colmajor(M->k0, M->k0c, n); }
+    M->mc = p; p += nn; M->m_lu = p; p += nn;
+    M->k0d = p; p += n; M->mi_r = p; p += n;
+    M->xi = p; p += nc; M->pn = p; p += nc;
+    for (r = 0; r < R3; r++) for (j = 0; j < n; j++) M->PcT[(size_t)j * R3 + r] = M->P_c[(size_t)r * n + j];
+    to_colmajor(M->c0, M->c0c, n); to_colmajor(M->g, M->gc, n); to_colmajor(M->k2, M->k2c, n);
+    to_colmajor(M->m, M->mc, n);
+    for (i = 0; i < n; i++) M->k0d[i] = M->k0[(size_t)i * n + i];
+    memcpy(M->m_lu, M->mc, sizeof(double) * nn);
+    if (lu_factor(M->m_lu, M->m_piv, n) != 0) return 1;
+    memcpy(M->mi_r, M->r_theta, sizeof(double) * n);
+    if (!M->m_identity) lu_solve(M->m_lu, M->m_piv, n, M->mi_r);
+    for (j = 0; j < nc; j++) {
+        double mus = M->mus[j], mud = M->mud[j] > mus ? mus : M->mud[j];
+        const double *Pj = M->P_c + (size_t)3 * j * n;
+        M->xi[j] = mus > 0.0 ? sqrt(1.0 - mud / mus) : 0.0;
+        M->pn[j] = dot(3 * n, Pj, Pj);
+        M->same_lam[j] = M->lk[j] == M->lc[j];
+    }
+    M->pn_bit = dot(n, M->P_bit + 2 * n, M->P_bit + 2 * n) + dot(n, M->P_bit + 3 * n, M->P_bit + 3 * n);
+    return 0;
 }
 
 /* ------------------------------------------------------------------ laws */
 #define VAL(d, vr) ((d)->S[(d)->o_val + (vr) - 1])
 
-/* eq. 4: regularised Coulomb law, mu(0) = 0, peak mu_s, limit mu_d */
+/* eq. 4: regularised Coulomb law, mu(0) = 0, peak mu_s, limit mu_d (bit law) */
 static double mu_law(double vg, double mu_s, double mu_d, double v_r) {
     double xi, a, den;
     if (mu_s <= 0.0 || v_r <= 0.0) return 0.0;
@@ -288,27 +368,75 @@ static double mu_law(double vg, double mu_s, double mu_d, double v_r) {
     return vg / (2.0 * v_r) * ((1.0 - xi) / den + (1.0 + xi) / (den * den));
 }
 
-static double reg_step(double c, double lam, double G) { return 0.5 * c * ((2.0 / PI) * atan(PI * lam * G) + 1.0); }
+/* eq. 4 with xi = sqrt(1 - mu_d/mu_s) given; with dmu: d mu / d vg =
+   [c1 + c2 - a|v| (c1 + 2 c2)/D] / (2 v_r),  D = 1 + a|v|, c1 = (1 - xi)/D, c2 = (1 + xi)/D^2 */
+static double mu_eval(double vg, double mu_s, double mu_d, double xi, double v_r, double *dmu) {
+    double a, av, den, c1, c2;
+    if (dmu) *dmu = 0.0;
+    if (mu_s <= 0.0 || v_r <= 0.0) return 0.0;
+    if (mu_d > mu_s) mu_d = mu_s;
+    if (mu_d <= 0.0) return 0.0;
+    a = (1.0 - xi) / (2.0 * v_r * mu_d);
+    av = a * fabs(vg);
+    den = 1.0 + av;
+    c1 = (1.0 - xi) / den;
+    c2 = (1.0 + xi) / (den * den);
+    if (dmu) *dmu = (c1 + c2 - av * (c1 + 2.0 * c2) / den) / (2.0 * v_r);
+    return vg / (2.0 * v_r) * (c1 + c2);
+}
 
-/* wall contact at candidate j: local forces (Fx, Fy, Tz) in the nodal frame; N normal force, G gap */
-static void contact_local(const DSInstance *d, int j, double u, double v, double ud, double vd, double thd,
-                          double Om, double out[3], double *N_out, double *G_out) {
+/* Wall contact at candidate j (eqs. 2-4), local (u, v) total displacement, velocities (ud, vd, thd):
+ *   r = |(u, v)|, n = (u, v)/r, G = r - j0, Gd = (u ud + v vd)/r, w_t = (u vd - v ud)/r,
+ *   K_c(G) = k_c/2 [(2/pi) atan(pi lam_k G) + 1],  C_c(G) likewise with c_c, lam_c,
+ *   N = K_c G + C_c Gd,  v_g = w_t + (Om + thd) R_e,  mu = mu(v_g),
+ *   F = -N n - mu N t (t = (-n_y, n_x)),  T_z = -mu N R_e.
+ * Out: F[3] = (F_x, F_y, T_z), N, G. With D (ND values): the analytic tangent
+ *   D[0..5] = d(F_x, F_y, T_z)/d(u, v) (row-major 3x2), D[6..14] = d(...)/d(ud, vd, thd) (3x3),
+ *   D[15..17] = d(...)/dOm, using dn_x/du = n_y^2/r, dn_x/dv = dn_y/du = -n_x n_y/r, dn_y/dv = n_x^2/r,
+ *   dGd/du = -n_y w_t/r, dGd/dv = n_x w_t/r, dw_t/du = n_y Gd/r, dw_t/dv = -n_x Gd/r,
+ *   dK_c/dG = k_c lam_k/(1 + (pi lam_k G)^2). */
+static void contact_law(const DSInstance *d, int j, double u, double v, double ud, double vd, double thd,
+                        double Om, double F[3], double *N_out, double *G_out, double *D) {
     const DSModel *M = &d->M;
-    double r = sqrt(u * u + v * v), G, Gd, N, vg, mu, nx, ny;
-    double msc = VAL(d, VR_MU_SCALE), csc = VAL(d, VR_CONTACT_DAMPING_SCALE);
+    double msc = VAL(d, VR_MU_SCALE), csc = VAL(d, VR_CONTACT_DAMPING_SCALE), Re = M->Re[j];
+    double r = sqrt(u * u + v * v), nx, ny, G, Gd, wt, xk, xc, atk, atc, Kc, Cc, N, vg, mu, dmu = 0.0;
     if (r < 1e-15) r = 1e-15;
     nx = u / r; ny = v / r;
     G = r - M->j0[j];
     Gd = (u * ud + v * vd) / r;
-    N = reg_step(M->kc[j], M->lk[j], G) * G + reg_step(csc * M->cc[j], M->lc[j], G) * Gd;
-    vg = (u * vd - v * ud) / r + (Om + thd) * M->Re[j];
-    mu = mu_law(vg, msc * M->mus[j], msc * M->mud[j], M->vr[j]);
-    /* F = -N n - mu N t, t = (-ny, nx); T = -mu N Re */
-    out[0] = -N * nx + mu * N * ny;
-    out[1] = -N * ny - mu * N * nx;
-    out[2] = -mu * N * M->Re[j];
+    wt = (u * vd - v * ud) / r;
+    xk = PI * M->lk[j] * G;
+    atk = atan(xk);
+    if (M->same_lam[j]) { xc = xk; atc = atk; } else { xc = PI * M->lc[j] * G; atc = atan(xc); }
+    Kc = 0.5 * M->kc[j] * ((2.0 / PI) * atk + 1.0);
+    Cc = 0.5 * (csc * M->cc[j]) * ((2.0 / PI) * atc + 1.0);
+    N = Kc * G + Cc * Gd;
+    vg = wt + (Om + thd) * Re;
+    mu = mu_eval(vg, msc * M->mus[j], msc * M->mud[j], M->xi[j], M->vr[j], D ? &dmu : NULL);
+    F[0] = -N * nx + mu * N * ny;
+    F[1] = -N * ny - mu * N * nx;
+    F[2] = -mu * N * Re;
     if (N_out) *N_out = N;
     if (G_out) *G_out = G;
+    if (D) {
+        double dK = M->kc[j] * M->lk[j] / (1.0 + xk * xk), dC = csc * M->cc[j] * M->lc[j] / (1.0 + xc * xc);
+        double dNdG = dK * G + Kc + dC * Gd;
+        double dN[5], dv[5], dnx[2], dny[2];
+        int k;
+        dnx[0] = ny * ny / r; dnx[1] = -nx * ny / r; dny[0] = -nx * ny / r; dny[1] = nx * nx / r;
+        dN[0] = dNdG * nx - Cc * ny * wt / r; dN[1] = dNdG * ny + Cc * nx * wt / r;
+        dN[2] = Cc * nx; dN[3] = Cc * ny; dN[4] = 0.0;
+        dv[0] = ny * Gd / r; dv[1] = -nx * Gd / r; dv[2] = -ny; dv[3] = nx; dv[4] = Re;
+        for (k = 0; k < 5; k++) {
+            double dm = dmu * dv[k], ax = k < 2 ? dnx[k] : 0.0, ay = k < 2 ? dny[k] : 0.0;
+            double fx = dN[k] * (-nx + mu * ny) + N * (-ax + dm * ny + mu * ay);
+            double fy = dN[k] * (-ny - mu * nx) + N * (-ay - dm * nx - mu * ax);
+            double tz = -Re * (dm * N + mu * dN[k]);
+            if (k < 2) { D[k] = fx; D[2 + k] = fy; D[4 + k] = tz; }
+            else { D[6 + (k - 2)] = fx; D[9 + (k - 2)] = fy; D[12 + (k - 2)] = tz; }
+        }
+        D[15] = N * dmu * Re * ny; D[16] = -N * dmu * Re * nx; D[17] = -Re * dmu * Re * N;
+    }
 }
 
 static double softplus_ramp(double x, double eps) { return 0.5 * (x + sqrt(x * x + eps * eps)); }
@@ -346,142 +474,276 @@ static void bit_local(const DSInstance *d, double w, double wd, double om_bit, d
     *TOB = T;
 }
 
+/* bit tangent by forward differences on (w, wd, thd, Om) (om_bit = Om + thd):
+   Db[0..3] = d(-WOB)/d(.), Db[4..7] = d(-TOB)/d(.) */
+static void bit_tangent(const DSInstance *d, const double bq[4], const double bv[4], double Om, double Db[8]) {
+    const DSModel *M = &d->M;
+    double xb[4], hb[4], W0, T0, W1, T1;
+    int k;
+    xb[0] = M->bit_s[2] + bq[2]; xb[1] = bv[2]; xb[2] = bv[3]; xb[3] = Om;
+    hb[0] = 1e-9; hb[1] = 1e-6; hb[2] = hb[3] = 1e-6;
+    bit_local(d, xb[0], xb[1], xb[3] + xb[2], &W0, &T0);
+    for (k = 0; k < 4; k++) {
+        double xs[4];
+        memcpy(xs, xb, sizeof xs);
+        xs[k] += hb[k];
+        bit_local(d, xs[0], xs[1], xs[3] + xs[2], &W1, &T1);
+        Db[k] = -(W1 - W0) / hb[k];
+        Db[4 + k] = -(T1 - T0) / hb[k];
+    }
+}
+
 /* ------------------------------------------------------------------ forces */
-/* f = f_bias + sum_j P_j^T F_j + P_bit^T F_bit at (q, qd, Om). With jac: Jq, Jv (n x n) and JO (n),
-   the derivatives of f. Also fills aux: [WOB, TOB, N_max, n_contacts]. */
-static void forces(DSInstance *d, const double *q, const double *qd, double Om, double *f, int jac) {
+/* f = f_bias + sum_j P_j^T F_j + P_bit^T F_bit at (q, qd, Om). Leaves y = P_c q, yd = P_c qd (the
+   candidates' local perturbations) and F in the workspace; fills aux [WOB, TOB, N_max, n_contacts]. */
+static void forces(DSInstance *d, const double *q, const double *qd, double Om, double *f) {
     DSModel *M = &d->M;
-    int n = M->n, nc = M->nc, j, k, a, b;
+    int n = M->n, nc = M->nc, R3 = 3 * nc, j, r;
     double *y = d->y, *yd = d->yd, *F = d->F, Nmax = 0.0, ncont = 0.0;
-    double bq[4], bv[4], WOB, TOB, Fb[4];
+    double bq[4], bv[4], WOB, TOB;
     memcpy(f, M->f_bias, sizeof(double) * n);
     if (nc > 0) {
-        matvec(M->P_c, q, y, 3 * nc, n);
-        matvec(M->P_c, qd, yd, 3 * nc, n);
+        memset(y, 0, sizeof(double) * R3);
+        memset(yd, 0, sizeof(double) * R3);
+        /* y += q_j P_c(:, j), yd += qd_j P_c(:, j): one pass over P_c, 4 modes at a time */
+        for (j = 0; j + 4 <= n; j += 4) {
+            const double *c0 = M->PcT + (size_t)j * R3, *c1 = c0 + R3, *c2 = c1 + R3, *c3 = c2 + R3;
+            double q0 = q[j], q1 = q[j + 1], q2 = q[j + 2], q3 = q[j + 3];
+            double v0 = qd[j], v1 = qd[j + 1], v2 = qd[j + 2], v3 = qd[j + 3];
+            for (r = 0; r < R3; r++) {
+                y[r] += (c0[r] * q0 + c1[r] * q1) + (c2[r] * q2 + c3[r] * q3);
+                yd[r] += (c0[r] * v0 + c1[r] * v1) + (c2[r] * v2 + c3[r] * v3);
+            }
+        }
+        for (; j < n; j++) {
+            const double *cj = M->PcT + (size_t)j * R3;
+            double qj = q[j], vj = qd[j];
+            for (r = 0; r < R3; r++) { y[r] += cj[r] * qj; yd[r] += cj[r] * vj; }
+        }
         for (j = 0; j < nc; j++) {
-            double N, G, u = M->c_s[3 * j] + y[3 * j], v = M->c_s[3 * j + 1] + y[3 * j + 1];
-            contact_local(d, j, u, v, yd[3 * j], yd[3 * j + 1], yd[3 * j + 2], Om, F + 3 * j, &N, &G);
+            double N, G;
+            contact_law(d, j, M->c_s[3 * j] + y[3 * j], M->c_s[3 * j + 1] + y[3 * j + 1], yd[3 * j], yd[3 * j + 1],
+                        yd[3 * j + 2], Om, F + 3 * j, &N, &G, NULL);
             if (N > Nmax) Nmax = N;
             if (G > 0.0) ncont += 1.0;
         }
-        matvec_t_add(M->P_c, F, f, 3 * nc, n);
+        for (j = 0; j < nc; j++) { /* f += P_j^T F_j, the three rows of a candidate at once */
+            const double *pu = M->P_c + (size_t)3 * j * n, *pv = pu + n, *pt = pv + n;
+            double fu = F[3 * j], fv = F[3 * j + 1], ft = F[3 * j + 2];
+            int i;
+            for (i = 0; i < n; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+        }
     }
-    matvec(M->P_bit, q, bq, 4, n);
-    matvec(M->P_bit, qd, bv, 4, n);
+    for (r = 0; r < 4; r++) { bq[r] = dot(n, M->P_bit + r * n, q); bv[r] = dot(n, M->P_bit + r * n, qd); }
     bit_local(d, M->bit_s[2] + bq[2], bv[2], Om + bv[3], &WOB, &TOB);
-    Fb[0] = 0.0; Fb[1] = 0.0; Fb[2] = -WOB; Fb[3] = -TOB;
-    matvec_t_add(M->P_bit, Fb, f, 4, n);
+    axpy(n, -WOB, M->P_bit + 2 * n, f);
+    axpy(n, -TOB, M->P_bit + 3 * n, f);
     d->S[d->o_aux + 0] = WOB; d->S[d->o_aux + 1] = TOB; d->S[d->o_aux + 2] = Nmax; d->S[d->o_aux + 3] = ncont;
-    if (!jac) return;
-    /* Jacobians: local finite differences, projected: J = sum P_j^T D_j P_j */
-    memset(d->Jq, 0, sizeof(double) * n * n);
-    memset(d->Jv, 0, sizeof(double) * n * n);
-    memset(d->JO, 0, sizeof(double) * n);
-    for (j = 0; j < nc; j++) {
-        double x[6], F0[3], F1[3], Dq[9], Dv[9], DO[3], hs[6];
-        double u = M->c_s[3 * j] + y[3 * j], v = M->c_s[3 * j + 1] + y[3 * j + 1];
-        double G = sqrt(u * u + v * v) - M->j0[j];
-        const double *Pj = M->P_c + (size_t)3 * j * n;
-        double *Bq = d->B, *Bv = d->B + 3 * n;
-        if (reg_step(1.0, M->lk[j], G) < 1e-10 && reg_step(1.0, M->lc[j], G) < 1e-10) continue;
-        x[0] = u; x[1] = v; x[2] = yd[3 * j]; x[3] = yd[3 * j + 1]; x[4] = yd[3 * j + 2]; x[5] = Om;
-        hs[0] = hs[1] = 1e-9 * (1.0 + 1e3 * M->j0[j]);
-        hs[2] = hs[3] = 1e-4 * (M->vr[j] > 0 ? M->vr[j] : 1e-3);
-        hs[4] = hs[5] = hs[2] / (M->Re[j] > 0 ? M->Re[j] : 1.0);
-        contact_local(d, j, x[0], x[1], x[2], x[3], x[4], x[5], F0, NULL, NULL);
-        for (k = 0; k < 6; k++) {
-            double xs[6];
-            memcpy(xs, x, sizeof xs);
-            xs[k] += hs[k];
-            contact_local(d, j, xs[0], xs[1], xs[2], xs[3], xs[4], xs[5], F1, NULL, NULL);
-            for (a = 0; a < 3; a++) {
-                double der = (F1[a] - F0[a]) / hs[k];
-                if (k < 2) Dq[a * 3 + k] = der;
-                else if (k < 5) Dv[a * 3 + (k - 2)] = der;
-                else DO[a] = der;
-            }
-        }
-        for (a = 0; a < 3; a++) Dq[a * 3 + 2] = 0.0;
-        /* B = D P_j (3 x n), J += P_j^T B */
-        for (a = 0; a < 3; a++)
-            for (k = 0; k < n; k++) {
-                Bq[a * n + k] = Dq[a * 3] * Pj[k] + Dq[a * 3 + 1] * Pj[n + k];
-                Bv[a * n + k] = Dv[a * 3] * Pj[k] + Dv[a * 3 + 1] * Pj[n + k] + Dv[a * 3 + 2] * Pj[2 * n + k];
-            }
-        for (a = 0; a < 3; a++) {
-            const double *pa = Pj + a * n;
-            for (k = 0; k < n; k++) {
-                double pk = pa[k];
-                double *jq = d->Jq + k * n, *jv = d->Jv + k * n;
-                const double *bq_ = Bq + a * n, *bv_ = Bv + a * n;
-                if (pk == 0.0) continue;
-                for (b = 0; b < n; b++) { jq[b] += pk * bq_[b]; jv[b] += pk * bv_[b]; }
-                d->JO[k] += pk * DO[a];
-            }
-        }
-    }
-    {   /* bit: variables (w, wd, thd, Om) -> (F_w, T) */
-        double xb[4], hb[4], W0, T0, W1, T1, Dw[2][4];
-        const double *Pw = M->P_bit + 2 * n, *Pt = M->P_bit + 3 * n;
-        xb[0] = M->bit_s[2] + bq[2]; xb[1] = bv[2]; xb[2] = bv[3]; xb[3] = Om;
-        hb[0] = 1e-9; hb[1] = 1e-6; hb[2] = hb[3] = 1e-6;
-        bit_local(d, xb[0], xb[1], xb[3] + xb[2], &W0, &T0);
-        for (k = 0; k < 4; k++) {
-            double xs[4];
-            memcpy(xs, xb, sizeof xs);
-            xs[k] += hb[k];
-            bit_local(d, xs[0], xs[1], xs[3] + xs[2], &W1, &T1);
-            Dw[0][k] = -(W1 - W0) / hb[k];
-            Dw[1][k] = -(T1 - T0) / hb[k];
-        }
-        for (k = 0; k < n; k++) {
-            for (b = 0; b < n; b++) {
-                d->Jq[k * n + b] += Pw[k] * Dw[0][0] * Pw[b] + Pt[k] * Dw[1][0] * Pw[b];
-                d->Jv[k * n + b] += Pw[k] * (Dw[0][1] * Pw[b] + Dw[0][2] * Pt[b]) + Pt[k] * (Dw[1][1] * Pw[b] + Dw[1][2] * Pt[b]);
-            }
-            d->JO[k] += Pw[k] * Dw[0][3] + Pt[k] * Dw[1][3];
-        }
-    }
+    d->S[d->o_aux + 4] += 1.0;
 }
 
 /* top-drive equation dOmega/dt = phi(q, Om) */
 static double td_torque(const DSInstance *d, const double *q) {
-    const DSModel *M = &d->M;
-    int i; double s = M->T_s;
-    for (i = 0; i < M->n; i++) s += M->T_row[i] * q[i];
-    return s;
+    return d->M.T_s + dot(d->M.n, d->M.T_row, q);
 }
 static double phi(const DSInstance *d, const double *q, double Om) {
     if ((int)VAL(d, VR_DRIVE_MODE) == 1) return (VAL(d, VR_TORQUE_MOTOR) - td_torque(d, q)) / VAL(d, VR_J_TD);
     return (VAL(d, VR_OMEGA_TD_SET) - Om) / VAL(d, VR_TAU_TD);
 }
 
-/* linear part: out = c(Om) qd + k(Om) q */
+/* out = (s_d c0 + Om g) qd + (k0 + Om^2 k2) q (column axpy form) */
 static void linear_part(const DSInstance *d, const double *q, const double *qd, double Om, double *out) {
     const DSModel *M = &d->M;
     int n = M->n, i, j;
     double sd = VAL(d, VR_DAMPING_SCALE), O2 = Om * Om;
-    for (i = 0; i < n; i++) {
-        const double *c = M->c0 + i * n, *g = M->g + i * n, *k2 = M->k2 + i * n, *k0 = M->k0 + i * n;
-        double s = 0.0;
-        for (j = 0; j < n; j++) s += (sd * c[j] + Om * g[j]) * qd[j] + O2 * k2[j] * q[j];
-        if (M->k0_diagonal) s += k0[i] * q[i];
-        else for (j = 0; j < n; j++) s += k0[j] * q[j];
-        out[i] = s;
+    if (M->k0_diagonal) for (i = 0; i < n; i++) out[i] = M->k0d[i] * q[i];
+    else { memset(out, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, q[j], M->k0c + (size_t)j * n, out); }
+    for (j = 0; j < n; j++) {
+        const double *c = M->c0c + (size_t)j * n, *g = M->gc + (size_t)j * n, *k2 = M->k2c + (size_t)j * n;
+        double a1 = sd * qd[j], a2 = Om * qd[j], a3 = O2 * q[j];
+        for (i = 0; i < n; i++) out[i] += c[i] * a1 + g[i] * a2 + k2[i] * a3;
     }
 }
 
-/* consistent acceleration and dOmega/dt at the current state */
+/* kq = (k0 + Om^2 k2) q (energy output) */
+static void stiffness_times(const DSInstance *d, const double *q, double Om, double *kq) {
+    const DSModel *M = &d->M;
+    int n = M->n, i, j;
+    if (M->k0_diagonal) for (i = 0; i < n; i++) kq[i] = M->k0d[i] * q[i];
+    else { memset(kq, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, q[j], M->k0c + (size_t)j * n, kq); }
+    for (j = 0; j < n; j++) axpy(n, Om * Om * q[j], M->k2c + (size_t)j * n, kq);
+}
+
+/* consistent acceleration and dOmega/dt at the current state; leaves y, yd, aux of that state */
 static void consistent_accel(DSInstance *d) {
     DSModel *M = &d->M;
     int n = M->n, i;
     double *q = d->S + d->o_q, *v = d->S + d->o_v, *a = d->S + d->o_a, Om = d->S[d->o_om], omd;
-    forces(d, q, v, Om, d->f, 0);
+    forces(d, q, v, Om, d->f);
     linear_part(d, q, v, Om, d->tmp);
     omd = phi(d, q, Om);
     for (i = 0; i < n; i++) a[i] = d->f[i] - d->tmp[i] - M->r_theta[i] * omd;
     if (!M->m_identity) lu_solve(M->m_lu, M->m_piv, n, a);
     d->S[d->o_omd] = omd;
+}
+
+/* ------------------------------------------------------------------ tangent (iteration matrix) */
+/* Kt -= P_j^T Dq P_j[u,v], Ct -= P_j^T Dv P_j for the change Dl (first 15 of ND) of candidate j:
+   B = D P_j (3 x n), then column k of Kt/Ct gets -sum_a B(a, k) P_j(a, :)^T (3 axpys per column). */
+static void apply_contact_delta(DSInstance *d, int j, const double *Dl) {
+    const DSModel *M = &d->M;
+    int n = M->n, a, k;
+    const double *Pu = M->P_c + (size_t)3 * j * n, *Pv = Pu + n, *Pt = Pv + n;
+    double *Bq = d->B, *Bv = d->B + 3 * n, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
+    for (a = 0; a < 3; a++)
+        for (k = 0; k < n; k++) {
+            Bq[a * n + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
+            Bv[a * n + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
+        }
+    for (k = 0; k < n; k++) {
+        double *kc = Kt + (size_t)k * n, *cc = Ct + (size_t)k * n;
+        double q0 = Bq[k], q1 = Bq[n + k], q2 = Bq[2 * n + k], v0 = Bv[k], v1 = Bv[n + k], v2 = Bv[2 * n + k];
+        int i;
+        for (i = 0; i < n; i++) {
+            kc[i] -= (Pu[i] * q0 + Pv[i] * q1) + Pt[i] * q2;
+            cc[i] -= (Pu[i] * v0 + Pv[i] * v1) + Pt[i] * v2;
+        }
+    }
+}
+
+/* the bit's rank-2 term: rows w (P_w) and theta_z (P_t) of P_bit, change Dl (Db layout) */
+static void apply_bit_delta(DSInstance *d, const double *Dl) {
+    const DSModel *M = &d->M;
+    int n = M->n, i, k;
+    const double *Pw = M->P_bit + 2 * n, *Pt = M->P_bit + 3 * n;
+    double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
+    for (k = 0; k < n; k++) {
+        double kw = Dl[0] * Pw[k], kt = Dl[4] * Pw[k];
+        double cw = Dl[1] * Pw[k] + Dl[2] * Pt[k], ct = Dl[5] * Pw[k] + Dl[6] * Pt[k];
+        double *kc = Kt + (size_t)k * n, *cc = Ct + (size_t)k * n;
+        for (i = 0; i < n; i++) { kc[i] -= Pw[i] * kw + Pt[i] * kt; cc[i] -= Pw[i] * cw + Pt[i] * ct; }
+    }
+}
+
+static double maxabs(const double *x, int n) { int i; double m = 0.0; for (i = 0; i < n; i++) if (fabs(x[i]) > m) m = fabs(x[i]); return m; }
+
+/* Bring the tangent blocks to the state (q1, v1, Om1) (y, yd = P_c q1, P_c v1 in the workspace):
+ *   Kt, Ct follow Om1 and damping_scale exactly (Kt += (Om1^2 - Om_J^2) k2, Ct += (Om1 - Om_J) g + ds c0);
+ *   candidate j's frozen tangent is replaced (rank-3 update) when its effect on A,
+ *   |P_j|^2 (h^2/4 max|dDq| + h/2 max|dDv|), exceeds thr (thr < 0: every candidate);
+ *   cO = g v1 + 2 Om1 k2 q1 - sum P^T DO (the Omega column, always current).
+ * Returns the number of rank-3/rank-2 updates applied. */
+static int tangent_update(DSInstance *d, const double *q1, const double *v1, double Om1, double h, double thr) {
+    DSModel *M = &d->M;
+    int n = M->n, nc = M->nc, j, k, count = 0, retuned = 0;
+    double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, *cO = d->S + d->o_cO;
+    double sd = VAL(d, VR_DAMPING_SCALE), OmJ = d->S[d->o_OmJ], sdJ = d->S[d->o_sdJ];
+    double h2 = 0.5 * h, h4 = 0.25 * h * h, Dn[ND], Dl[ND], bq[4], bv[4], Db[8];
+    if (Om1 != OmJ) {
+        double dk = Om1 * Om1 - OmJ * OmJ, dc = Om1 - OmJ;
+        for (k = 0; k < n; k++) { axpy(n, dk, M->k2c + (size_t)k * n, Kt + (size_t)k * n); axpy(n, dc, M->gc + (size_t)k * n, Ct + (size_t)k * n); }
+        d->S[d->o_OmJ] = Om1;
+        retuned = 1;
+    }
+    if (sd != sdJ) {
+        retuned = 1;
+        for (k = 0; k < n; k++) axpy(n, sd - sdJ, M->c0c + (size_t)k * n, Ct + (size_t)k * n);
+        d->S[d->o_sdJ] = sd;
+    }
+    memset(cO, 0, sizeof(double) * n);
+    for (j = 0; j < nc; j++) {
+        double F3[3], *Do = d->S + d->o_Dc + (size_t)ND * j, eff;
+        const double *Pj = M->P_c + (size_t)3 * j * n;
+        contact_law(d, j, M->c_s[3 * j] + d->y[3 * j], M->c_s[3 * j + 1] + d->y[3 * j + 1], d->yd[3 * j],
+                    d->yd[3 * j + 1], d->yd[3 * j + 2], Om1, F3, NULL, NULL, Dn);
+        for (k = 0; k < 15; k++) Dl[k] = Dn[k] - Do[k];
+        eff = M->pn[j] * (h4 * maxabs(Dl, 6) + h2 * maxabs(Dl + 6, 9));
+        if (thr < 0.0 || eff > thr) {
+            apply_contact_delta(d, j, Dl);
+            memcpy(Do, Dn, sizeof(double) * 15);
+            count++;
+        }
+        Do[15] = Dn[15]; Do[16] = Dn[16]; Do[17] = Dn[17];
+        for (k = 0; k < 3; k++) axpy(n, -Dn[15 + k], Pj + (size_t)k * n, cO);
+    }
+    for (k = 0; k < 4; k++) { bq[k] = dot(n, M->P_bit + k * n, q1); bv[k] = dot(n, M->P_bit + k * n, v1); }
+    bit_tangent(d, bq, bv, Om1, Db);
+    {
+        double *Do = d->S + d->o_Db, eff;
+        for (k = 0; k < 8; k++) Dl[k] = Db[k] - Do[k];
+        eff = M->pn_bit * (h4 * fabs(Dl[0]) + h2 * (fabs(Dl[1]) + fabs(Dl[2]) + fabs(Dl[5]) + fabs(Dl[6])) + h4 * fabs(Dl[4]));
+        if (thr < 0.0 || eff > thr) { apply_bit_delta(d, Dl); memcpy(Do, Db, sizeof Db); count++; }
+        Do[3] = Db[3]; Do[7] = Db[7];
+        axpy(n, -Db[3], M->P_bit + 2 * n, cO);
+        axpy(n, -Db[7], M->P_bit + 3 * n, cO);
+    }
+    for (k = 0; k < n; k++) { /* + g v1 + 2 Om1 k2 q1 */
+        axpy(n, v1[k], M->gc + (size_t)k * n, cO);
+        axpy(n, 2.0 * Om1 * q1[k], M->k2c + (size_t)k * n, cO);
+    }
+    d->S[d->o_aux + 9] += count;
+    if (count > 0 || retuned) d->S[d->o_gen] += 1.0;
+    return count;
+}
+
+/* Kt = K(Om) , Ct = C(Om), frozen tangents 0, then every candidate's tangent applied */
+static void tangent_rebuild(DSInstance *d, const double *q1, const double *v1, double Om1, double h) {
+    DSModel *M = &d->M;
+    int n = M->n, i, k;
+    double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, sd = VAL(d, VR_DAMPING_SCALE);
+    for (k = 0; k < n; k++)
+        for (i = 0; i < n; i++) {
+            size_t e = i + (size_t)k * n;
+            Kt[e] = (M->k0_diagonal ? (i == k ? M->k0d[i] : 0.0) : M->k0c[e]) + Om1 * Om1 * M->k2c[e];
+            Ct[e] = sd * M->c0c[e] + Om1 * M->gc[e];
+        }
+    memset(d->S + d->o_Dc, 0, sizeof(double) * ND * (size_t)M->nc);
+    memset(d->S + d->o_Db, 0, sizeof(double) * 8);
+    d->S[d->o_OmJ] = Om1;
+    d->S[d->o_sdJ] = sd;
+    tangent_update(d, q1, v1, Om1, h, -1.0);
+    d->S[d->o_aux + 10] += 1.0;
+}
+
+/* A = [m + h/2 Ct + h^2/4 Kt, r_theta + h/2 cO; top-drive row], factored into LU slot k */
+static int build_lu(DSInstance *d, double h, int slot) {
+    DSModel *M = &d->M;
+    int n = M->n, N1 = n + 1, i, j, *piv = d->piv + (size_t)slot * N1;
+    double *A = d->S + d->o_lu + (size_t)slot * N1 * N1, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, *cO = d->S + d->o_cO;
+    double h2 = 0.5 * h, h4 = 0.25 * h * h;
+    for (j = 0; j < n; j++) {
+        double *Aj = A + (size_t)j * N1;
+        const double *kj = Kt + (size_t)j * n, *cj = Ct + (size_t)j * n;
+        for (i = 0; i < n; i++) Aj[i] = h2 * cj[i] + h4 * kj[i];
+        if (M->m_identity) Aj[j] += 1.0;
+        else for (i = 0; i < n; i++) Aj[i] += M->mc[i + (size_t)j * n];
+        /* last row: -h^2/4 dphi/dq */
+        Aj[n] = (int)VAL(d, VR_DRIVE_MODE) == 1 ? h4 * M->T_row[j] / VAL(d, VR_J_TD) : 0.0;
+    }
+    for (i = 0; i < n; i++) A[i + (size_t)n * N1] = M->r_theta[i] + h2 * cO[i];
+    A[n + (size_t)n * N1] = (int)VAL(d, VR_DRIVE_MODE) == 1 ? 1.0 : 1.0 + h2 / VAL(d, VR_TAU_TD);
+    d->S[d->o_aux + 8] += 1.0;
+    d->S[d->o_slot + 2 * slot] = -1.0;
+    if (lu_factor(A, piv, N1) != 0) { d->S[d->o_jvalid] = 0.0; return 1; }
+    for (i = 0; i < N1; i++) d->S[d->o_piv + (size_t)slot * N1 + i] = (double)piv[i];
+    d->S[d->o_slot + 2 * slot] = h;                    /* step size of the slot */
+    d->S[d->o_slot + 2 * slot + 1] = d->S[d->o_gen];   /* tangent generation it was built from */
+    return 0;
+}
+
+/* Two LU slots: a step-size change and back (H -> H/2 -> H around an impact) reuses the factors
+   as long as the tangents did not change (generation). Makes slot o_cur hold A(h). */
+static int select_lu(DSInstance *d, double h) {
+    int cur = (int)d->S[d->o_cur], k;
+    double gen = d->S[d->o_gen];
+    for (k = 0; k < 2; k++) {
+        int s = k == 0 ? cur : 1 - cur;
+        if (d->S[d->o_slot + 2 * s] == h && d->S[d->o_slot + 2 * s + 1] == gen) { d->S[d->o_cur] = s; return 0; }
+    }
+    k = 1 - cur; /* the least recently used slot */
+    if (build_lu(d, h, k) != 0) return 1;
+    d->S[d->o_cur] = k;
+    return 0;
 }
 
 /* ------------------------------------------------------------------ integrator */
@@ -497,96 +759,91 @@ static void predict(const DSInstance *d, double h, const double *x, double *q1, 
     *Om1 = d->S[d->o_om] + 0.5 * h * (d->S[d->o_omd] + x[n]);
 }
 
-static void residual(DSInstance *d, const double *x, const double *q1, const double *v1, double Om1, double *R, int jac) {
+static void residual(DSInstance *d, const double *x, const double *q1, const double *v1, double Om1, double *R) {
     DSModel *M = &d->M;
     int n = M->n, i;
-    forces(d, q1, v1, Om1, d->f, jac);
+    forces(d, q1, v1, Om1, d->f);
     linear_part(d, q1, v1, Om1, d->tmp);
-    if (M->m_identity) for (i = 0; i < n; i++) R[i] = x[i];
-    else matvec(M->m, x, R, n, n);
+    if (M->m_identity) memcpy(R, x, sizeof(double) * n);
+    else { memset(R, 0, sizeof(double) * n); for (i = 0; i < n; i++) axpy(n, x[i], M->mc + (size_t)i * n, R); }
     for (i = 0; i < n; i++) R[i] += d->tmp[i] + M->r_theta[i] * x[n] - d->f[i];
     R[n] = x[n] - phi(d, q1, Om1);
 }
 
-static int build_lu(DSInstance *d, double h, const double *q1, const double *v1, double Om1) {
-    DSModel *M = &d->M;
-    int n = M->n, N1 = n + 1, i, j;
-    double *A = d->S + d->o_lu, sd = VAL(d, VR_DAMPING_SCALE), h2 = 0.5 * h, h4 = 0.25 * h * h;
-    double O2 = Om1 * Om1;
-    for (i = 0; i < n; i++) {
-        double gv = 0.0, kq = 0.0;
-        for (j = 0; j < n; j++) {
-            double mij = M->m_identity ? (i == j ? 1.0 : 0.0) : M->m[i * n + j];
-            double kij = M->k0_diagonal ? (i == j ? M->k0[i * n + i] : 0.0) : M->k0[i * n + j];
-            A[i * N1 + j] = mij + h2 * (sd * M->c0[i * n + j] + Om1 * M->g[i * n + j] - d->Jv[i * n + j])
-                          + h4 * (kij + O2 * M->k2[i * n + j] - d->Jq[i * n + j]);
-            gv += M->g[i * n + j] * v1[j];
-            kq += M->k2[i * n + j] * q1[j];
-        }
-        A[i * N1 + n] = M->r_theta[i] + h2 * (gv + 2.0 * Om1 * kq - d->JO[i]);
-    }
-    if ((int)VAL(d, VR_DRIVE_MODE) == 1) {
-        double J = VAL(d, VR_J_TD);
-        for (j = 0; j < n; j++) A[n * N1 + j] = h4 * M->T_row[j] / J;
-        A[n * N1 + n] = 1.0;
-    } else {
-        for (j = 0; j < n; j++) A[n * N1 + j] = 0.0;
-        A[n * N1 + n] = 1.0 + h2 / VAL(d, VR_TAU_TD);
-    }
-    if (lu_factor(A, d->piv, N1) != 0) return 1;
-    for (i = 0; i < N1; i++) d->S[d->o_piv + i] = (double)d->piv[i];
-    d->S[d->o_jvalid] = 1.0;
-    d->S[d->o_jh] = h;
-    return 0;
-}
-
-#define KAPPA 0.01
+/* Newton and tangent-refresh constants (error-weighted norms, see wq/wO):
+   KAPPA: Newton stops when the estimated error of x, eta |dx|, is below KAPPA (3 % of the local
+   error tolerance); NRM1: the first increment is accepted (on the contraction rate of the last
+   step) only if it is itself below NRM1; a step whose Newton needed >= 3 iterations or contracted
+   slower than THETA_STALE refreshes the tangents of the candidates whose effect on A exceeds
+   THR_ROUTINE; after a failed Newton THR_RETRY (nearly every change). */
+#define KAPPA 0.03
+#define NRM1 10.0
 #define MAXIT 8
+#define THETA_STALE 0.3
+#define THR_ROUTINE 0.02
+#define THR_RETRY 1e-3
 
 static double wq(const DSInstance *d, double qi) { return VAL(d, VR_RTOL) * (fabs(qi) + d->M.q_ref); }
 static double wO(const DSInstance *d, double Om) { return VAL(d, VR_RTOL) * (fabs(Om) + 1.0); }
 
 /* one trapezoidal step of size h. 0: accepted (state advanced); 1: error too large (*err);
-   2: Newton failed with a fresh Jacobian */
+   2: Newton failed with freshly updated tangents */
 static int try_step(DSInstance *d, double h, double *err) {
     DSModel *M = &d->M;
-    int n = M->n, N1 = n + 1, i, it, attempt, converged = 0;
+    int n = M->n, N1 = n + 1, i, it = 0, attempt, converged = 0;
     double *x = d->x, *dx = d->dx, *R = d->R, *q1 = d->q1, *v1 = d->v1, Om1 = 0.0;
-    const double *a0 = d->S + d->o_a;
-    double omd0 = d->S[d->o_omd], e, s;
+    const double *a0 = d->S + d->o_a, *ap = d->S + d->o_ap;
+    double omd0 = d->S[d->o_omd], e, s, hp = d->S[d->o_hp], rho = hp > 0.0 ? h / hp : 0.0, eta = 0.0, theta = 0.0;
+    if (rho > 2.0) rho = 2.0;
     for (attempt = 0; attempt < 2 && !converged; attempt++) {
         int fresh = 0;
-        memcpy(x, a0, sizeof(double) * n);
-        x[n] = omd0;
-        if (d->S[d->o_jvalid] == 0.0 || d->S[d->o_jh] != h || attempt == 1) {
+        double prev = 0.0;
+        /* predictor: linear extrapolation of the accelerations of the last two steps */
+        for (i = 0; i < n; i++) x[i] = a0[i] + rho * (a0[i] - ap[i]);
+        x[n] = omd0 + rho * (omd0 - ap[n]);
+        eta = pow(d->S[d->o_eta] > 1e-16 ? d->S[d->o_eta] : 1e-16, 0.8);
+        for (it = 0; it < MAXIT; it++) {
+            double nrm = 0.0;
             predict(d, h, x, q1, v1, &Om1);
-            forces(d, q1, v1, Om1, d->f, 1);
-            d->S[d->o_aux + 4] += 1.0;
-            if (build_lu(d, h, q1, v1, Om1) != 0) { d->S[d->o_jvalid] = 0.0; return 2; }
-            fresh = 1;
-        }
-        {
-            double prev = 0.0;
-            for (it = 0; it < MAXIT; it++) {
-                double nrm = 0.0;
-                predict(d, h, x, q1, v1, &Om1);
-                residual(d, x, q1, v1, Om1, R, 0);
-                d->S[d->o_aux + 5] += 1.0;
-                for (i = 0; i < N1; i++) dx[i] = -R[i];
-                lu_solve(d->S + d->o_lu, d->piv, N1, dx);
-                for (i = 0; i < N1; i++) x[i] += dx[i];
-                for (i = 0; i < n; i++) { double t = 0.25 * h * h * dx[i] / wq(d, q1[i]); nrm += t * t; }
-                { double t = 0.5 * h * dx[n] / wO(d, Om1); nrm += t * t; }
-                nrm = sqrt(nrm / N1);
-                if (!isfinite(nrm)) break;
-                if (nrm < KAPPA) { converged = 1; break; }
-                if (it > 0 && nrm > 0.9 * prev) break;
-                prev = nrm;
+            residual(d, x, q1, v1, Om1, R);
+            if (it == 0) { /* iteration matrix for this step */
+                if (d->S[d->o_jvalid] == 0.0) {
+                    tangent_rebuild(d, q1, v1, Om1, h);
+                    fresh = 1;
+                } else if (attempt == 1) {
+                    tangent_update(d, q1, v1, Om1, h, THR_RETRY);
+                    fresh = 1;
+                } else if (d->S[d->o_jstale] != 0.0) {
+                    tangent_update(d, q1, v1, Om1, h, THR_ROUTINE);
+                }
+                d->S[d->o_jstale] = 0.0;
+                if (select_lu(d, h) != 0) { d->S[d->o_jvalid] = 0.0; return 2; }
+                d->S[d->o_jvalid] = 1.0;
             }
+            d->S[d->o_aux + 5] += 1.0;
+            for (i = 0; i < N1; i++) dx[i] = -R[i];
+            { int c = (int)d->S[d->o_cur]; lu_solve(d->S + d->o_lu + (size_t)c * N1 * N1, d->piv + (size_t)c * N1, N1, dx); }
+            for (i = 0; i < n; i++) { double t = 0.25 * h * h * dx[i] / wq(d, q1[i]); nrm += t * t; }
+            { double t = 0.5 * h * dx[n] / wO(d, Om1); nrm += t * t; }
+            nrm = sqrt(nrm / N1);
+            if (!isfinite(nrm)) break;
+            if (it > 0) {
+                theta = nrm / prev;
+                if (theta >= 0.99) break;
+                eta = theta / (1.0 - theta);
+                /* would not converge within MAXIT at this rate */
+                if (pow(theta, MAXIT - 1 - it) / (1.0 - theta) * nrm > KAPPA) break;
+            }
+            for (i = 0; i < N1; i++) x[i] += dx[i];
+            /* error of the updated x ~ eta |dx|; the first increment must also be within tolerance */
+            if (eta * nrm <= KAPPA && (it > 0 || nrm <= NRM1)) { converged = 1; break; }
+            prev = nrm;
         }
         if (!converged && fresh) return 2;
     }
     if (!converged) return 2;
+    d->S[d->o_eta] = eta;
+    if (it >= 2 || theta > THETA_STALE) d->S[d->o_jstale] = 1.0; /* slow: refresh the tangents next step */
     predict(d, h, x, q1, v1, &Om1);
     s = 0.0;
     for (i = 0; i < n; i++) { e = h * h / 12.0 * (x[i] - a0[i]) / wq(d, q1[i]); s += e * e; }
@@ -594,6 +851,9 @@ static int try_step(DSInstance *d, double h, double *err) {
     *err = sqrt(s / N1);
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
+    memcpy(d->S + d->o_ap, a0, sizeof(double) * n);
+    d->S[d->o_ap + n] = omd0;
+    d->S[d->o_hp] = h;
     memcpy(d->S + d->o_q, q1, sizeof(double) * n);
     memcpy(d->S + d->o_v, v1, sizeof(double) * n);
     memcpy(d->S + d->o_a, x, sizeof(double) * n);
@@ -605,11 +865,9 @@ static int try_step(DSInstance *d, double h, double *err) {
 /* ------------------------------------------------------------------ stick-slip index */
 static double omega_bit(const DSInstance *d) {
     const DSModel *M = &d->M;
-    int i; double s = d->S[d->o_om];
-    const double *P = M->P_bit + 3 * M->n, *v = d->S + d->o_v;
-    for (i = 0; i < M->n; i++) s += P[i] * v[i];
-    return s;
+    return d->S[d->o_om] + dot(M->n, M->P_bit + 3 * M->n, d->S + d->o_v);
 }
+
 
 /* ssi block: [last_t, last_w, have_last, then DS_NB x (id, min, max, integral, duration)] */
 static void ssi_sample(DSInstance *d, double t) {
@@ -648,39 +906,54 @@ static double contact_potential(double kc, double lk, double G) {
     return 0.5 * kc * (0.5 * G * G + ((G * G + 1.0 / (a * a)) * atan(a * G) - G / a) / PI);
 }
 
+/* Outputs at the current state, in two groups. update_outputs (every step, O(n)): speeds, torques,
+   WOB/TOB (bit law), hook load, bit displacements, SSI. contact_outputs (on demand, when a host
+   reads one of them: it needs the projections on every candidate, the price of a force
+   evaluation): contact_force_max, n_contacts, energy, lateral_k, contact_force_k. */
+static int is_contact_output(const DSInstance *d, unsigned vr) {
+    return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS || vr == VR_ENERGY ||
+           (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout));
+}
+
 static void update_outputs(DSInstance *d) {
     DSModel *M = &d->M;
-    int n = M->n, i, j, k;
+    int n = M->n, i;
     double *q = d->S + d->o_q, *v = d->S + d->o_v, Om = d->S[d->o_om];
-    double bq[4], E = 0.0, hook = M->H_s, pen, kb = VAL(d, VR_K_BIT);
-    forces(d, q, v, Om, d->f, 0);
-    matvec(M->P_bit, q, bq, 4, n);
+    double bq[4], bv[4], hook = M->H_s, WOB, TOB;
+    for (i = 0; i < 4; i++) { bq[i] = dot(n, M->P_bit + i * n, q); bv[i] = dot(n, M->P_bit + i * n, v); }
+    bit_local(d, M->bit_s[2] + bq[2], bv[2], Om + bv[3], &WOB, &TOB);
     VAL(d, VR_OMEGA_BIT) = omega_bit(d);
     VAL(d, VR_OMEGA_SURFACE) = Om;
     VAL(d, VR_TORQUE_SURFACE) = td_torque(d, q);
-    VAL(d, VR_TOB) = d->S[d->o_aux + 1];
-    VAL(d, VR_WOB) = d->S[d->o_aux + 0];
-    for (i = 0; i < n; i++) hook += M->H_row[i] * q[i];
+    VAL(d, VR_TOB) = TOB;
+    VAL(d, VR_WOB) = WOB;
+    hook += dot(n, M->H_row, q);
     VAL(d, VR_HOOK_LOAD) = hook;
     {
         double u = M->bit_s[0] + bq[0], w = M->bit_s[1] + bq[1];
         VAL(d, VR_BIT_LATERAL) = sqrt(u * u + w * w);
     }
     VAL(d, VR_BIT_AXIAL) = bq[2];
+    VAL(d, VR_SSI) = ssi_value(d);
+    VAL(d, VR_SUBSTEPS) = d->S[d->o_nsteps];
+    d->S[d->o_cstale] = 1.0;
+}
+
+/* the contact group; evaluates the forces at the current state */
+static void contact_outputs(DSInstance *d) {
+    DSModel *M = &d->M;
+    int n = M->n, i, j, k;
+    double *q = d->S + d->o_q, *v = d->S + d->o_v, Om = d->S[d->o_om];
+    double bq[4], E = 0.0, pen, kb = VAL(d, VR_K_BIT);
+    forces(d, q, v, Om, d->f);
+    for (i = 0; i < 4; i++) bq[i] = dot(n, M->P_bit + i * n, q);
     VAL(d, VR_CONTACT_FORCE_MAX) = d->S[d->o_aux + 2] > 0.0 ? d->S[d->o_aux + 2] : 0.0;
     VAL(d, VR_N_CONTACTS) = d->S[d->o_aux + 3];
-    VAL(d, VR_SSI) = ssi_value(d);
-    /* energy in the frame turning at Omega */
-    for (i = 0; i < n; i++) {
-        double mv = 0.0, kq = 0.0;
-        for (j = 0; j < n; j++) {
-            mv += (M->m_identity ? (i == j ? v[j] : 0.0) : M->m[i * n + j] * v[j]);
-            kq += Om * Om * M->k2[i * n + j] * q[j];
-        }
-        if (M->k0_diagonal) kq += M->k0[i * n + i] * q[i];
-        else for (j = 0; j < n; j++) kq += M->k0[i * n + j] * q[j];
-        E += 0.5 * v[i] * mv + 0.5 * q[i] * kq - M->f_bias[i] * q[i];
-    }
+    /* energy in the frame turning at Omega: 1/2 v^T m v + 1/2 q^T (k0 + Om^2 k2) q - f_bias^T q + U */
+    stiffness_times(d, q, Om, d->kq);
+    if (M->m_identity) memcpy(d->tmp, v, sizeof(double) * n);
+    else { memset(d->tmp, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, v[j], M->mc + (size_t)j * n, d->tmp); }
+    for (i = 0; i < n; i++) E += 0.5 * v[i] * d->tmp[i] + 0.5 * q[i] * d->kq[i] - M->f_bias[i] * q[i];
     for (j = 0; j < M->nc; j++) {
         double u = M->c_s[3 * j] + d->y[3 * j], w = M->c_s[3 * j + 1] + d->y[3 * j + 1];
         E += contact_potential(M->kc[j], M->lk[j], sqrt(u * u + w * w) - M->j0[j]);
@@ -692,14 +965,14 @@ static void update_outputs(DSInstance *d) {
         E += pen;
     }
     VAL(d, VR_ENERGY) = E;
-    VAL(d, VR_SUBSTEPS) = d->S[d->o_nsteps];
     for (k = 0; k < M->nout; k++) {
         int jj = M->out_idx[k];
         double u = M->c_s[3 * jj] + d->y[3 * jj], w = M->c_s[3 * jj + 1] + d->y[3 * jj + 1], out3[3], N, G;
-        contact_local(d, jj, u, w, d->yd[3 * jj], d->yd[3 * jj + 1], d->yd[3 * jj + 2], Om, out3, &N, &G);
+        contact_law(d, jj, u, w, d->yd[3 * jj], d->yd[3 * jj + 1], d->yd[3 * jj + 2], Om, out3, &N, &G, NULL);
         d->S[d->o_dyn + k] = sqrt(u * u + w * w);
         d->S[d->o_dyn + M->nout + k] = N > 0.0 ? N : 0.0;
     }
+    d->S[d->o_cstale] = 0.0;
 }
 
 /* ------------------------------------------------------------------ parameters */
@@ -729,7 +1002,6 @@ static int check_params(DSInstance *d) {
     return DS_OK;
 }
 
-/* ------------------------------------------------------------------ variables */
 int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
     if (vr >= 1 && vr <= VR_N_FIXED) return DS_IS_INT[vr - 1] == (want_integer ? 1 : 0);
     if (want_integer) return 0;
@@ -758,12 +1030,26 @@ int ds_set(DSInstance *d, unsigned vr, double value) {
         ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected an integer", vr, value);
         return DS_ERROR;
     }
+    if (VAL(d, vr) != value && (mode == DS_MODE_STEP || mode == DS_MODE_INIT)) {
+        /* the cached consistent acceleration (and maybe the iteration matrix) no longer holds:
+           1 = only the top-drive equation changed, 2 = the forces changed */
+        int drive_only = vr == VR_OMEGA_TD_SET || vr == VR_TORQUE_MOTOR || vr == VR_TAU_TD || vr == VR_J_TD;
+        int no_effect = vr == VR_RTOL || vr == VR_H_MAX || vr == VR_SSI_WINDOW;
+        if (!no_effect) {
+            double lvl = drive_only ? 1.0 : 2.0;
+            if (d->S[d->o_dirty] < lvl) d->S[d->o_dirty] = lvl;
+            if (vr == VR_TAU_TD || vr == VR_J_TD) d->S[d->o_gen] += 1.0; /* last row of A changed */
+            if (!drive_only) d->S[d->o_jstale] = 1.0;
+            d->S[d->o_cstale] = 1.0;
+        }
+    }
     VAL(d, vr) = value;
     return DS_OK;
 }
 
 int ds_get(DSInstance *d, unsigned vr, double *value) {
     int n = d->M.n, no = d->M.nout;
+    if (d->S[d->o_cstale] != 0.0 && is_contact_output(d, vr)) contact_outputs(d);
     if (vr >= 1 && vr <= VR_N_FIXED) { *value = VAL(d, vr); return DS_OK; }
     if (vr >= VR_DYN_BASE) {
         unsigned k = vr - VR_DYN_BASE;
@@ -780,14 +1066,21 @@ int ds_get(DSInstance *d, unsigned vr, double *value) {
 /* ------------------------------------------------------------------ life cycle */
 static void layout(DSInstance *d) {
     int n = d->M.n, N1 = n + 1;
-    size_t o = 3;
+    size_t o = 3, nn = (size_t)n * n;
     d->o_val = o; o += VR_N_FIXED;
     d->o_q = o; o += n; d->o_v = o; o += n; d->o_a = o; o += n;
-    d->o_om = o++; d->o_omd = o++; d->o_h = o++; d->o_nsteps = o++; d->o_jvalid = o++; d->o_jh = o++;
-    d->o_lu = o; o += (size_t)N1 * N1; d->o_piv = o; o += N1;
+    d->o_om = o++; d->o_omd = o++; d->o_h = o++; d->o_nsteps = o++;
+    d->o_ap = o; o += N1; d->o_hp = o++;
+    d->o_jvalid = o++; d->o_jstale = o++; d->o_eta = o++; d->o_dirty = o++; d->o_cstale = o++;
+    d->o_Kt = o; o += nn; d->o_Ct = o; o += nn; d->o_cO = o; o += n; d->o_OmJ = o++; d->o_sdJ = o++;
+    d->o_Dc = o; o += (size_t)ND * d->M.nc; d->o_Db = o; o += 8;
+    d->o_lu = o; o += 2 * (size_t)N1 * N1; d->o_piv = o; o += 2 * (size_t)N1;
+    d->o_gen = o++; d->o_cur = o++; d->o_slot = o; o += 4; /* (h, generation) per LU slot */
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
-    d->o_aux = o; o += 8; /* WOB, TOB, N_max, n_contacts, n_jac, n_newton, n_reject, n_fail */
+    /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
+       rejected steps, failed Newton solves, LU factorisations, tangent rank-3 updates, rebuilds */
+    d->o_aux = o; o += N_AUX;
     d->L = o;
 }
 
@@ -811,24 +1104,22 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
     if (tolerance_defined && tolerance > 0.0 && tolerance < 1.0) VAL(d, VR_RTOL) = tolerance;
 }
 
-/* Newton on the reduced equilibrium (k0 + Om^2 k2) q = f(q, 0, Om) at the initial speed */
+/* Newton on the reduced equilibrium (k0 + Om^2 k2) q = f(q, 0, Om) at the initial speed; its
+   Jacobian is the tangent block Kt at (q, 0, Om), factored in the LU area */
 static int equilibrium(DSInstance *d) {
     DSModel *M = &d->M;
-    int n = M->n, i, j, it;
+    int n = M->n, i, it;
     double *q = d->S + d->o_q, *zero = d->v1, Om = d->S[d->o_om], *A = d->S + d->o_lu, r0 = -1.0;
     memset(zero, 0, sizeof(double) * n);
     for (it = 0; it < 60; it++) {
         double nr = 0.0, lam = 1.0, nrq = 0.0;
-        forces(d, q, zero, Om, d->f, 1);
+        forces(d, q, zero, Om, d->f);
         linear_part(d, q, zero, Om, d->tmp);
         for (i = 0; i < n; i++) { d->R[i] = d->tmp[i] - d->f[i]; nr += d->R[i] * d->R[i]; }
         nr = sqrt(nr);
         if (r0 < 0.0) r0 = nr + 1e-300;
-        for (i = 0; i < n; i++)
-            for (j = 0; j < n; j++) {
-                double kij = M->k0_diagonal ? (i == j ? M->k0[i * n + i] : 0.0) : M->k0[i * n + j];
-                A[i * n + j] = kij + Om * Om * M->k2[i * n + j] - d->Jq[i * n + j];
-            }
+        tangent_rebuild(d, q, zero, Om, 0.0);
+        memcpy(A, d->S + d->o_Kt, sizeof(double) * n * n);
         if (lu_factor(A, d->piv, n) != 0) return 1;
         for (i = 0; i < n; i++) d->dx[i] = -d->R[i];
         lu_solve(A, d->piv, n, d->dx);
@@ -837,7 +1128,7 @@ static int equilibrium(DSInstance *d) {
         for (;;) {
             double nt = 0.0;
             for (i = 0; i < n; i++) q[i] = d->x0[i] + lam * d->dx[i];
-            forces(d, q, zero, Om, d->f, 0);
+            forces(d, q, zero, Om, d->f);
             linear_part(d, q, zero, Om, d->tmp);
             for (i = 0; i < n; i++) { double t = d->tmp[i] - d->f[i]; nt += t * t; }
             nt = sqrt(nt);
@@ -863,10 +1154,16 @@ int ds_exit_init(DSInstance *d) {
     k = (int)VAL(d, VR_KICK_MODE);
     if (k >= 1) d->S[d->o_v + k - 1] = VAL(d, VR_KICK_QD);
     d->S[d->o_jvalid] = 0.0;
+    d->S[d->o_jstale] = 0.0;
+    d->S[d->o_slot] = d->S[d->o_slot + 2] = -1.0;
     d->S[d->o_h] = 0.0;
+    d->S[d->o_hp] = 0.0;
+    d->S[d->o_eta] = 1.0;
+    d->S[d->o_dirty] = 0.0;
     consistent_accel(d);
     ssi_sample(d, d->S[1]);
     update_outputs(d);
+    contact_outputs(d);
     return DS_OK;
 }
 
@@ -882,7 +1179,17 @@ int ds_do_step(DSInstance *d, double t, double H) {
         return DS_ERROR;
     }
     if (check_params(d) != DS_OK) return DS_ERROR;
-    consistent_accel(d);
+    /* the consistent acceleration of the current state was computed at the end of the last step;
+       inputs changed since then: redo it (only the top-drive equation: shift a by m^-1 r_theta) */
+    if (d->S[d->o_dirty] >= 2.0) consistent_accel(d);
+    else if (d->S[d->o_dirty] >= 1.0) {
+        int i, n = d->M.n;
+        double *q = d->S + d->o_q, omd = phi(d, q, d->S[d->o_om]), dw = omd - d->S[d->o_omd];
+        for (i = 0; i < n; i++) d->S[d->o_a + i] -= d->M.mi_r[i] * dw;
+        d->S[d->o_omd] = omd;
+    }
+    if (d->S[d->o_dirty] != 0.0) d->S[d->o_hp] = 0.0; /* no extrapolation across an input jump */
+    d->S[d->o_dirty] = 0.0;
     ht = d->S[d->o_h];
     if (!(ht > 0.0) || ht > hmax) ht = hmax;
     while (rem > 0.0) {
@@ -900,13 +1207,14 @@ int ds_do_step(DSInstance *d, double t, double H) {
             if (fac >= 1.5) { double hn = h * (fac < 2.0 ? fac : 2.0); if (hn > ht) ht = hn < hmax ? hn : hmax; }
             else if (fac < 0.9) ht = h * fac;
         } else if (r == 1) {
-            d->S[d->o_aux + 6] += 1.0;
             double fac = 0.9 * pow(err, -1.0 / 3.0);
+            d->S[d->o_aux + 6] += 1.0;
             ht = h * (fac > 0.2 ? fac : 0.2);
         } else {
             d->S[d->o_aux + 7] += 1.0;
             ht = 0.25 * h;
-            d->S[d->o_jvalid] = 0.0;
+            d->S[d->o_jvalid] = 0.0; /* rebuild the tangents from scratch */
+            d->S[d->o_eta] = 1.0;
         }
         if (ht < 1e-13 * (1.0 + fabs(t)) || ++nsub > 2000000) {
             ds_log(d, DS_ERROR, "logStatusError", "integrator failed at t = %.9g: step size %g too small (rtol %g)",
@@ -944,13 +1252,11 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->q1 = (double *)calloc(N1, sizeof(double));
     d->v1 = (double *)calloc(N1, sizeof(double));
     d->tmp = (double *)calloc(N1, sizeof(double));
-    d->Jq = (double *)calloc((size_t)n * n, sizeof(double));
-    d->Jv = (double *)calloc((size_t)n * n, sizeof(double));
-    d->JO = (double *)calloc(N1, sizeof(double));
+    d->kq = (double *)calloc(N1, sizeof(double));
     d->B = (double *)calloc(6 * (size_t)n, sizeof(double));
-    d->piv = (int *)calloc(N1, sizeof(int));
+    d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
     if (!d->S || !d->y || !d->yd || !d->F || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->q1 || !d->v1 ||
-        !d->tmp || !d->Jq || !d->Jv || !d->JO || !d->B || !d->piv) {
+        !d->tmp || !d->kq || !d->B || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -961,12 +1267,14 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
 
 void ds_free(DSInstance *d) {
     if (!d) return;
-    if (d->S && getenv("DS_DEBUG"))
-        fprintf(stderr, "ds: steps %.0f jacobians %.0f newton %.0f rejected %.0f failed %.0f\n", d->S[d->o_nsteps],
-                d->S[d->o_aux + 4], d->S[d->o_aux + 5], d->S[d->o_aux + 6], d->S[d->o_aux + 7]);
-    free(d->M.blob); free(d->M.iblob); free(d->M.m_lu); free(d->M.m_piv);
+    if (d->S && getenv("DS_DEBUG")) {
+        const double *a = d->S + d->o_aux;
+        fprintf(stderr, "ds: steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f lu %.0f "
+                "tangent_updates %.0f rebuilds %.0f\n", d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8], a[9], a[10]);
+    }
+    free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv); free(d->M.same_lam);
     free(d->S); free(d->y); free(d->yd); free(d->F); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->Jq); free(d->Jv); free(d->JO); free(d->B);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B);
     free(d->piv); free(d->name);
     free(d);
 }
@@ -1000,7 +1308,7 @@ int ds_state_restore(DSInstance *d, const void *state) {
         return DS_ERROR;
     }
     memcpy(d->S, s->S, sizeof(double) * d->L);
-    for (i = 0; i <= d->M.n; i++) d->piv[i] = (int)d->S[d->o_piv + i];
+    for (i = 0; i < 2 * (d->M.n + 1); i++) d->piv[i] = (int)d->S[d->o_piv + i];
     return DS_OK;
 }
 
