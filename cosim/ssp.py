@@ -12,7 +12,7 @@
 * the system connectors: the scenario set-points as system inputs (``omega_set``, ``wob_set``,
   and ``torque_pulse`` in the controller drives) and the system outputs (the drillstring
   outputs, and ``torque_motor`` in the controller drives),
-* the connections between them: exactly those of the master, :func:`cosim.run.wiring`, with
+* the connections between them: exactly those of the master, :func:`cosim.units.wiring`, with
   the master's ``scenario`` unit as the system itself,
 * the parameter values as one inline ``ssv:ParameterSet`` binding: ``drillstring.drive_mode``
   (0 speed, 1 motor torque) and any extra drillstring parameter; ``controller.mode`` (0 PI, 1 soft
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from cosim.run import FMU_INPUTS, FMU_OUTPUTS, wiring
+from cosim.units import FMU_INPUTS, FMU_OUTPUTS, wiring
 from cosim.scenario import Scenario
 
 NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
@@ -77,7 +77,7 @@ def _typ(v) -> str:
 
 def system_connections(drive: str) -> list[tuple[str, str, str, str]]:
     """``(startElement, startConnector, endElement, endConnector)`` of the system for a drive:
-    :func:`cosim.run.wiring` with the scenario unit as the system (element ``""``)."""
+    :func:`cosim.units.wiring` with the scenario unit as the system (element ``""``)."""
     el = lambda unit: "" if unit == "scenario" else unit
     return [(el(c.start_unit), c.start_var, el(c.end_unit), c.end_var) for c in wiring(drive)]
 
