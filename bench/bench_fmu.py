@@ -10,6 +10,10 @@ candidates touch it; stick-slip with bit bounce and hard impacts along the strin
    its first ``QUIET`` seconds alone, so that the cost of the stick-slip phase follows by
    difference; with ``DS_DEBUG=1`` the core prints its counters (internal steps, force
    evaluations, Newton iterations, rejected steps, LU factorisations, tangent updates);
+   The motion is chaotic: the cost of one run depends on its trajectory (single 20 s runs of
+   the same binary differ by up to ±40 % when rtol is changed in the 4th digit), so the C host
+   also runs an ensemble of ``ENSEMBLE`` runs with rtol = 1e-4 (1 + k 1e-4) and prints the mean,
+   min and max cost per doStep;
 2. in fmpy (FMU2Slave, a Python loop over doStep reading 3 outputs per step);
 3. the same reduced equations integrated by scipy (fmu/reference.py, solve_ivp Radau at the FMU's
    rtol) over ``WINDOW`` s of the stick-slip phase, from the FMU's state;
@@ -42,15 +46,17 @@ H = 1e-3
 QUIET = 4.0    # s: before stick-slip sets in (paper-3d at its case speed)
 T_WIN = 6.0    # s: start of the window for scipy and the accuracy check (stick-slip phase)
 WINDOW = 0.1   # s
+ENSEMBLE = 8   # C host runs with rtol perturbed in the 4th digit (chaotic trajectories)
 
 
-def c_host(exe: Path, d: Path, sim: float) -> tuple[float, dict, list[str]]:
+def c_host(exe: Path, d: Path, sim: float, *args: str) -> tuple[float, dict, list[str]]:
     """Run the C host; returns (seconds per doStep, core counters, last output row)."""
     env = dict(os.environ, DS_DEBUG="1")
-    r = subprocess.run([str(exe), str(d), str(sim), str(H)], capture_output=True, text=True, check=True, env=env)
+    r = subprocess.run([str(exe), str(d), str(sim), str(H), *args], capture_output=True, text=True, check=True,
+                       env=env)
     words = [ln for ln in r.stderr.splitlines() if ln.startswith("steps ")][-1].split()
     per_step = float(words[words.index("per_step") + 1])
-    w = [ln for ln in r.stderr.splitlines() if ln.startswith("ds: ")][-1].split()[1:]
+    w = [ln for ln in r.stderr.splitlines() if ln.startswith("ds: steps ")][-1].split()[1:]
     counters = {w[i]: float(w[i + 1]) for i in range(0, len(w) - 1, 2)}
     return per_step, counters, r.stdout.strip().splitlines()[-1].split()
 
@@ -81,7 +87,15 @@ def main() -> None:
     print(f"C host : {c_step * 1e6:9.1f} us per doStep over {sim:g} s, real-time factor {H / c_step:7.1f}"
           f"   [first {QUIET:g} s (contacts, no stick-slip): {q_step * 1e6:.1f} us, {H / q_step:.0f}x; "
           f"after (stick-slip, impacts): {a_step * 1e6:.1f} us, {H / a_step:.0f}x]")
-    print(f"         final omega_bit {float(last[1]):.3f} rad/s, ssi {float(last[9]):.2f}")
+    print(f"         final omega_bit {float(last[1]):.3f} rad/s, ssi {float(last[9]):.2f}; kernels: "
+          f"{'AVX2 clone' if cnt.get('simd', 0) else 'x86-64 baseline clone'}")
+    ens = [c_host(exe, d, sim, f"rtol={1e-4 * (1 + k * 1e-4)!r}") for k in range(ENSEMBLE)]
+    e_us = np.array([e[0] for e in ens]) * 1e6
+    e_fe = np.mean([e[1]["force_evals"] for e in ens]) / n_all
+    e_ss = (e_us * n_all - q_step * 1e6 * n_q) / (n_all - n_q)
+    print(f"         ensemble of {ENSEMBLE} runs (rtol 1e-4 perturbed in the 4th digit): {e_us.mean():.1f} us per doStep "
+          f"(min {e_us.min():.1f}, max {e_us.max():.1f}), real-time factor {1e3 / e_us.mean():.0f}; stick-slip phase "
+          f"{e_ss.mean():.1f} us ({1e3 / e_ss.mean():.0f}x); {e_fe:.2f} force evaluations per ms")
     ac = {k: (cnt[k] - qcnt.get(k, 0.0)) / (n_all - n_q) for k in cnt}
     print(f"         per 1 ms over the run: {cnt['steps'] / n_all:.2f} internal steps, "
           f"{cnt['force_evals'] / n_all:.2f} force evaluations, {cnt['newton'] / n_all:.2f} Newton iterations, "

@@ -41,7 +41,7 @@
 #define DS_N_SCALARS 16
 #define DS_N_INT_FIXED 8
 #define DS_NB 100 /* bins of the stick-slip window */
-#define DS_STATE_MAGIC 0x44534654u /* "DSFT" (state layout 2: tangents in the state) */
+#define DS_STATE_MAGIC 0x44534655u /* "DSFU" (state layout 3: padded tangents, cached projections) */
 #define PI 3.14159265358979323846
 #define ND 18 /* frozen local tangent per candidate: Dq 3x2 (u, v), Dv 3x3 (ud, vd, thd), DO 3 */
 #define N_AUX 12
@@ -58,12 +58,16 @@ typedef struct {
     double *blob;          /* all doubles of the file, owned */
     int *iblob;
     /* derived at load time (the resource file format is unchanged) */
-    double *PcT;           /* n x (3 nc): P_c transposed, row j = mode j at every candidate row */
-    double *c0c, *gc, *k2c; /* column-major copies of c0, g, k2 (n x n) */
-    double *k0c, *mc;      /* column-major k0 (only when not diagonal), m (only when not identity) */
+    int ld;                /* n rounded up to a multiple of 4: leading dimension of the padded copies */
+    int R, R4;             /* 3 nc + 4 rows of Pe; R rounded up to a multiple of 4 */
+    double *PeT;           /* n x R4: Pe transposed (row j = coordinate j at every row of Pe), zero padded */
+    double *Pe;            /* R x ld row-major, zero padded: P_c (u, v, theta_z per candidate), then P_bit */
+    double *c0c, *gc, *k2c; /* column-major copies of c0, g, k2 (n columns of ld) */
+    double *k0c, *mc;      /* column-major k0 (only when not diagonal), m */
     double *k0d;           /* diagonal of k0 */
     double *mi_r;          /* m^-1 r_theta */
-    double *m_lu; int *m_piv; /* LU of m (column-major) */
+    double *Pmr;           /* Pe m^-1 r_theta (R) */
+    double *m_lu; int *m_piv; /* LU of m (column-major, ld) */
     double *xi;            /* sqrt(1 - mu_d/mu_s) of eq. 4 per candidate */
     double *pn;            /* |P_j|_F^2: scale of candidate j's rank-3 term in A */
     double pn_bit;         /* |P_w|^2 + |P_theta|^2 at the bit */
@@ -81,10 +85,14 @@ struct DSInstance {
     double *S;
     size_t L;
     size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_ap, o_hp, o_jvalid, o_jstale, o_eta,
-        o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux;
+        o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux,
+        o_Y;
+    int lda; /* leading dimension of the LU slots: round4(n + 1) */
     /* workspace (no allocation in doStep) */
-    double *y, *yd, *F, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B;
+    double *y, *yd, *F, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B, *Yx, *xp;
     int *piv;
+    int (*step)(DSInstance *, double, double *); /* try_step, baseline or AVX2/FMA compilation */
+    int simd;
 };
 
 /* ------------------------------------------------------------------ logging */
@@ -148,6 +156,7 @@ static char *resource_file(const char *loc) {
 }
 
 static int derive_model(DSModel *M);
+static int round4(int n);
 
 static int load_model(DSInstance *d, const char *loc) {
     DSModel *M = &d->M;
@@ -262,29 +271,48 @@ static int load_model(DSInstance *d, const char *loc) {
 }
 
 /* ------------------------------------------------------------------ dense kernels */
-/* All square matrices below are column-major: A(i, j) = A[i + j n]. */
+/* All square matrices below are column-major with a padded leading dimension (a multiple of 4, the
+ * padding rows zero): A(i, j) = A[i + j ld]. Vectors that multiply them or receive their columns
+ * hold ld entries.
+ *
+ * HOT functions are the integrator's kernels. With GCC/Clang on x86 they are forced inline into
+ * try_step, which is compiled twice: for the x86-64 baseline (SSE2) and with target("avx2,fma");
+ * ds_new picks the clone once (__builtin_cpu_supports; DS_SIMD=0 in the environment forces the
+ * baseline), so the binary runs on any x86-64. Other compilers get plain C99 static functions.
+ * Reductions use four partial sums (lane l sums the entries i = l mod 4) added as (s0 + s1) +
+ * (s2 + s3): the order is fixed, whatever the vector width. */
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(DS_NO_SIMD)
+#define DS_DISPATCH 1
+#define HOT static inline __attribute__((always_inline))
+#else
+#define DS_DISPATCH 0
+#define HOT static
+#endif
 
-/* LU with partial pivoting (right-looking, column axpy updates). Returns 1 if singular. */
-static int lu_factor(double *A, int *piv, int n) {
+static int round4(int n) { return (n + 3) & ~3; }
+
+/* LU with partial pivoting (right-looking, column axpy updates), leading dimension lda.
+   Returns 1 if singular. */
+HOT int lu_factor(double *A, int lda, int *piv, int n) {
     int i, j, k, p;
     for (k = 0; k < n; k++) {
-        double amax = 0.0, inv, *ck = A + (size_t)k * n;
+        double amax = 0.0, inv, *ck = A + (size_t)k * lda;
         p = k;
         for (i = k; i < n; i++) if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
         piv[k] = p;
         if (amax == 0.0 || !isfinite(amax)) return 1;
         if (p != k)
-            for (j = 0; j < n; j++) { double t = A[k + (size_t)j * n]; A[k + (size_t)j * n] = A[p + (size_t)j * n]; A[p + (size_t)j * n] = t; }
+            for (j = 0; j < n; j++) { double t = A[k + (size_t)j * lda]; A[k + (size_t)j * lda] = A[p + (size_t)j * lda]; A[p + (size_t)j * lda] = t; }
         inv = 1.0 / ck[k];
         for (i = k + 1; i < n; i++) ck[i] *= inv; /* column k of L */
         /* trailing update A(k+1:, j) -= L(k+1:, k) A(k, j), four columns per pass over L(:, k) */
         for (j = k + 1; j + 4 <= n; j += 4) {
-            double *c0 = A + (size_t)j * n, *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
+            double *c0 = A + (size_t)j * lda, *c1 = c0 + lda, *c2 = c1 + lda, *c3 = c2 + lda;
             double a0 = c0[k], a1 = c1[k], a2 = c2[k], a3 = c3[k];
             for (i = k + 1; i < n; i++) { double l = ck[i]; c0[i] -= l * a0; c1[i] -= l * a1; c2[i] -= l * a2; c3[i] -= l * a3; }
         }
         for (; j < n; j++) {
-            double *cj = A + (size_t)j * n, akj = cj[k];
+            double *cj = A + (size_t)j * lda, akj = cj[k];
             for (i = k + 1; i < n; i++) cj[i] -= ck[i] * akj;
         }
     }
@@ -292,15 +320,15 @@ static int lu_factor(double *A, int *piv, int n) {
 }
 
 /* solve A x = b in place with the factors of lu_factor */
-static void lu_solve(const double *A, const int *piv, int n, double *b) {
+HOT void lu_solve(const double *A, int lda, const int *piv, int n, double *b) {
     int i, k;
     for (k = 0; k < n; k++) { int p = piv[k]; if (p != k) { double t = b[k]; b[k] = b[p]; b[p] = t; } }
-    for (k = 0; k < n; k++) { const double *ck = A + (size_t)k * n; double bk = b[k]; if (bk != 0.0) for (i = k + 1; i < n; i++) b[i] -= ck[i] * bk; }
-    for (k = n - 1; k >= 0; k--) { const double *ck = A + (size_t)k * n; double bk = b[k] / ck[k]; b[k] = bk; if (bk != 0.0) for (i = 0; i < k; i++) b[i] -= ck[i] * bk; }
+    for (k = 0; k < n; k++) { const double *ck = A + (size_t)k * lda; double bk = b[k]; if (bk != 0.0) for (i = k + 1; i < n; i++) b[i] -= ck[i] * bk; }
+    for (k = n - 1; k >= 0; k--) { const double *ck = A + (size_t)k * lda; double bk = b[k] / ck[k]; b[k] = bk; if (bk != 0.0) for (i = 0; i < k; i++) b[i] -= ck[i] * bk; }
 }
 
 /* y += a x */
-static void axpy(int n, double a, const double *x, double *y) {
+HOT void axpy(int n, double a, const double *x, double *y) {
     int i;
     for (i = 0; i < n; i++) y[i] += a * x[i];
 }
@@ -311,37 +339,85 @@ static double dot(int n, const double *x, const double *y) {
     return s;
 }
 
-/* out (column-major n x n) = transpose of the row-major in */
-static void to_colmajor(const double *in, double *out, int n) {
-    int i, j;
-    for (i = 0; i < n; i++) for (j = 0; j < n; j++) out[i + (size_t)j * n] = in[(size_t)i * n + j];
+/* y (+)= P x with the transposed copy PT of P (n rows of R4 = rows rounded up to 4, zero padded):
+   contiguous axpys over the rows of P, four columns of P per pass over y */
+HOT void project(const double *PT, int R4, int n, const double *x, double *y, int accumulate) {
+    int j, r;
+    if (!accumulate) memset(y, 0, sizeof(double) * R4);
+    for (j = 0; j + 4 <= n; j += 4) {
+        const double *c0 = PT + (size_t)j * R4, *c1 = c0 + R4, *c2 = c1 + R4, *c3 = c2 + R4;
+        double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
+        for (r = 0; r < R4; r++) y[r] += (c0[r] * x0 + c1[r] * x1) + (c2[r] * x2 + c3[r] * x3);
+    }
+    for (; j < n; j++) {
+        const double *cj = PT + (size_t)j * R4;
+        double xj = x[j];
+        for (r = 0; r < R4; r++) y[r] += cj[r] * xj;
+    }
 }
 
-/* derived data of the model (load time): transposes for contiguous loops, m LU, law constants */
+/* the same for two vectors at once: y = P x, z = P w */
+HOT void project2(const double *PT, int R4, int n, const double *x, const double *w, double *y, double *z) {
+    int j, r;
+    memset(y, 0, sizeof(double) * R4);
+    memset(z, 0, sizeof(double) * R4);
+    for (j = 0; j + 4 <= n; j += 4) {
+        const double *c0 = PT + (size_t)j * R4, *c1 = c0 + R4, *c2 = c1 + R4, *c3 = c2 + R4;
+        double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
+        double w0 = w[j], w1 = w[j + 1], w2 = w[j + 2], w3 = w[j + 3];
+        for (r = 0; r < R4; r++) {
+            y[r] += (c0[r] * x0 + c1[r] * x1) + (c2[r] * x2 + c3[r] * x3);
+            z[r] += (c0[r] * w0 + c1[r] * w1) + (c2[r] * w2 + c3[r] * w3);
+        }
+    }
+    for (; j < n; j++) {
+        const double *cj = PT + (size_t)j * R4;
+        double xj = x[j], wj = w[j];
+        for (r = 0; r < R4; r++) { y[r] += cj[r] * xj; z[r] += cj[r] * wj; }
+    }
+}
+
+/* out (column-major, leading dimension ld, padding zero) = transpose of the row-major n x n in */
+static void to_colmajor(const double *in, double *out, int n, int ld) {
+    int i, j;
+    for (i = 0; i < n; i++) for (j = 0; j < n; j++) out[i + (size_t)j * ld] = in[(size_t)i * n + j];
+}
+
+/* derived data of the model (load time): padded column-major copies, the extended projection
+   matrix Pe, the LU of m, law constants */
 static int derive_model(DSModel *M) {
-    int n = M->n, nc = M->nc, R3 = 3 * nc, i, j, r;
-    size_t nn = (size_t)n * n, need = (size_t)n * R3 + 3 * nn + (M->k0_diagonal ? 0 : nn) + 2 * nn + 2 * (size_t)n + 2 * (size_t)nc + 1;
+    int n = M->n, nc = M->nc, ld = round4(n), R = 3 * nc + 4, i, j, r;
+    int R4 = round4(R);
+    size_t nl = (size_t)n * ld, need = (size_t)R * ld + (size_t)n * R4 + 3 * nl + (M->k0_diagonal ? 0 : nl) + 2 * nl + 2 * (size_t)ld +
+                                       (size_t)R4 + 2 * (size_t)nc + 1;
     double *p;
+    M->ld = ld;
+    M->R = R;
     M->dblk = (double *)calloc(need, sizeof(double));
     M->m_piv = (int *)calloc((size_t)n, sizeof(int));
     M->same_lam = (unsigned char *)calloc((size_t)nc + 1, 1);
     if (!M->dblk || !M->m_piv || !M->same_lam) return 1;
     p = M->dblk;
-    M->PcT = p; p += (size_t)n * R3;
-    M->c0c = p; p += nn; M->gc = p; p += nn; M->k2c = p; p += nn;
+    M->Pe = p; p += (size_t)R * ld;
+    M->PeT = p; p += (size_t)n * R4;
+    M->R4 = R4;
+    M->c0c = p; p += nl; M->gc = p; p += nl; M->k2c = p; p += nl;
     M->k0c = NULL;
-    if (!M->k0_diagonal) { M->k0c = p; p += nn; to_colmajor(M->k0, M->k0c, n); }
-    M->mc = p; p += nn; M->m_lu = p; p += nn;
-    M->k0d = p; p += n; M->mi_r = p; p += n;
+    if (!M->k0_diagonal) { M->k0c = p; p += nl; to_colmajor(M->k0, M->k0c, n, ld); }
+    M->mc = p; p += nl; M->m_lu = p; p += nl;
+    M->k0d = p; p += ld; M->mi_r = p; p += ld; M->Pmr = p; p += R4;
     M->xi = p; p += nc; M->pn = p; p += nc;
-    for (r = 0; r < R3; r++) for (j = 0; j < n; j++) M->PcT[(size_t)j * R3 + r] = M->P_c[(size_t)r * n + j];
-    to_colmajor(M->c0, M->c0c, n); to_colmajor(M->g, M->gc, n); to_colmajor(M->k2, M->k2c, n);
-    to_colmajor(M->m, M->mc, n);
+    for (r = 0; r < 3 * nc; r++) memcpy(M->Pe + (size_t)r * ld, M->P_c + (size_t)r * n, sizeof(double) * n);
+    for (r = 0; r < 4; r++) memcpy(M->Pe + (size_t)(3 * nc + r) * ld, M->P_bit + (size_t)r * n, sizeof(double) * n);
+    for (r = 0; r < R; r++) for (j = 0; j < n; j++) M->PeT[(size_t)j * R4 + r] = M->Pe[(size_t)r * ld + j];
+    to_colmajor(M->c0, M->c0c, n, ld); to_colmajor(M->g, M->gc, n, ld); to_colmajor(M->k2, M->k2c, n, ld);
+    to_colmajor(M->m, M->mc, n, ld);
     for (i = 0; i < n; i++) M->k0d[i] = M->k0[(size_t)i * n + i];
-    memcpy(M->m_lu, M->mc, sizeof(double) * nn);
-    if (lu_factor(M->m_lu, M->m_piv, n) != 0) return 1;
+    memcpy(M->m_lu, M->mc, sizeof(double) * nl);
+    if (lu_factor(M->m_lu, ld, M->m_piv, n) != 0) return 1;
     memcpy(M->mi_r, M->r_theta, sizeof(double) * n);
-    if (!M->m_identity) lu_solve(M->m_lu, M->m_piv, n, M->mi_r);
+    if (!M->m_identity) lu_solve(M->m_lu, ld, M->m_piv, n, M->mi_r);
+    project(M->PeT, R4, n, M->mi_r, M->Pmr, 0);
     for (j = 0; j < nc; j++) {
         double mus = M->mus[j], mud = M->mud[j] > mus ? mus : M->mud[j];
         const double *Pj = M->P_c + (size_t)3 * j * n;
@@ -378,10 +454,10 @@ static double mu_eval(double vg, double mu_s, double mu_d, double xi, double v_r
     if (mu_d <= 0.0) return 0.0;
     a = (1.0 - xi) / (2.0 * v_r * mu_d);
     av = a * fabs(vg);
-    den = 1.0 + av;
-    c1 = (1.0 - xi) / den;
-    c2 = (1.0 + xi) / (den * den);
-    if (dmu) *dmu = (c1 + c2 - av * (c1 + 2.0 * c2) / den) / (2.0 * v_r);
+    den = 1.0 / (1.0 + av); /* one division: 1/D */
+    c1 = (1.0 - xi) * den;
+    c2 = (1.0 + xi) * (den * den);
+    if (dmu) *dmu = (c1 + c2 - av * (c1 + 2.0 * c2) * den) / (2.0 * v_r);
     return vg / (2.0 * v_r) * (c1 + c2);
 }
 
@@ -399,12 +475,13 @@ static void contact_law(const DSInstance *d, int j, double u, double v, double u
                         double Om, double F[3], double *N_out, double *G_out, double *D) {
     const DSModel *M = &d->M;
     double msc = VAL(d, VR_MU_SCALE), csc = VAL(d, VR_CONTACT_DAMPING_SCALE), Re = M->Re[j];
-    double r = sqrt(u * u + v * v), nx, ny, G, Gd, wt, xk, xc, atk, atc, Kc, Cc, N, vg, mu, dmu = 0.0;
+    double r = sqrt(u * u + v * v), ir, nx, ny, G, Gd, wt, xk, xc, atk, atc, Kc, Cc, N, vg, mu, dmu = 0.0;
     if (r < 1e-15) r = 1e-15;
-    nx = u / r; ny = v / r;
+    ir = 1.0 / r; /* one division: 1/r */
+    nx = u * ir; ny = v * ir;
     G = r - M->j0[j];
-    Gd = (u * ud + v * vd) / r;
-    wt = (u * vd - v * ud) / r;
+    Gd = (u * ud + v * vd) * ir;
+    wt = (u * vd - v * ud) * ir;
     xk = PI * M->lk[j] * G;
     atk = atan(xk);
     if (M->same_lam[j]) { xc = xk; atc = atk; } else { xc = PI * M->lc[j] * G; atc = atan(xc); }
@@ -423,10 +500,10 @@ static void contact_law(const DSInstance *d, int j, double u, double v, double u
         double dNdG = dK * G + Kc + dC * Gd;
         double dN[5], dv[5], dnx[2], dny[2];
         int k;
-        dnx[0] = ny * ny / r; dnx[1] = -nx * ny / r; dny[0] = -nx * ny / r; dny[1] = nx * nx / r;
-        dN[0] = dNdG * nx - Cc * ny * wt / r; dN[1] = dNdG * ny + Cc * nx * wt / r;
+        dnx[0] = ny * ny * ir; dnx[1] = -nx * ny * ir; dny[0] = -nx * ny * ir; dny[1] = nx * nx * ir;
+        dN[0] = dNdG * nx - Cc * ny * wt * ir; dN[1] = dNdG * ny + Cc * nx * wt * ir;
         dN[2] = Cc * nx; dN[3] = Cc * ny; dN[4] = 0.0;
-        dv[0] = ny * Gd / r; dv[1] = -nx * Gd / r; dv[2] = -ny; dv[3] = nx; dv[4] = Re;
+        dv[0] = ny * Gd * ir; dv[1] = -nx * Gd * ir; dv[2] = -ny; dv[3] = nx; dv[4] = Re;
         for (k = 0; k < 5; k++) {
             double dm = dmu * dv[k], ax = k < 2 ? dnx[k] : 0.0, ay = k < 2 ? dny[k] : 0.0;
             double fx = dN[k] * (-nx + mu * ny) + N * (-ax + dm * ny + mu * ay);
@@ -494,52 +571,87 @@ static void bit_tangent(const DSInstance *d, const double bq[4], const double bv
 }
 
 /* ------------------------------------------------------------------ forces */
-/* f = f_bias + sum_j P_j^T F_j + P_bit^T F_bit at (q, qd, Om). Leaves y = P_c q, yd = P_c qd (the
-   candidates' local perturbations) and F in the workspace; fills aux [WOB, TOB, N_max, n_contacts]. */
-static void forces(DSInstance *d, const double *q, const double *qd, double Om, double *f) {
-    DSModel *M = &d->M;
-    int n = M->n, nc = M->nc, R3 = 3 * nc, j, r;
-    double *y = d->y, *yd = d->yd, *F = d->F, Nmax = 0.0, ncont = 0.0;
-    double bq[4], bv[4], WOB, TOB;
-    memcpy(f, M->f_bias, sizeof(double) * n);
-    if (nc > 0) {
-        memset(y, 0, sizeof(double) * R3);
-        memset(yd, 0, sizeof(double) * R3);
-        /* y += q_j P_c(:, j), yd += qd_j P_c(:, j): one pass over P_c, 4 modes at a time */
-        for (j = 0; j + 4 <= n; j += 4) {
-            const double *c0 = M->PcT + (size_t)j * R3, *c1 = c0 + R3, *c2 = c1 + R3, *c3 = c2 + R3;
-            double q0 = q[j], q1 = q[j + 1], q2 = q[j + 2], q3 = q[j + 3];
-            double v0 = qd[j], v1 = qd[j + 1], v2 = qd[j + 2], v3 = qd[j + 3];
-            for (r = 0; r < R3; r++) {
-                y[r] += (c0[r] * q0 + c1[r] * q1) + (c2[r] * q2 + c3[r] * q3);
-                yd[r] += (c0[r] * v0 + c1[r] * v1) + (c2[r] * v2 + c3[r] * v3);
-            }
-        }
-        for (; j < n; j++) {
-            const double *cj = M->PcT + (size_t)j * R3;
-            double qj = q[j], vj = qd[j];
-            for (r = 0; r < R3; r++) { y[r] += cj[r] * qj; yd[r] += cj[r] * vj; }
-        }
-        for (j = 0; j < nc; j++) {
-            double N, G;
-            contact_law(d, j, M->c_s[3 * j] + y[3 * j], M->c_s[3 * j + 1] + y[3 * j + 1], yd[3 * j], yd[3 * j + 1],
-                        yd[3 * j + 2], Om, F + 3 * j, &N, &G, NULL);
-            if (N > Nmax) Nmax = N;
-            if (G > 0.0) ncont += 1.0;
-        }
-        for (j = 0; j < nc; j++) { /* f += P_j^T F_j, the three rows of a candidate at once */
-            const double *pu = M->P_c + (size_t)3 * j * n, *pv = pu + n, *pt = pv + n;
-            double fu = F[3 * j], fv = F[3 * j + 1], ft = F[3 * j + 2];
-            int i;
-            for (i = 0; i < n; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
-        }
-    }
-    for (r = 0; r < 4; r++) { bq[r] = dot(n, M->P_bit + r * n, q); bv[r] = dot(n, M->P_bit + r * n, qd); }
-    bit_local(d, M->bit_s[2] + bq[2], bv[2], Om + bv[3], &WOB, &TOB);
-    axpy(n, -WOB, M->P_bit + 2 * n, f);
-    axpy(n, -TOB, M->P_bit + 3 * n, f);
+/* The local perturbations of the candidates and the bit, y = Pe q, yd = Pe qd (Pe = [P_c; P_bit],
+ * R = 3 nc + 4 rows), live in the workspace (y, yd). Given them, f = f_bias + sum_j P_j^T F_j +
+ * P_bit^T F_bit; fills aux [WOB, TOB, N_max, n_contacts]. f has ld entries (padding 0).
+ *
+ * In the integrator the projections are not recomputed from q1, v1: the trapezoidal rule makes
+ * q1 = q0 + h v0 + h^2/4 (a0 + x) and v1 = v0 + h/2 (a0 + x) linear in the unknown x, so with
+ * Yq = Pe q0, Yv = Pe v0, Ya = Pe a0 kept in the state and Yx = Pe x updated by the projection of
+ * each Newton increment, y = Yq + h Yv + h^2/4 (Ya + Yx), yd = Yv + h/2 (Ya + Yx): ONE projection
+ * (of dx) per force evaluation instead of two (of q1 and v1), fused with the laws and the
+ * transposed product in one pass over Pe (each candidate's three rows are read once). */
+HOT void cand_apply(DSInstance *d, int j, double Om, double *f, double *Nmax, double *ncont) {
+    const DSModel *M = &d->M;
+    int ld = M->ld, i;
+    const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld, *y = d->y + 3 * j, *yd = d->yd + 3 * j;
+    double F3[3], N, G, fu, fv, ft;
+    contact_law(d, j, M->c_s[3 * j] + y[0], M->c_s[3 * j + 1] + y[1], yd[0], yd[1], yd[2], Om, F3, &N, &G, NULL);
+    if (N > *Nmax) *Nmax = N;
+    if (G > 0.0) *ncont += 1.0;
+    d->F[3 * j] = F3[0]; d->F[3 * j + 1] = F3[1]; d->F[3 * j + 2] = F3[2];
+    fu = F3[0]; fv = F3[1]; ft = F3[2];
+    for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+}
+
+HOT void bit_apply(DSInstance *d, double Om, double *f, double Nmax, double ncont) {
+    const DSModel *M = &d->M;
+    int ld = M->ld, R3 = 3 * M->nc, i;
+    const double *pw = M->Pe + (size_t)(R3 + 2) * ld, *pt = pw + ld, *by = d->y + R3, *bv = d->yd + R3;
+    double WOB, TOB;
+    bit_local(d, M->bit_s[2] + by[2], bv[2], Om + bv[3], &WOB, &TOB);
+    for (i = 0; i < ld; i++) f[i] -= pw[i] * WOB + pt[i] * TOB;
     d->S[d->o_aux + 0] = WOB; d->S[d->o_aux + 1] = TOB; d->S[d->o_aux + 2] = Nmax; d->S[d->o_aux + 3] = ncont;
     d->S[d->o_aux + 4] += 1.0;
+}
+
+HOT void f_init(const DSModel *M, double *f) {
+    memcpy(f, M->f_bias, sizeof(double) * M->n);
+    memset(f + M->n, 0, sizeof(double) * (M->ld - M->n));
+}
+
+/* f at (q, qd, Om) from the full projections (initialisation, outputs, input changes) */
+HOT void forces(DSInstance *d, const double *q, const double *qd, double Om, double *f) {
+    DSModel *M = &d->M;
+    int n = M->n, j;
+    double Nmax = 0.0, ncont = 0.0;
+    project2(M->PeT, M->R4, n, q, qd, d->y, d->yd);
+    f_init(M, f);
+    for (j = 0; j < M->nc; j++) cand_apply(d, j, Om, f, &Nmax, &ncont);
+    bit_apply(d, Om, f, Nmax, ncont);
+}
+
+/* f at the trapezoidal iterate of step h: Yx += Pe dx (dx != NULL: the last Newton increment,
+   ld entries), then y, yd from the cached projections, laws and f in one pass */
+HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, double *f) {
+    DSModel *M = &d->M;
+    int nc = M->nc, j, k;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + M->R, *Ya = Yv + M->R;
+    double *Yx = d->Yx, *y = d->y, *yd = d->yd, h2 = 0.5 * h, h4 = 0.25 * h * h, Nmax = 0.0, ncont = 0.0;
+    if (dx) project(M->PeT, M->R4, M->n, dx, Yx, 1);
+    for (k = 0; k < M->R; k++) {
+        double s = Ya[k] + Yx[k];
+        y[k] = Yq[k] + h * Yv[k] + h4 * s;
+        yd[k] = Yv[k] + h2 * s;
+    }
+    f_init(M, f);
+    for (j = 0; j < nc; j++) cand_apply(d, j, Om, f, &Nmax, &ncont);
+    bit_apply(d, Om, f, Nmax, ncont);
+}
+
+/* Yq, Yv, Ya, Yap of the current state by full projections. Called after every change of the
+   state outside try_step and every SYNC_EVERY accepted steps: the predictor extrapolates Ya and
+   Yap (Yx = Ya + rho (Ya - Yap)), a marginally stable recurrence for their round-off, which would
+   otherwise grow like (steps)^1.5 eps; re-projecting bounds it to ~SYNC_EVERY^1.5 eps. */
+#define SYNC_EVERY 64
+static void sync_projections(DSInstance *d) {
+    DSModel *M = &d->M;
+    int n = M->n, R = M->R;
+    double *Y = d->S + d->o_Y;
+    project2(M->PeT, M->R4, n, d->S + d->o_q, d->S + d->o_v, d->y, d->yd);
+    memcpy(Y, d->y, sizeof(double) * R); memcpy(Y + R, d->yd, sizeof(double) * R);
+    project2(M->PeT, M->R4, n, d->S + d->o_a, d->S + d->o_ap, d->y, d->yd);
+    memcpy(Y + 2 * R, d->y, sizeof(double) * R); memcpy(Y + 3 * R, d->yd, sizeof(double) * R);
 }
 
 /* top-drive equation dOmega/dt = phi(q, Om) */
@@ -551,30 +663,33 @@ static double phi(const DSInstance *d, const double *q, double Om) {
     return (VAL(d, VR_OMEGA_TD_SET) - Om) / VAL(d, VR_TAU_TD);
 }
 
-/* out = (s_d c0 + Om g) qd + (k0 + Om^2 k2) q (column axpy form) */
-static void linear_part(const DSInstance *d, const double *q, const double *qd, double Om, double *out) {
+/* out = (s_d c0 + Om g) qd + (k0 + Om^2 k2) q (column axpy form; out has ld entries) */
+HOT void linear_part(const DSInstance *d, const double *q, const double *qd, double Om, double *out) {
     const DSModel *M = &d->M;
-    int n = M->n, i, j;
+    int n = M->n, ld = M->ld, i, j;
     double sd = VAL(d, VR_DAMPING_SCALE), O2 = Om * Om;
+    memset(out, 0, sizeof(double) * ld);
     if (M->k0_diagonal) for (i = 0; i < n; i++) out[i] = M->k0d[i] * q[i];
-    else { memset(out, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, q[j], M->k0c + (size_t)j * n, out); }
+    else for (j = 0; j < n; j++) axpy(ld, q[j], M->k0c + (size_t)j * ld, out);
     for (j = 0; j < n; j++) {
-        const double *c = M->c0c + (size_t)j * n, *g = M->gc + (size_t)j * n, *k2 = M->k2c + (size_t)j * n;
+        const double *c = M->c0c + (size_t)j * ld, *g = M->gc + (size_t)j * ld, *k2 = M->k2c + (size_t)j * ld;
         double a1 = sd * qd[j], a2 = Om * qd[j], a3 = O2 * q[j];
-        for (i = 0; i < n; i++) out[i] += c[i] * a1 + g[i] * a2 + k2[i] * a3;
+        for (i = 0; i < ld; i++) out[i] += c[i] * a1 + g[i] * a2 + k2[i] * a3;
     }
 }
 
-/* kq = (k0 + Om^2 k2) q (energy output) */
+/* kq = (k0 + Om^2 k2) q (energy output; kq has ld entries) */
 static void stiffness_times(const DSInstance *d, const double *q, double Om, double *kq) {
     const DSModel *M = &d->M;
-    int n = M->n, i, j;
+    int n = M->n, ld = M->ld, i, j;
+    memset(kq, 0, sizeof(double) * ld);
     if (M->k0_diagonal) for (i = 0; i < n; i++) kq[i] = M->k0d[i] * q[i];
-    else { memset(kq, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, q[j], M->k0c + (size_t)j * n, kq); }
-    for (j = 0; j < n; j++) axpy(n, Om * Om * q[j], M->k2c + (size_t)j * n, kq);
+    else for (j = 0; j < n; j++) axpy(ld, q[j], M->k0c + (size_t)j * ld, kq);
+    for (j = 0; j < n; j++) axpy(ld, Om * Om * q[j], M->k2c + (size_t)j * ld, kq);
 }
 
-/* consistent acceleration and dOmega/dt at the current state; leaves y, yd, aux of that state */
+/* consistent acceleration and dOmega/dt at the current state; leaves y, yd, aux of that state and
+   the cached projections Yq, Yv, Ya of the state */
 static void consistent_accel(DSInstance *d) {
     DSModel *M = &d->M;
     int n = M->n, i;
@@ -583,28 +698,29 @@ static void consistent_accel(DSInstance *d) {
     linear_part(d, q, v, Om, d->tmp);
     omd = phi(d, q, Om);
     for (i = 0; i < n; i++) a[i] = d->f[i] - d->tmp[i] - M->r_theta[i] * omd;
-    if (!M->m_identity) lu_solve(M->m_lu, M->m_piv, n, a);
+    if (!M->m_identity) lu_solve(M->m_lu, M->ld, M->m_piv, n, a);
     d->S[d->o_omd] = omd;
+    sync_projections(d);
 }
 
 /* ------------------------------------------------------------------ tangent (iteration matrix) */
 /* Kt -= P_j^T Dq P_j[u,v], Ct -= P_j^T Dv P_j for the change Dl (first 15 of ND) of candidate j:
    B = D P_j (3 x n), then column k of Kt/Ct gets -sum_a B(a, k) P_j(a, :)^T (3 axpys per column). */
-static void apply_contact_delta(DSInstance *d, int j, const double *Dl) {
+HOT void apply_contact_delta(DSInstance *d, int j, const double *Dl) {
     const DSModel *M = &d->M;
-    int n = M->n, a, k;
-    const double *Pu = M->P_c + (size_t)3 * j * n, *Pv = Pu + n, *Pt = Pv + n;
-    double *Bq = d->B, *Bv = d->B + 3 * n, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
+    int n = M->n, ld = M->ld, a, k;
+    const double *Pu = M->Pe + (size_t)3 * j * ld, *Pv = Pu + ld, *Pt = Pv + ld;
+    double *Bq = d->B, *Bv = d->B + 3 * ld, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
     for (a = 0; a < 3; a++)
         for (k = 0; k < n; k++) {
-            Bq[a * n + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
-            Bv[a * n + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
+            Bq[a * ld + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
+            Bv[a * ld + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
         }
     for (k = 0; k < n; k++) {
-        double *kc = Kt + (size_t)k * n, *cc = Ct + (size_t)k * n;
-        double q0 = Bq[k], q1 = Bq[n + k], q2 = Bq[2 * n + k], v0 = Bv[k], v1 = Bv[n + k], v2 = Bv[2 * n + k];
+        double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld;
+        double q0 = Bq[k], q1 = Bq[ld + k], q2 = Bq[2 * ld + k], v0 = Bv[k], v1 = Bv[ld + k], v2 = Bv[2 * ld + k];
         int i;
-        for (i = 0; i < n; i++) {
+        for (i = 0; i < ld; i++) {
             kc[i] -= (Pu[i] * q0 + Pv[i] * q1) + Pt[i] * q2;
             cc[i] -= (Pu[i] * v0 + Pv[i] * v1) + Pt[i] * v2;
         }
@@ -612,48 +728,49 @@ static void apply_contact_delta(DSInstance *d, int j, const double *Dl) {
 }
 
 /* the bit's rank-2 term: rows w (P_w) and theta_z (P_t) of P_bit, change Dl (Db layout) */
-static void apply_bit_delta(DSInstance *d, const double *Dl) {
+HOT void apply_bit_delta(DSInstance *d, const double *Dl) {
     const DSModel *M = &d->M;
-    int n = M->n, i, k;
-    const double *Pw = M->P_bit + 2 * n, *Pt = M->P_bit + 3 * n;
+    int n = M->n, ld = M->ld, i, k;
+    const double *Pw = M->Pe + (size_t)(3 * M->nc + 2) * ld, *Pt = Pw + ld;
     double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
     for (k = 0; k < n; k++) {
         double kw = Dl[0] * Pw[k], kt = Dl[4] * Pw[k];
         double cw = Dl[1] * Pw[k] + Dl[2] * Pt[k], ct = Dl[5] * Pw[k] + Dl[6] * Pt[k];
-        double *kc = Kt + (size_t)k * n, *cc = Ct + (size_t)k * n;
-        for (i = 0; i < n; i++) { kc[i] -= Pw[i] * kw + Pt[i] * kt; cc[i] -= Pw[i] * cw + Pt[i] * ct; }
+        double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld;
+        for (i = 0; i < ld; i++) { kc[i] -= Pw[i] * kw + Pt[i] * kt; cc[i] -= Pw[i] * cw + Pt[i] * ct; }
     }
 }
 
 static double maxabs(const double *x, int n) { int i; double m = 0.0; for (i = 0; i < n; i++) if (fabs(x[i]) > m) m = fabs(x[i]); return m; }
 
-/* Bring the tangent blocks to the state (q1, v1, Om1) (y, yd = P_c q1, P_c v1 in the workspace):
+/* Bring the tangent blocks to the state (q1, v1, Om1) (y, yd = Pe q1, Pe v1 in the workspace):
  *   Kt, Ct follow Om1 and damping_scale exactly (Kt += (Om1^2 - Om_J^2) k2, Ct += (Om1 - Om_J) g + ds c0);
  *   candidate j's frozen tangent is replaced (rank-3 update) when its effect on A,
  *   |P_j|^2 (h^2/4 max|dDq| + h/2 max|dDv|), exceeds thr (thr < 0: every candidate);
  *   cO = g v1 + 2 Om1 k2 q1 - sum P^T DO (the Omega column, always current).
  * Returns the number of rank-3/rank-2 updates applied. */
-static int tangent_update(DSInstance *d, const double *q1, const double *v1, double Om1, double h, double thr) {
+HOT int tangent_update(DSInstance *d, const double *q1, const double *v1, double Om1, double h, double thr) {
     DSModel *M = &d->M;
-    int n = M->n, nc = M->nc, j, k, count = 0, retuned = 0;
+    int n = M->n, ld = M->ld, nc = M->nc, j, k, count = 0, retuned = 0;
+    size_t nl = (size_t)n * ld;
     double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, *cO = d->S + d->o_cO;
     double sd = VAL(d, VR_DAMPING_SCALE), OmJ = d->S[d->o_OmJ], sdJ = d->S[d->o_sdJ];
-    double h2 = 0.5 * h, h4 = 0.25 * h * h, Dn[ND], Dl[ND], bq[4], bv[4], Db[8];
+    double h2 = 0.5 * h, h4 = 0.25 * h * h, Dn[ND], Dl[ND], Db[8];
     if (Om1 != OmJ) {
-        double dk = Om1 * Om1 - OmJ * OmJ, dc = Om1 - OmJ;
-        for (k = 0; k < n; k++) { axpy(n, dk, M->k2c + (size_t)k * n, Kt + (size_t)k * n); axpy(n, dc, M->gc + (size_t)k * n, Ct + (size_t)k * n); }
+        axpy((int)nl, Om1 * Om1 - OmJ * OmJ, M->k2c, Kt);
+        axpy((int)nl, Om1 - OmJ, M->gc, Ct);
         d->S[d->o_OmJ] = Om1;
         retuned = 1;
     }
     if (sd != sdJ) {
         retuned = 1;
-        for (k = 0; k < n; k++) axpy(n, sd - sdJ, M->c0c + (size_t)k * n, Ct + (size_t)k * n);
+        axpy((int)nl, sd - sdJ, M->c0c, Ct);
         d->S[d->o_sdJ] = sd;
     }
-    memset(cO, 0, sizeof(double) * n);
+    memset(cO, 0, sizeof(double) * ld);
     for (j = 0; j < nc; j++) {
         double F3[3], *Do = d->S + d->o_Dc + (size_t)ND * j, eff;
-        const double *Pj = M->P_c + (size_t)3 * j * n;
+        const double *Pj = M->Pe + (size_t)3 * j * ld;
         contact_law(d, j, M->c_s[3 * j] + d->y[3 * j], M->c_s[3 * j + 1] + d->y[3 * j + 1], d->yd[3 * j],
                     d->yd[3 * j + 1], d->yd[3 * j + 2], Om1, F3, NULL, NULL, Dn);
         for (k = 0; k < 15; k++) Dl[k] = Dn[k] - Do[k];
@@ -664,22 +781,28 @@ static int tangent_update(DSInstance *d, const double *q1, const double *v1, dou
             count++;
         }
         Do[15] = Dn[15]; Do[16] = Dn[16]; Do[17] = Dn[17];
-        for (k = 0; k < 3; k++) axpy(n, -Dn[15 + k], Pj + (size_t)k * n, cO);
+        {
+            const double *p0 = Pj, *p1 = Pj + ld, *p2 = p1 + ld;
+            double e0 = Dn[15], e1 = Dn[16], e2 = Dn[17];
+            int i;
+            for (i = 0; i < ld; i++) cO[i] -= (p0[i] * e0 + p1[i] * e1) + p2[i] * e2;
+        }
     }
-    for (k = 0; k < 4; k++) { bq[k] = dot(n, M->P_bit + k * n, q1); bv[k] = dot(n, M->P_bit + k * n, v1); }
-    bit_tangent(d, bq, bv, Om1, Db);
+    bit_tangent(d, d->y + 3 * nc, d->yd + 3 * nc, Om1, Db);
     {
         double *Do = d->S + d->o_Db, eff;
         for (k = 0; k < 8; k++) Dl[k] = Db[k] - Do[k];
         eff = M->pn_bit * (h4 * fabs(Dl[0]) + h2 * (fabs(Dl[1]) + fabs(Dl[2]) + fabs(Dl[5]) + fabs(Dl[6])) + h4 * fabs(Dl[4]));
         if (thr < 0.0 || eff > thr) { apply_bit_delta(d, Dl); memcpy(Do, Db, sizeof Db); count++; }
         Do[3] = Db[3]; Do[7] = Db[7];
-        axpy(n, -Db[3], M->P_bit + 2 * n, cO);
-        axpy(n, -Db[7], M->P_bit + 3 * n, cO);
+        axpy(ld, -Db[3], M->Pe + (size_t)(3 * nc + 2) * ld, cO);
+        axpy(ld, -Db[7], M->Pe + (size_t)(3 * nc + 3) * ld, cO);
     }
     for (k = 0; k < n; k++) { /* + g v1 + 2 Om1 k2 q1 */
-        axpy(n, v1[k], M->gc + (size_t)k * n, cO);
-        axpy(n, 2.0 * Om1 * q1[k], M->k2c + (size_t)k * n, cO);
+        const double *g = M->gc + (size_t)k * ld, *k2 = M->k2c + (size_t)k * ld;
+        double av = v1[k], aq = 2.0 * Om1 * q1[k];
+        int i;
+        for (i = 0; i < ld; i++) cO[i] += g[i] * av + k2[i] * aq;
     }
     d->S[d->o_aux + 9] += count;
     if (count > 0 || retuned) d->S[d->o_gen] += 1.0;
@@ -687,13 +810,13 @@ static int tangent_update(DSInstance *d, const double *q1, const double *v1, dou
 }
 
 /* Kt = K(Om) , Ct = C(Om), frozen tangents 0, then every candidate's tangent applied */
-static void tangent_rebuild(DSInstance *d, const double *q1, const double *v1, double Om1, double h) {
+HOT void tangent_rebuild(DSInstance *d, const double *q1, const double *v1, double Om1, double h) {
     DSModel *M = &d->M;
-    int n = M->n, i, k;
+    int n = M->n, ld = M->ld, i, k;
     double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, sd = VAL(d, VR_DAMPING_SCALE);
     for (k = 0; k < n; k++)
-        for (i = 0; i < n; i++) {
-            size_t e = i + (size_t)k * n;
+        for (i = 0; i < ld; i++) {
+            size_t e = i + (size_t)k * ld;
             Kt[e] = (M->k0_diagonal ? (i == k ? M->k0d[i] : 0.0) : M->k0c[e]) + Om1 * Om1 * M->k2c[e];
             Ct[e] = sd * M->c0c[e] + Om1 * M->gc[e];
         }
@@ -705,26 +828,27 @@ static void tangent_rebuild(DSInstance *d, const double *q1, const double *v1, d
     d->S[d->o_aux + 10] += 1.0;
 }
 
-/* A = [m + h/2 Ct + h^2/4 Kt, r_theta + h/2 cO; top-drive row], factored into LU slot k */
-static int build_lu(DSInstance *d, double h, int slot) {
+/* A = [m + h/2 Ct + h^2/4 Kt, r_theta + h/2 cO; top-drive row], factored into LU slot k
+   (leading dimension lda = round4(n + 1)) */
+HOT int build_lu(DSInstance *d, double h, int slot) {
     DSModel *M = &d->M;
-    int n = M->n, N1 = n + 1, i, j, *piv = d->piv + (size_t)slot * N1;
-    double *A = d->S + d->o_lu + (size_t)slot * N1 * N1, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, *cO = d->S + d->o_cO;
+    int n = M->n, ld = M->ld, N1 = n + 1, lda = d->lda, i, j, *piv = d->piv + (size_t)slot * N1;
+    double *A = d->S + d->o_lu + (size_t)slot * lda * N1, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, *cO = d->S + d->o_cO;
     double h2 = 0.5 * h, h4 = 0.25 * h * h;
     for (j = 0; j < n; j++) {
-        double *Aj = A + (size_t)j * N1;
-        const double *kj = Kt + (size_t)j * n, *cj = Ct + (size_t)j * n;
+        double *Aj = A + (size_t)j * lda;
+        const double *kj = Kt + (size_t)j * ld, *cj = Ct + (size_t)j * ld;
         for (i = 0; i < n; i++) Aj[i] = h2 * cj[i] + h4 * kj[i];
         if (M->m_identity) Aj[j] += 1.0;
-        else for (i = 0; i < n; i++) Aj[i] += M->mc[i + (size_t)j * n];
+        else for (i = 0; i < n; i++) Aj[i] += M->mc[i + (size_t)j * ld];
         /* last row: -h^2/4 dphi/dq */
         Aj[n] = (int)VAL(d, VR_DRIVE_MODE) == 1 ? h4 * M->T_row[j] / VAL(d, VR_J_TD) : 0.0;
     }
-    for (i = 0; i < n; i++) A[i + (size_t)n * N1] = M->r_theta[i] + h2 * cO[i];
-    A[n + (size_t)n * N1] = (int)VAL(d, VR_DRIVE_MODE) == 1 ? 1.0 : 1.0 + h2 / VAL(d, VR_TAU_TD);
+    for (i = 0; i < n; i++) A[i + (size_t)n * lda] = M->r_theta[i] + h2 * cO[i];
+    A[n + (size_t)n * lda] = (int)VAL(d, VR_DRIVE_MODE) == 1 ? 1.0 : 1.0 + h2 / VAL(d, VR_TAU_TD);
     d->S[d->o_aux + 8] += 1.0;
     d->S[d->o_slot + 2 * slot] = -1.0;
-    if (lu_factor(A, piv, N1) != 0) { d->S[d->o_jvalid] = 0.0; return 1; }
+    if (lu_factor(A, lda, piv, N1) != 0) { d->S[d->o_jvalid] = 0.0; return 1; }
     for (i = 0; i < N1; i++) d->S[d->o_piv + (size_t)slot * N1 + i] = (double)piv[i];
     d->S[d->o_slot + 2 * slot] = h;                    /* step size of the slot */
     d->S[d->o_slot + 2 * slot + 1] = d->S[d->o_gen];   /* tangent generation it was built from */
@@ -733,7 +857,7 @@ static int build_lu(DSInstance *d, double h, int slot) {
 
 /* Two LU slots: a step-size change and back (H -> H/2 -> H around an impact) reuses the factors
    as long as the tangents did not change (generation). Makes slot o_cur hold A(h). */
-static int select_lu(DSInstance *d, double h) {
+HOT int select_lu(DSInstance *d, double h) {
     int cur = (int)d->S[d->o_cur], k;
     double gen = d->S[d->o_gen];
     for (k = 0; k < 2; k++) {
@@ -748,7 +872,7 @@ static int select_lu(DSInstance *d, double h) {
 
 /* ------------------------------------------------------------------ integrator */
 /* unknown x = [a1 (n), omd1]; from it q1, v1, Om1 */
-static void predict(const DSInstance *d, double h, const double *x, double *q1, double *v1, double *Om1) {
+HOT void predict(const DSInstance *d, double h, const double *x, double *q1, double *v1, double *Om1) {
     const DSModel *M = &d->M;
     int n = M->n, i;
     const double *q0 = d->S + d->o_q, *v0 = d->S + d->o_v, *a0 = d->S + d->o_a;
@@ -759,13 +883,16 @@ static void predict(const DSInstance *d, double h, const double *x, double *q1, 
     *Om1 = d->S[d->o_om] + 0.5 * h * (d->S[d->o_omd] + x[n]);
 }
 
-static void residual(DSInstance *d, const double *x, const double *q1, const double *v1, double Om1, double *R) {
+/* R(x) at the iterate (q1, v1, Om1); dx: the increment that led to x since the last call (NULL
+   at the predictor), for the cached projections */
+HOT void residual(DSInstance *d, const double *x, const double *dx, double h, const double *q1, const double *v1,
+                  double Om1, double *R) {
     DSModel *M = &d->M;
     int n = M->n, i;
-    forces(d, q1, v1, Om1, d->f);
+    forces_step(d, dx, h, Om1, d->f);
     linear_part(d, q1, v1, Om1, d->tmp);
     if (M->m_identity) memcpy(R, x, sizeof(double) * n);
-    else { memset(R, 0, sizeof(double) * n); for (i = 0; i < n; i++) axpy(n, x[i], M->mc + (size_t)i * n, R); }
+    else { memset(R, 0, sizeof(double) * n); for (i = 0; i < n; i++) axpy(n, x[i], M->mc + (size_t)i * M->ld, R); }
     for (i = 0; i < n; i++) R[i] += d->tmp[i] + M->r_theta[i] * x[n] - d->f[i];
     R[n] = x[n] - phi(d, q1, Om1);
 }
@@ -783,29 +910,32 @@ static void residual(DSInstance *d, const double *x, const double *q1, const dou
 #define THR_ROUTINE 0.02
 #define THR_RETRY 1e-3
 
-static double wq(const DSInstance *d, double qi) { return VAL(d, VR_RTOL) * (fabs(qi) + d->M.q_ref); }
-static double wO(const DSInstance *d, double Om) { return VAL(d, VR_RTOL) * (fabs(Om) + 1.0); }
+HOT double wq(const DSInstance *d, double qi) { return VAL(d, VR_RTOL) * (fabs(qi) + d->M.q_ref); }
+HOT double wO(const DSInstance *d, double Om) { return VAL(d, VR_RTOL) * (fabs(Om) + 1.0); }
 
 /* one trapezoidal step of size h. 0: accepted (state advanced); 1: error too large (*err);
    2: Newton failed with freshly updated tangents */
-static int try_step(DSInstance *d, double h, double *err) {
+HOT int try_step(DSInstance *d, double h, double *err) {
     DSModel *M = &d->M;
-    int n = M->n, N1 = n + 1, i, it = 0, attempt, converged = 0;
-    double *x = d->x, *dx = d->dx, *R = d->R, *q1 = d->q1, *v1 = d->v1, Om1 = 0.0;
+    int n = M->n, N1 = n + 1, RR = M->R, i, it = 0, attempt, converged = 0;
+    double *x = d->x, *dx = d->dx, *R = d->R, *q1 = d->q1, *v1 = d->v1, *Yx = d->Yx, Om1 = 0.0;
+    double *Yq = d->S + d->o_Y, *Yv = Yq + RR, *Ya = Yv + RR, *Yap = Ya + RR;
     const double *a0 = d->S + d->o_a, *ap = d->S + d->o_ap;
     double omd0 = d->S[d->o_omd], e, s, hp = d->S[d->o_hp], rho = hp > 0.0 ? h / hp : 0.0, eta = 0.0, theta = 0.0;
     if (rho > 2.0) rho = 2.0;
     for (attempt = 0; attempt < 2 && !converged; attempt++) {
         int fresh = 0;
         double prev = 0.0;
-        /* predictor: linear extrapolation of the accelerations of the last two steps */
+        /* predictor: linear extrapolation of the accelerations of the last two steps (and of their
+           projections: Yx = Pe x) */
         for (i = 0; i < n; i++) x[i] = a0[i] + rho * (a0[i] - ap[i]);
         x[n] = omd0 + rho * (omd0 - ap[n]);
+        for (i = 0; i < RR; i++) Yx[i] = Ya[i] + rho * (Ya[i] - Yap[i]);
         eta = pow(d->S[d->o_eta] > 1e-16 ? d->S[d->o_eta] : 1e-16, 0.8);
         for (it = 0; it < MAXIT; it++) {
             double nrm = 0.0;
             predict(d, h, x, q1, v1, &Om1);
-            residual(d, x, q1, v1, Om1, R);
+            residual(d, x, it > 0 ? dx : NULL, h, q1, v1, Om1, R);
             if (it == 0) { /* iteration matrix for this step */
                 if (d->S[d->o_jvalid] == 0.0) {
                     tangent_rebuild(d, q1, v1, Om1, h);
@@ -822,7 +952,7 @@ static int try_step(DSInstance *d, double h, double *err) {
             }
             d->S[d->o_aux + 5] += 1.0;
             for (i = 0; i < N1; i++) dx[i] = -R[i];
-            { int c = (int)d->S[d->o_cur]; lu_solve(d->S + d->o_lu + (size_t)c * N1 * N1, d->piv + (size_t)c * N1, N1, dx); }
+            { int c = (int)d->S[d->o_cur]; lu_solve(d->S + d->o_lu + (size_t)c * d->lda * N1, d->lda, d->piv + (size_t)c * N1, N1, dx); }
             for (i = 0; i < n; i++) { double t = 0.25 * h * h * dx[i] / wq(d, q1[i]); nrm += t * t; }
             { double t = 0.5 * h * dx[n] / wO(d, Om1); nrm += t * t; }
             nrm = sqrt(nrm / N1);
@@ -851,6 +981,18 @@ static int try_step(DSInstance *d, double h, double *err) {
     *err = sqrt(s / N1);
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
+    /* accepted: the cached projections follow the same recurrences as q, v, a */
+    project(M->PeT, M->R4, n, dx, Yx, 1);
+    {
+        double h2 = 0.5 * h, h4 = 0.25 * h * h;
+        for (i = 0; i < RR; i++) {
+            double sa = Ya[i] + Yx[i];
+            Yq[i] = Yq[i] + h * Yv[i] + h4 * sa;
+            Yv[i] = Yv[i] + h2 * sa;
+            Yap[i] = Ya[i];
+            Ya[i] = Yx[i];
+        }
+    }
     memcpy(d->S + d->o_ap, a0, sizeof(double) * n);
     d->S[d->o_ap + n] = omd0;
     d->S[d->o_hp] = h;
@@ -860,6 +1002,28 @@ static int try_step(DSInstance *d, double h, double *err) {
     d->S[d->o_om] = Om1;
     d->S[d->o_omd] = x[n];
     return 0;
+}
+
+/* the two compilations of the integrator step (see the dense kernels) */
+static int try_step_base(DSInstance *d, double h, double *err) { return try_step(d, h, err); }
+#if DS_DISPATCH
+__attribute__((target("avx2,fma"))) static int try_step_avx2(DSInstance *d, double h, double *err) {
+    return try_step(d, h, err);
+}
+#endif
+static void select_kernels(DSInstance *d) {
+    const char *e = getenv("DS_SIMD");
+    d->step = try_step_base;
+    d->simd = 0;
+#if DS_DISPATCH
+    __builtin_cpu_init();
+    if (!(e && e[0] == '0') && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+        d->step = try_step_avx2;
+        d->simd = 1;
+    }
+#else
+    (void)e;
+#endif
 }
 
 /* ------------------------------------------------------------------ stick-slip index */
@@ -952,7 +1116,7 @@ static void contact_outputs(DSInstance *d) {
     /* energy in the frame turning at Omega: 1/2 v^T m v + 1/2 q^T (k0 + Om^2 k2) q - f_bias^T q + U */
     stiffness_times(d, q, Om, d->kq);
     if (M->m_identity) memcpy(d->tmp, v, sizeof(double) * n);
-    else { memset(d->tmp, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, v[j], M->mc + (size_t)j * n, d->tmp); }
+    else { memset(d->tmp, 0, sizeof(double) * n); for (j = 0; j < n; j++) axpy(n, v[j], M->mc + (size_t)j * M->ld, d->tmp); }
     for (i = 0; i < n; i++) E += 0.5 * v[i] * d->tmp[i] + 0.5 * q[i] * d->kq[i] - M->f_bias[i] * q[i];
     for (j = 0; j < M->nc; j++) {
         double u = M->c_s[3 * j] + d->y[3 * j], w = M->c_s[3 * j + 1] + d->y[3 * j + 1];
@@ -1065,22 +1229,25 @@ int ds_get(DSInstance *d, unsigned vr, double *value) {
 
 /* ------------------------------------------------------------------ life cycle */
 static void layout(DSInstance *d) {
-    int n = d->M.n, N1 = n + 1;
-    size_t o = 3, nn = (size_t)n * n;
+    int n = d->M.n, N1 = n + 1, ld = d->M.ld;
+    size_t o = 3, nl = (size_t)n * ld;
     d->o_val = o; o += VR_N_FIXED;
     d->o_q = o; o += n; d->o_v = o; o += n; d->o_a = o; o += n;
     d->o_om = o++; d->o_omd = o++; d->o_h = o++; d->o_nsteps = o++;
     d->o_ap = o; o += N1; d->o_hp = o++;
     d->o_jvalid = o++; d->o_jstale = o++; d->o_eta = o++; d->o_dirty = o++; d->o_cstale = o++;
-    d->o_Kt = o; o += nn; d->o_Ct = o; o += nn; d->o_cO = o; o += n; d->o_OmJ = o++; d->o_sdJ = o++;
+    d->o_Kt = o; o += nl; d->o_Ct = o; o += nl; d->o_cO = o; o += ld; d->o_OmJ = o++; d->o_sdJ = o++;
     d->o_Dc = o; o += (size_t)ND * d->M.nc; d->o_Db = o; o += 8;
-    d->o_lu = o; o += 2 * (size_t)N1 * N1; d->o_piv = o; o += 2 * (size_t)N1;
+    d->lda = round4(N1);
+    d->o_lu = o; o += 2 * (size_t)d->lda * N1; d->o_piv = o; o += 2 * (size_t)N1;
     d->o_gen = o++; d->o_cur = o++; d->o_slot = o; o += 4; /* (h, generation) per LU slot */
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
     /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
        rejected steps, failed Newton solves, LU factorisations, tangent rank-3 updates, rebuilds */
     d->o_aux = o; o += N_AUX;
+    /* cached projections of the state: Yq = Pe q, Yv = Pe qd, Ya = Pe qdd, Yap = Pe (previous qdd) */
+    d->o_Y = o; o += 4 * (size_t)d->M.R;
     d->L = o;
 }
 
@@ -1119,10 +1286,10 @@ static int equilibrium(DSInstance *d) {
         nr = sqrt(nr);
         if (r0 < 0.0) r0 = nr + 1e-300;
         tangent_rebuild(d, q, zero, Om, 0.0);
-        memcpy(A, d->S + d->o_Kt, sizeof(double) * n * n);
-        if (lu_factor(A, d->piv, n) != 0) return 1;
+        memcpy(A, d->S + d->o_Kt, sizeof(double) * n * d->M.ld);
+        if (lu_factor(A, d->M.ld, d->piv, n) != 0) return 1;
         for (i = 0; i < n; i++) d->dx[i] = -d->R[i];
-        lu_solve(A, d->piv, n, d->dx);
+        lu_solve(A, d->M.ld, d->piv, n, d->dx);
         /* backtracking on the residual norm */
         memcpy(d->x0, q, sizeof(double) * n);
         for (;;) {
@@ -1186,6 +1353,7 @@ int ds_do_step(DSInstance *d, double t, double H) {
         int i, n = d->M.n;
         double *q = d->S + d->o_q, omd = phi(d, q, d->S[d->o_om]), dw = omd - d->S[d->o_omd];
         for (i = 0; i < n; i++) d->S[d->o_a + i] -= d->M.mi_r[i] * dw;
+        for (i = 0; i < d->M.R; i++) d->S[d->o_Y + 2 * d->M.R + i] -= d->M.Pmr[i] * dw;
         d->S[d->o_omd] = omd;
     }
     if (d->S[d->o_dirty] != 0.0) d->S[d->o_hp] = 0.0; /* no extrapolation across an input jump */
@@ -1197,12 +1365,13 @@ int ds_do_step(DSInstance *d, double t, double H) {
         int r;
         if (N < 1.0) N = 1.0;
         h = rem / N;
-        r = try_step(d, h, &err);
+        r = d->step(d, h, &err);
         if (r == 0) {
             double fac = 0.9 * pow(err > 1e-8 ? err : 1e-8, -1.0 / 3.0);
             if (N == 1.0) rem = 0.0; else { rem -= h; if (rem < 1e-12 * H) rem = 0.0; }
             elapsed = H - rem;
             d->S[d->o_nsteps] += 1.0;
+            if (fmod(d->S[d->o_nsteps], (double)SYNC_EVERY) == 0.0) sync_projections(d);
             ssi_sample(d, rem == 0.0 ? t + H : t + elapsed);
             if (fac >= 1.5) { double hn = h * (fac < 2.0 ? fac : 2.0); if (hn > ht) ht = hn < hmax ? hn : hmax; }
             else if (fac < 0.9) ht = h * fac;
@@ -1231,32 +1400,35 @@ int ds_do_step(DSInstance *d, double t, double H) {
 DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_log_fn log, void *log_env,
                    int logging_on) {
     DSInstance *d = (DSInstance *)calloc(1, sizeof(DSInstance));
-    int n, nc, N1;
+    int n, nc, N1, nw;
     if (!d) return NULL;
     d->log = log; d->log_env = log_env; d->logging_on = logging_on;
     d->name = (char *)malloc(strlen(instance_name ? instance_name : "drillstring") + 1);
     if (!d->name) { free(d); return NULL; }
     strcpy(d->name, instance_name ? instance_name : "drillstring");
     if (load_model(d, resource_location) != DS_OK) { ds_free(d); return NULL; }
-    n = d->M.n; nc = d->M.nc; N1 = n + 1;
+    n = d->M.n; nc = d->M.nc; N1 = n + 1; nw = d->M.ld + 4; /* >= N1, padded vectors */
     layout(d);
+    select_kernels(d);
     d->S = (double *)calloc(d->L, sizeof(double));
-    d->y = (double *)calloc(3 * nc + 1, sizeof(double));
-    d->yd = (double *)calloc(3 * nc + 1, sizeof(double));
+    d->y = (double *)calloc(d->M.R4, sizeof(double));
+    d->yd = (double *)calloc(d->M.R4, sizeof(double));
+    d->Yx = (double *)calloc(d->M.R4, sizeof(double));
     d->F = (double *)calloc(3 * nc + 1, sizeof(double));
-    d->f = (double *)calloc(N1, sizeof(double));
-    d->R = (double *)calloc(N1, sizeof(double));
-    d->x = (double *)calloc(N1, sizeof(double));
-    d->x0 = (double *)calloc(N1, sizeof(double));
-    d->dx = (double *)calloc(N1, sizeof(double));
-    d->q1 = (double *)calloc(N1, sizeof(double));
-    d->v1 = (double *)calloc(N1, sizeof(double));
-    d->tmp = (double *)calloc(N1, sizeof(double));
-    d->kq = (double *)calloc(N1, sizeof(double));
-    d->B = (double *)calloc(6 * (size_t)n, sizeof(double));
+    d->f = (double *)calloc(nw, sizeof(double));
+    d->R = (double *)calloc(nw, sizeof(double));
+    d->x = (double *)calloc(nw, sizeof(double));
+    d->x0 = (double *)calloc(nw, sizeof(double));
+    d->dx = (double *)calloc(nw, sizeof(double));
+    d->xp = (double *)calloc(nw + d->M.R4, sizeof(double));
+    d->q1 = (double *)calloc(nw, sizeof(double));
+    d->v1 = (double *)calloc(nw, sizeof(double));
+    d->tmp = (double *)calloc(nw, sizeof(double));
+    d->kq = (double *)calloc(nw, sizeof(double));
+    d->B = (double *)calloc(6 * (size_t)nw, sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
-    if (!d->S || !d->y || !d->yd || !d->F || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->q1 || !d->v1 ||
-        !d->tmp || !d->kq || !d->B || !d->piv) {
+    if (!d->S || !d->y || !d->yd || !d->Yx || !d->F || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
+        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->B || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1269,12 +1441,26 @@ void ds_free(DSInstance *d) {
     if (!d) return;
     if (d->S && getenv("DS_DEBUG")) {
         const double *a = d->S + d->o_aux;
+        { int i, R = d->M.R; double e[3] = {0, 0, 0}, mx[3] = {0, 0, 0};
+          project2(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_q, d->S + d->o_v, d->y, d->yd);
+          project(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_a, d->xp, 0);
+          for (i = 0; i < R; i++) {
+              double *Y = d->S + d->o_Y;
+              if (fabs(Y[i] - d->y[i]) > e[0]) e[0] = fabs(Y[i] - d->y[i]);
+              if (fabs(Y[R + i] - d->yd[i]) > e[1]) e[1] = fabs(Y[R + i] - d->yd[i]);
+              if (fabs(Y[2 * R + i] - d->xp[i]) > e[2]) e[2] = fabs(Y[2 * R + i] - d->xp[i]);
+              if (fabs(d->y[i]) > mx[0]) mx[0] = fabs(d->y[i]);
+              if (fabs(d->yd[i]) > mx[1]) mx[1] = fabs(d->yd[i]);
+              if (fabs(d->xp[i]) > mx[2]) mx[2] = fabs(d->xp[i]);
+          }
+          fprintf(stderr, "ds: cache error q %.3g of %.3g, v %.3g of %.3g, a %.3g of %.3g\n", e[0], mx[0], e[1], mx[1], e[2], mx[2]); }
         fprintf(stderr, "ds: steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f lu %.0f "
-                "tangent_updates %.0f rebuilds %.0f\n", d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8], a[9], a[10]);
+                "tangent_updates %.0f rebuilds %.0f simd %d\n", d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8], a[9],
+                a[10], d->simd);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv); free(d->M.same_lam);
     free(d->S); free(d->y); free(d->yd); free(d->F); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);
 }
