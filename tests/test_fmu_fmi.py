@@ -3,6 +3,7 @@ bad inputs and resources, several instances, valgrind. Uses the lumped test stri
 (fmu/lumped.py), whose FMU builds in about a second."""
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -173,9 +174,11 @@ def test_c_host_loads_steps_and_reads_outputs(fmus, tmp_path):
 
 def test_valgrind_clean_over_instantiate_and_free(fmus, tmp_path):
     exe = _build_host(tmp_path)
-    for _ in range(2):  # repeated instantiate/step/free in fresh processes
+    for repeat in ("1", "5"):  # one cycle, then 5 instantiate/step/free cycles in one process
         r = subprocess.run(["valgrind", "--leak-check=full", "--error-exitcode=9", str(exe), str(fmus[1][2][1]),
-                            "0.02", "0.001"], capture_output=True, text=True, timeout=300)
+                            "0.02", "0.001"], capture_output=True, text=True, timeout=300,
+                           env={**os.environ, "DS_HOST_REPEAT": repeat})
         assert r.returncode == 0, r.stderr[-2000:]
+        assert r.stderr.count("realtime_factor") == int(repeat)  # each cycle ran its steps
         assert "ERROR SUMMARY: 0 errors" in r.stderr
         assert "definitely lost: 0 bytes" in r.stderr or "no leaks are possible" in r.stderr

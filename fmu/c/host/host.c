@@ -87,7 +87,10 @@ int main(int argc, char **argv) {
     void *lib;
     fmi2Component c;
     struct timespec t0, t1;
-    int i, status = 0;
+    int i, rep, repeat, status = 0;
+    const char *rep_env = getenv("DS_HOST_REPEAT"); /* instantiate/run/free cycles (leak checks) */
+    repeat = rep_env ? atoi(rep_env) : 1;
+    if (repeat < 1) repeat = 1;
     if (argc < 4) { fprintf(stderr, "usage: host FMU_DIR STOP_TIME STEP [name=value ...]\n"); return 2; }
     stop = atof(argv[2]);
     h = atof(argv[3]);
@@ -107,6 +110,7 @@ int main(int argc, char **argv) {
             if (!find_var(xml, outs[i], &vr_out[i], &t)) { fprintf(stderr, "no variable %s\n", outs[i]); return 2; }
         }
         snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
+        for (rep = 0; rep < repeat && status == 0; rep++) {
         c = fmi2Instantiate("host", fmi2CoSimulation, guid, uri, &cb, fmi2False, fmi2False);
         if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 3; }
         if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop) != fmi2OK) return 3;
@@ -147,6 +151,7 @@ int main(int argc, char **argv) {
         }
         fmi2Terminate(c);
         fmi2FreeInstance(c);
+        }
     }
     dlclose(lib);
     free(xml);
