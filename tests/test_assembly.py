@@ -309,12 +309,9 @@ def test_inclined_twisted_tube_has_the_same_rotating_spectrum():
     assert np.abs(s1[:12] - s0[:12]).max() < 1e-9 * np.abs(s0[:12]).max()
     # and the full 6-dof problem (axial + torsion included) at rest
     held = [(0, 0), (0, 1), (0, 2), (0, 5), (-1, 0), (-1, 1)]
-    for mesh in (tube_mesh(n), twisted):
-        mat = assemble_model(mesh)
-        f = _freqs(mat.K_a, mat.M_a, _dofs(mesh.n_nodes, range(6), held), 10)
-        if mesh is twisted:
-            assert np.allclose(f, f_ref, rtol=1e-10)
-        f_ref = f
+    f_ref, f = (_freqs(m.K_a, m.M_a, _dofs(n + 1, range(6), held), 10)
+                for m in (assemble_model(tube_mesh(n)), assemble_model(twisted)))
+    assert np.allclose(f, f_ref, rtol=1e-10)
 
 
 def test_spectrum_does_not_depend_on_the_nodal_frames():

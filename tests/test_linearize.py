@@ -1,10 +1,8 @@
 """Linear model around the static state: explicit Omega dependence, permanent contact stiffness,
 fluid terms against the one-node model of the notes (§2), c_eta ingredients."""
-import dataclasses
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
 from conftest import tube_mesh
 from model.assembly import assemble_model, dofs_from_held

@@ -12,7 +12,6 @@ from cosim.run import write_campbell
 from cosim.spectra import Branch, CampbellData
 from cosim.view import view
 
-import rerun as rr  # noqa: E402
 from rerun.chunk import RrdReader  # noqa: E402
 
 MD = np.array([100.0, 500.0, 900.0])
