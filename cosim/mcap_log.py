@@ -237,6 +237,7 @@ class McapLog:
         self._file = open(self.path, "wb")
         self._w = Writer(self._file, chunk_size=chunk_size, compression=comp[compression])
         self._w.start(profile="", library="drillstring cosim.mcap_log")
+        self._add_message = self._w.add_message  # bound once: this is the per-message hot path
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}
         self._structs: dict[str, struct.Struct] = {}
@@ -262,12 +263,12 @@ class McapLog:
         ch = self._channels.get(topic)
         if ch is None:
             ch = self._channel(topic)
-        t_ns = self.start_ns + int(round(sim_time * 1e9))
+        t_ns = self.start_ns + round(sim_time * 1e9)
         seq = self._seq[topic]
-        self._w.add_message(ch, t_ns, data, t_ns, seq)
+        self._add_message(ch, t_ns, data, t_ns, seq)
         self._seq[topic] = seq + 1
         self._count += 1
-        if self._count & 255 == 0 and time.monotonic() - self._last_flush > self._flush_interval:
+        if not self._count & 255 and time.monotonic() - self._last_flush > self._flush_interval:
             self.flush()
 
     def flush(self) -> None:
