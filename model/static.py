@@ -149,7 +149,7 @@ def solve_static(
             log_target = 0.0  # a given start is taken as close: go straight to the nominal law
         final = log_target == 0.0
         law = replace(p.law, k_c=k_nom * 10.0**log_target)
-        ok, d_new, c, R, n_it = _newton(
+        ok, d_new, c, R, _ = _newton(
             replace(p, law=law), delta, settings.rtol if final else settings.stage_rtol, settings.eps0 if final else np.inf,
             settings.max_iter if final else settings.stage_iter, history, 10.0**log_target,
         )
@@ -159,7 +159,7 @@ def solve_static(
                 return _state(p, delta, R, c, len(history), history)
             log_step = min(log_step * 1.5, np.log10(settings.k_factor))
             continue
-        if log_step < 0.25 or final and log_k == 0.0:
+        if log_step < 0.25 or (final and log_k == 0.0):
             last = history[-1]
             raise ConvergenceError(
                 f"static solve did not converge after {len(history)} Newton iterations "
