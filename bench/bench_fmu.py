@@ -13,7 +13,8 @@ candidates touch it; stick-slip with bit bounce and hard impacts along the strin
    The motion is chaotic: the cost of one run depends on its trajectory (single 20 s runs of
    the same binary differ by up to ±40 % when rtol is changed in the 4th digit), so the C host
    also runs an ensemble of ``ENSEMBLE`` runs with rtol = 1e-4 (1 + k 1e-4) and prints the mean,
-   min and max cost per doStep;
+   min and max cost per doStep and the ensemble's counters per ms in the stick-slip phase (each
+   export has a slightly different reduced basis, so compare two cores on the same export);
 2. in fmpy (FMU2Slave, a Python loop over doStep reading 3 outputs per step);
 3. the same reduced equations integrated by scipy (fmu/reference.py, solve_ivp Radau at the FMU's
    rtol) over ``WINDOW`` s of the stick-slip phase, from the FMU's state;
@@ -96,6 +97,10 @@ def main() -> None:
     print(f"         ensemble of {ENSEMBLE} runs (rtol 1e-4 perturbed in the 4th digit): {e_us.mean():.1f} us per doStep "
           f"(min {e_us.min():.1f}, max {e_us.max():.1f}), real-time factor {1e3 / e_us.mean():.0f}; stick-slip phase "
           f"{e_ss.mean():.1f} us ({1e3 / e_ss.mean():.0f}x); {e_fe:.2f} force evaluations per ms")
+    e_ac = {k: np.mean([(e[1][k] - qcnt.get(k, 0.0)) for e in ens]) / (n_all - n_q) for k in cnt}
+    print(f"         ensemble, per 1 ms in stick-slip: {e_ac['steps']:.2f} internal steps, {e_ac['force_evals']:.2f} "
+          f"force evaluations, {e_ac['lu']:.3f} LU, {e_ac['tangent_updates']:.2f} rank-3 tangent updates, "
+          f"{e_ac['rejected']:.3f} rejected steps, {e_ac['failed']:.3f} failed Newton, {e_ac['rebuilds']:.4f} rebuilds")
     ac = {k: (cnt[k] - qcnt.get(k, 0.0)) / (n_all - n_q) for k in cnt}
     print(f"         per 1 ms over the run: {cnt['steps'] / n_all:.2f} internal steps, "
           f"{cnt['force_evals'] / n_all:.2f} force evaluations, {cnt['newton'] / n_all:.2f} Newton iterations, "

@@ -471,6 +471,18 @@ static double mu_eval(double vg, double mu_s, double mu_d, double xi, double v_r
  *   D[15..17] = d(...)/dOm, using dn_x/du = n_y^2/r, dn_x/dv = dn_y/du = -n_x n_y/r, dn_y/dv = n_x^2/r,
  *   dGd/du = -n_y w_t/r, dGd/dv = n_x w_t/r, dw_t/du = n_y Gd/r, dw_t/dv = -n_x Gd/r,
  *   dK_c/dG = k_c lam_k/(1 + (pi lam_k G)^2). */
+/* s(x) = (2/pi) atan(x) + 1 (0 ... 2). For |x| > 1e4 (lam_k = 7e9 1/m: every node more than
+   ~5e-13 m off the wall or into it) by the asymptotic series atan(x) = sign(x) pi/2 - 1/x + 1/(3x^3)
+   - ..., whose next term 1/(5x^5) < 2e-21 is below double precision; off the wall (x < -1e4) this
+   also avoids the cancellation of (2/pi) atan(x) + 1. One division instead of an atan. */
+static double step_shape(double x) {
+    if (x > 1e4 || x < -1e4) {
+        double ix = 1.0 / x, t = (2.0 / PI) * ix * (ix * ix * (1.0 / 3.0) - 1.0);
+        return x > 0.0 ? 2.0 + t : t;
+    }
+    return (2.0 / PI) * atan(x) + 1.0;
+}
+
 static void contact_law(const DSInstance *d, int j, double u, double v, double ud, double vd, double thd,
                         double Om, double F[3], double *N_out, double *G_out, double *D) {
     const DSModel *M = &d->M;
@@ -483,10 +495,10 @@ static void contact_law(const DSInstance *d, int j, double u, double v, double u
     Gd = (u * ud + v * vd) * ir;
     wt = (u * vd - v * ud) * ir;
     xk = PI * M->lk[j] * G;
-    atk = atan(xk);
-    if (M->same_lam[j]) { xc = xk; atc = atk; } else { xc = PI * M->lc[j] * G; atc = atan(xc); }
-    Kc = 0.5 * M->kc[j] * ((2.0 / PI) * atk + 1.0);
-    Cc = 0.5 * (csc * M->cc[j]) * ((2.0 / PI) * atc + 1.0);
+    atk = step_shape(xk);
+    if (M->same_lam[j]) { xc = xk; atc = atk; } else { xc = PI * M->lc[j] * G; atc = step_shape(xc); }
+    Kc = 0.5 * M->kc[j] * atk;
+    Cc = 0.5 * (csc * M->cc[j]) * atc;
     N = Kc * G + Cc * Gd;
     vg = wt + (Om + thd) * Re;
     mu = mu_eval(vg, msc * M->mus[j], msc * M->mud[j], M->xi[j], M->vr[j], D ? &dmu : NULL);
@@ -909,6 +921,7 @@ HOT void residual(DSInstance *d, const double *x, const double *dx, double h, co
 #define THETA_STALE 0.3
 #define THR_ROUTINE 0.02
 #define THR_RETRY 1e-3
+#define REBUILD_AFTER 2
 
 HOT double wq(const DSInstance *d, double qi) { return VAL(d, VR_RTOL) * (fabs(qi) + d->M.q_ref); }
 HOT double wO(const DSInstance *d, double Om) { return VAL(d, VR_RTOL) * (fabs(Om) + 1.0); }
@@ -917,7 +930,7 @@ HOT double wO(const DSInstance *d, double Om) { return VAL(d, VR_RTOL) * (fabs(O
    2: Newton failed with freshly updated tangents */
 HOT int try_step(DSInstance *d, double h, double *err) {
     DSModel *M = &d->M;
-    int n = M->n, N1 = n + 1, RR = M->R, i, it = 0, attempt, converged = 0;
+    int n = M->n, N1 = n + 1, RR = M->R, i, it = 0, attempt, converged = 0, keep = 0;
     double *x = d->x, *dx = d->dx, *R = d->R, *q1 = d->q1, *v1 = d->v1, *Yx = d->Yx, Om1 = 0.0;
     double *Yq = d->S + d->o_Y, *Yv = Yq + RR, *Ya = Yv + RR, *Yap = Ya + RR;
     const double *a0 = d->S + d->o_a, *ap = d->S + d->o_ap;
@@ -927,10 +940,15 @@ HOT int try_step(DSInstance *d, double h, double *err) {
         int fresh = 0;
         double prev = 0.0;
         /* predictor: linear extrapolation of the accelerations of the last two steps (and of their
-           projections: Yx = Pe x) */
-        for (i = 0; i < n; i++) x[i] = a0[i] + rho * (a0[i] - ap[i]);
-        x[n] = omd0 + rho * (omd0 - ap[n]);
-        for (i = 0; i < RR; i++) Yx[i] = Ya[i] + rho * (Ya[i] - Yap[i]);
+           projections: Yx = Pe x). The second attempt restarts from the last iterate of the first
+           (x and Yx consistent, finite residual), where its tangents are refreshed: an impact's
+           contact stiffness is absent at the predictor but present at the iterates. */
+        if (attempt == 0 || !keep) {
+            for (i = 0; i < n; i++) x[i] = a0[i] + rho * (a0[i] - ap[i]);
+            x[n] = omd0 + rho * (omd0 - ap[n]);
+            for (i = 0; i < RR; i++) Yx[i] = Ya[i] + rho * (Ya[i] - Yap[i]);
+        }
+        keep = 0;
         eta = pow(d->S[d->o_eta] > 1e-16 ? d->S[d->o_eta] : 1e-16, 0.8);
         for (it = 0; it < MAXIT; it++) {
             double nrm = 0.0;
@@ -956,7 +974,9 @@ HOT int try_step(DSInstance *d, double h, double *err) {
             for (i = 0; i < n; i++) { double t = 0.25 * h * h * dx[i] / wq(d, q1[i]); nrm += t * t; }
             { double t = 0.5 * h * dx[n] / wO(d, Om1); nrm += t * t; }
             nrm = sqrt(nrm / N1);
+            keep = 0;
             if (!isfinite(nrm)) break;
+            keep = it > 0; /* x, Yx: an iterate with a finite residual (x not yet moved by dx) */
             if (it > 0) {
                 theta = nrm / prev;
                 if (theta >= 0.99) break;
@@ -969,6 +989,7 @@ HOT int try_step(DSInstance *d, double h, double *err) {
             if (eta * nrm <= KAPPA && (it > 0 || nrm <= NRM1)) { converged = 1; break; }
             prev = nrm;
         }
+        if (it == MAXIT) keep = 0; /* x moved by the last dx, Yx not: restart from the predictor */
         if (!converged && fresh) return 2;
     }
     if (!converged) return 2;
@@ -1337,6 +1358,7 @@ int ds_exit_init(DSInstance *d) {
 int ds_do_step(DSInstance *d, double t, double H) {
     double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0;
     long nsub = 0;
+    int nfail = 0; /* consecutive Newton failures in this doStep */
     if (!(H > 0.0) || !isfinite(H)) {
         ds_log(d, DS_ERROR, "logStatusError", "communicationStepSize: got %g; expected a finite number > 0", H);
         return DS_ERROR;
@@ -1382,9 +1404,13 @@ int ds_do_step(DSInstance *d, double t, double H) {
         } else {
             d->S[d->o_aux + 7] += 1.0;
             ht = 0.25 * h;
-            d->S[d->o_jvalid] = 0.0; /* rebuild the tangents from scratch */
+            /* the failed attempt refreshed the tangents (threshold THR_RETRY): rebuild them from
+               scratch only when that happens REBUILD_AFTER times in a row */
+            if (++nfail >= REBUILD_AFTER) { d->S[d->o_jvalid] = 0.0; nfail = 0; }
+            else d->S[d->o_jstale] = 1.0;
             d->S[d->o_eta] = 1.0;
         }
+        if (r != 2) nfail = 0;
         if (ht < 1e-13 * (1.0 + fabs(t)) || ++nsub > 2000000) {
             ds_log(d, DS_ERROR, "logStatusError", "integrator failed at t = %.9g: step size %g too small (rtol %g)",
                    t + elapsed, ht, VAL(d, VR_RTOL));
