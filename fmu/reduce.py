@@ -71,7 +71,8 @@ def _subspace_modes(K, M, dofs, k):
         w, V = sla.eigh(Ks.toarray(), Ms.toarray())
         V = V[:, :k]
     else:
-        w, V = spla.eigsh(Ks.tocsc(), k=k, M=Ms.tocsc(), sigma=-1.0, which="LM")
+        v0 = np.random.default_rng(0).standard_normal(dofs.size)  # reproducible exports
+        w, V = spla.eigsh(Ks.tocsc(), k=k, M=Ms.tocsc(), sigma=-1.0, which="LM", v0=v0)
     out = np.zeros((K.shape[0], V.shape[1]))
     out[dofs] = V
     return out
