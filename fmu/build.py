@@ -17,7 +17,7 @@ from pathlib import Path
 from .variables import c_header
 
 C_DIR = Path(__file__).resolve().parent / "c"
-CORE_SOURCES = ("drillstring_model.c", "drillstring_model.h")
+CORE_SOURCES = ("drillstring_model.c", "model_core.h")
 HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 WRAPPER = {2: "fmi2_cs.c", 3: "fmi3_cs.c"}

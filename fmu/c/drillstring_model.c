@@ -27,7 +27,7 @@
  * Dense kernels are written as column-oriented axpy loops (contiguous, fixed summation order:
  * the compiler vectorises them and results do not depend on the vector width).
  */
-#include "drillstring_model.h"
+#include "model_core.h"
 
 #include <math.h>
 #include <stdarg.h>

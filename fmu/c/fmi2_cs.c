@@ -5,7 +5,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "drillstring_model.h"
+#include "model_core.h"
 
 #include "ds_config.h" /* generated at build time: #define DS_GUID "..." */
 

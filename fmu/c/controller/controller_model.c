@@ -11,7 +11,7 @@
  *   I(t0) = T_bar(t0) = torque_init (the static surface torque: a bumpless start that does not
  *   depend on what a host feeds in before its first step).
  */
-#include "controller_model.h"
+#include "model_core.h"
 
 #include <math.h>
 #include <stdarg.h>

@@ -1,13 +1,15 @@
-/* Drillstring FMU model core (C99): reduced nonlinear drillstring, independent of the FMI version.
+/* Model-core API (C99), independent of the FMI version: the generic FMI layers fmi2_cs.c and
+ * fmi3_cs.c serve any core that implements it. Two cores do: drillstring_model.c (the reduced
+ * nonlinear drillstring, see docs/fmu.md) and controller/controller_model.c (the top-drive
+ * controller, see docs/cosim.md). Each core takes its value references from the generated
+ * "variables.h" of its build.
  *
- * One instance = read-only model data (from resources/drillstring.bin) + one contiguous block of
- * doubles holding everything that defines its state (time, inputs, parameters, q, qd, qdd, Omega,
- * integrator step, cached Jacobian LU, stick-slip window). FMU state save/restore and
- * serialisation copy that block, so a restored run replays bit for bit. No globals.
- * See docs/fmu.md for the equations.
+ * One instance = read-only model data (the drillstring reads resources/drillstring.bin) + one
+ * contiguous block of doubles holding everything that defines its state. FMU state save/restore
+ * and serialisation copy that block, so a restored run replays bit for bit. No globals.
  */
-#ifndef DRILLSTRING_MODEL_H
-#define DRILLSTRING_MODEL_H
+#ifndef MODEL_CORE_H
+#define MODEL_CORE_H
 
 #include <stddef.h>
 #include "variables.h"
@@ -24,8 +26,9 @@ typedef void (*ds_log_fn)(void *env, const char *instance_name, int status, cons
 
 typedef struct DSInstance DSInstance;
 
-/* Create an instance from the directory holding drillstring.bin (a path, or a file:// URI).
-   Returns NULL after logging the reason when the resources are missing, truncated or corrupt. */
+/* Create an instance from its resources directory (a path, or a file:// URI; a core without
+   resources accepts NULL). Returns NULL after logging the reason when the resources are missing,
+   truncated or corrupt. */
 DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_log_fn log,
                    void *log_env, int logging_on);
 void ds_free(DSInstance *d);
