@@ -1195,26 +1195,7 @@ int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
 
 int ds_set(DSInstance *d, unsigned vr, double value) {
     int mode = ds_mode(d);
-    if (vr < 1 || vr > VR_N_FIXED) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: not an input or parameter; cannot be set", vr);
-        return DS_ERROR;
-    }
-    if (DS_CAUSALITY[vr - 1] == 1) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u is an output; cannot be set", vr);
-        return DS_ERROR;
-    }
-    if (!isfinite(value)) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected a finite number", vr, value);
-        return DS_ERROR;
-    }
-    if (DS_VARIABILITY[vr - 1] == 2 && mode != DS_MODE_INSTANTIATED && mode != DS_MODE_INIT) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u is a fixed parameter; set it before initialization ends", vr);
-        return DS_ERROR;
-    }
-    if (DS_IS_INT[vr - 1] && value != floor(value)) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected an integer", vr, value);
-        return DS_ERROR;
-    }
+    if (ds_check_set(d, vr, value, VR_N_FIXED, DS_CAUSALITY, DS_VARIABILITY, DS_IS_INT) != DS_OK) return DS_ERROR;
     if (VAL(d, vr) != value && (mode == DS_MODE_STEP || mode == DS_MODE_INIT)) {
         /* the cached consistent acceleration (and maybe the iteration matrix) no longer holds:
            1 = only the top-drive equation changed, 2 = the forces changed */

@@ -11,6 +11,7 @@
 #ifndef MODEL_CORE_H
 #define MODEL_CORE_H
 
+#include <math.h>
 #include <stddef.h>
 #include "variables.h"
 
@@ -60,5 +61,35 @@ void ds_state_update(const DSInstance *d, void *state);
 void ds_state_free(void *state);
 int ds_state_serialize(const DSInstance *d, const void *state, unsigned char *buf, size_t size);
 void *ds_state_deserialize(DSInstance *d, const unsigned char *buf, size_t size);
+
+/* The checks every core makes before setting variable vr (1-based, vr <= n) to value: it exists
+   and is not an output (causality 1), the value is finite, a fixed parameter (variability 2) is set
+   before initialisation ends, an Integer is integral. Logs the reason; returns DS_OK or DS_ERROR.
+   causality, variability and is_int are the tables of the core's generated variables.h. */
+static inline int ds_check_set(DSInstance *d, unsigned vr, double value, unsigned n, const unsigned char *causality,
+                               const unsigned char *variability, const unsigned char *is_int) {
+    int mode = ds_mode(d);
+    if (vr < 1 || vr > n) {
+        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: not an input or parameter; cannot be set", vr);
+        return DS_ERROR;
+    }
+    if (causality[vr - 1] == 1) {
+        ds_log(d, DS_ERROR, "logStatusError", "value reference %u is an output; cannot be set", vr);
+        return DS_ERROR;
+    }
+    if (!isfinite(value)) {
+        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected a finite number", vr, value);
+        return DS_ERROR;
+    }
+    if (variability[vr - 1] == 2 && mode != DS_MODE_INSTANTIATED && mode != DS_MODE_INIT) {
+        ds_log(d, DS_ERROR, "logStatusError", "value reference %u is a fixed parameter; set it before initialization ends", vr);
+        return DS_ERROR;
+    }
+    if (is_int[vr - 1] && value != floor(value)) {
+        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected an integer", vr, value);
+        return DS_ERROR;
+    }
+    return DS_OK;
+}
 
 #endif

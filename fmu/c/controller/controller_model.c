@@ -99,27 +99,7 @@ int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
 }
 
 int ds_set(DSInstance *d, unsigned vr, double value) {
-    int mode = ds_mode(d);
-    if (vr < 1 || vr > VR_N_VARS) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u does not exist", vr);
-        return DS_ERROR;
-    }
-    if (CTL_CAUSALITY[vr - 1] == 1) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u is an output; cannot be set", vr);
-        return DS_ERROR;
-    }
-    if (!isfinite(value)) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected a finite number", vr, value);
-        return DS_ERROR;
-    }
-    if (CTL_VARIABILITY[vr - 1] == 2 && mode != DS_MODE_INSTANTIATED && mode != DS_MODE_INIT) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u is a fixed parameter; set it before initialization ends", vr);
-        return DS_ERROR;
-    }
-    if (CTL_IS_INT[vr - 1] && value != floor(value)) {
-        ds_log(d, DS_ERROR, "logStatusError", "value reference %u: got %g; expected an integer", vr, value);
-        return DS_ERROR;
-    }
+    if (ds_check_set(d, vr, value, VR_N_VARS, CTL_CAUSALITY, CTL_VARIABILITY, CTL_IS_INT) != DS_OK) return DS_ERROR;
     VAL(d, vr) = value;
     return DS_OK;
 }
