@@ -35,14 +35,15 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .reduced import TransientData
 from .reference import Params, bit_forces, wall_forces
 
 __all__ = ["TransientSystem", "Transient", "full_order_system", "reduced_system", "integrate", "equilibrium",
            "node_selector"]
 
 
-@dataclass(frozen=True, eq=False)
-class TransientSystem:
+@dataclass(frozen=True, eq=False, kw_only=True)
+class TransientSystem(TransientData):
     """Transient equations ``M xdd + (s_d C0 + Omega G) xd + (K0 + Omega^2 K2) x + r_theta dOmega/dt
     = f_bias + P_c^T F_c + P_bit^T F_bit`` (module docstring), in physical coordinates on the free
     dofs (sparse, :func:`full_order_system`) or in modal coordinates (dense, :func:`reduced_system`).
@@ -59,35 +60,7 @@ class TransientSystem:
     G: object
     K0: object
     K2: object
-    r_theta: np.ndarray
-    f_bias: np.ndarray
-    T_row: np.ndarray
-    H_row: np.ndarray
-    P_bit: object
-    bit_static: np.ndarray
     P_c: object
-    c_static: np.ndarray
-    j0: np.ndarray
-    R_e: np.ndarray
-    k_c: np.ndarray
-    lam_k: np.ndarray
-    c_c: np.ndarray
-    lam_c: np.ndarray
-    mu_s: np.ndarray
-    mu_d: np.ndarray
-    v_r: np.ndarray
-    out_idx: np.ndarray
-    Omega0: float
-    T_s: float
-    H_s: float
-    WOB_s: float
-    TOB_s: float
-    R_b: float
-    k_bit: float
-    c_bit: float
-    c_ax: float
-    q_ref: float
-    cand_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     out_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     weight: np.ndarray = field(default_factory=lambda: np.zeros(0))
     free: np.ndarray = field(default_factory=lambda: np.zeros(0, int))

@@ -33,8 +33,45 @@ _SCALARS = ("Omega0", "T_s", "H_s", "WOB_s", "TOB_s", "R_b", "k_bit", "c_bit", "
 _CAND = ("j0", "R_e", "k_c", "lam_k", "c_c", "lam_c", "mu_s", "mu_d", "v_r")
 
 
-@dataclass(frozen=True, eq=False)
-class ReducedModel:
+@dataclass(frozen=True, eq=False, kw_only=True)
+class TransientData:
+    """What the transient equations share in any coordinates (modal: :class:`ReducedModel`;
+    physical, sparse: :class:`fmu.full_order.TransientSystem`): the top-drive inertial load, the
+    constant loads, the top reactions, the bit and candidate rows' static values, the wall and
+    bit-rock laws and the static scalars (units in :class:`ReducedModel`)."""
+
+    r_theta: np.ndarray
+    f_bias: np.ndarray
+    T_row: np.ndarray
+    H_row: np.ndarray
+    P_bit: np.ndarray
+    bit_static: np.ndarray
+    c_static: np.ndarray
+    j0: np.ndarray
+    R_e: np.ndarray
+    k_c: np.ndarray
+    lam_k: np.ndarray
+    c_c: np.ndarray
+    lam_c: np.ndarray
+    mu_s: np.ndarray
+    mu_d: np.ndarray
+    v_r: np.ndarray
+    out_idx: np.ndarray
+    Omega0: float
+    T_s: float
+    H_s: float
+    WOB_s: float
+    TOB_s: float
+    R_b: float
+    k_bit: float
+    c_bit: float
+    c_ax: float
+    q_ref: float
+    cand_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class ReducedModel(TransientData):
     """Reduced transient model in modal coordinates q (n) about the quasi-static state.
 
     ``m qdd + (c0 + Omega g) qd + (k0 + Omega^2 k2) q + r_theta dOmega/dt = f_bias + f_nl`` with
@@ -58,36 +95,8 @@ class ReducedModel:
     g: np.ndarray
     k0: np.ndarray
     k2: np.ndarray
-    r_theta: np.ndarray
-    f_bias: np.ndarray
-    T_row: np.ndarray
-    H_row: np.ndarray
-    P_bit: np.ndarray
-    bit_static: np.ndarray
     P_c: np.ndarray
-    c_static: np.ndarray
-    j0: np.ndarray
-    R_e: np.ndarray
-    k_c: np.ndarray
-    lam_k: np.ndarray
-    c_c: np.ndarray
-    lam_c: np.ndarray
-    mu_s: np.ndarray
-    mu_d: np.ndarray
-    v_r: np.ndarray
-    out_idx: np.ndarray
-    Omega0: float
-    T_s: float
-    H_s: float
-    WOB_s: float
-    TOB_s: float
-    R_b: float
-    k_bit: float
-    c_bit: float
-    c_ax: float
-    q_ref: float
     name: str = "drillstring"
-    cand_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     info: dict = field(default_factory=dict)
 
     @property
