@@ -53,3 +53,24 @@ def tube_mesh(n_el, length=11.0, r_out=0.06, r_in=0.04, rho=7860.0, E=2.1e11, nu
 def make_tube():
     """The ``tube_mesh`` builder, for tests that prefer a fixture to an import."""
     return tube_mesh
+
+
+def spectral_peaks(t, x, n_peaks, floor=0.0) -> np.ndarray:
+    """Strongest spectral peaks of ``x(t)`` [Hz] (Hann window, 8x zero padding, parabolic
+    interpolation of the log amplitude), each more than 4/T from a stronger one so that window side
+    lobes are not taken for modes; peaks below ``floor`` times the strongest are dropped. An
+    independent frequency estimate for the FMU free-response tests."""
+    x = x - x.mean()
+    T = t[-1] - t[0]
+    X = np.abs(np.fft.rfft(x * np.hanning(x.size), 8 * x.size))
+    f = np.fft.rfftfreq(8 * x.size, t[1] - t[0])
+    idx = [i for i in range(1, X.size - 1) if X[i] > X[i - 1] and X[i] >= X[i + 1]]
+    out = []
+    for i in sorted(idx, key=lambda i: -X[i]):
+        if X[i] < floor * X[idx].max() or len(out) == n_peaks:
+            break
+        a, b, c = np.log(X[i - 1]), np.log(X[i]), np.log(X[i + 1])
+        fi = f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0])
+        if all(abs(fi - g) > 4 / T for g in out):
+            out.append(fi)
+    return np.array(out)

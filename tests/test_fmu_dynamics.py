@@ -11,6 +11,7 @@ from fmu.export import package_fmu
 from fmu.lumped import lumped_string
 from fmu.reference import default_params, linear_jacobian, mu_law, rhs
 from fmu.slave import open_slave, unzip
+from conftest import spectral_peaks
 
 
 @pytest.fixture(scope="module")
@@ -77,25 +78,6 @@ def test_energy_drift_in_the_conservative_limit_is_set_by_the_tolerance(lumped):
     assert drifts[1e-8] < 1e-4 * kinetic0
 
 
-def _peak_frequencies(t, x, n_peaks):
-    """Strongest spectral peaks (Hann window, 8x zero padding, parabolic interpolation), each at
-    least 4/T from a stronger one so that window side lobes are not taken for modes."""
-    x = x - x.mean()
-    T = t[-1] - t[0]
-    X = np.abs(np.fft.rfft(x * np.hanning(x.size), 8 * x.size))
-    f = np.fft.rfftfreq(8 * x.size, t[1] - t[0])
-    idx = [i for i in range(1, X.size - 1) if X[i] > X[i - 1] and X[i] >= X[i + 1]]
-    out = []
-    for i in sorted(idx, key=lambda i: -X[i]):
-        a, b, c = np.log(X[i - 1]), np.log(X[i]), np.log(X[i + 1])
-        fi = f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0])
-        if all(abs(fi - g) > 4 / T for g in out):
-            out.append(fi)
-        if len(out) == n_peaks:
-            break
-    return np.array(out)
-
-
 def test_linear_limit_free_response_frequencies_equal_eigenfrequencies(lumped):
     """Small motion, contacts closed (node 2 pressed on the wall), no friction, no damping: the
     spectrum of the free response shows the eigenfrequencies of the linearised reduced model at
@@ -111,7 +93,7 @@ def test_linear_limit_free_response_frequencies_equal_eigenfrequencies(lumped):
     lam = np.linalg.eigvals(A)
     f_eig = np.sort(np.abs(lam.imag[lam.imag > 1e-6])) / (2 * np.pi)
     for sig in (y[:, 0], y[:, 1], y[:, 2]):
-        for f in _peak_frequencies(t, sig, 1):
+        for f in spectral_peaks(t, sig, 1):
             # FFT of a 40 s record (0.025 Hz bins, Hann, parabolic interpolation): < 1 % error
             assert np.min(np.abs(f_eig - f) / f) < 0.01
 

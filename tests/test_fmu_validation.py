@@ -14,6 +14,7 @@ from fmu.reduce import case_linear_model, reduce_for_transient
 from fmu.reference import default_params
 from fmu.slave import open_slave, unzip
 from model.campbell import campbell
+from conftest import spectral_peaks
 
 RPM = 2.0 * np.pi / 60.0
 
@@ -98,25 +99,6 @@ def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(acad
 
 
 # ---------------------------------------------------------------- linear limit vs Campbell (item 6)
-def _peaks(t, x, n_peaks, floor=1e-2):
-    """Spectral peaks above ``floor`` times the strongest (Hann window, 8x zero padding, parabolic
-    interpolation of the log amplitude), each more than 4/T from a stronger one (side lobes)."""
-    x = x - x.mean()
-    T = t[-1] - t[0]
-    X = np.abs(np.fft.rfft(x * np.hanning(x.size), 8 * x.size))
-    f = np.fft.rfftfreq(8 * x.size, t[1] - t[0])
-    idx = [i for i in range(1, X.size - 1) if X[i] > X[i - 1] and X[i] >= X[i + 1]]
-    out = []
-    for i in sorted(idx, key=lambda i: -X[i]):
-        if X[i] < floor * X[idx].max() or len(out) == n_peaks:
-            break
-        a, b, c = np.log(X[i - 1]), np.log(X[i]), np.log(X[i + 1])
-        fi = f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0])
-        if all(abs(fi - g) > 4 / T for g in out):
-            out.append(fi)
-    return np.array(out)
-
-
 @pytest.mark.parametrize("case", ["academic-1", "academic-2"])
 def test_linear_limit_free_response_frequencies_equal_campbell(case, tmp_path):
     """Small kicks about the frictionless static state, contacts closed: the free response's
@@ -142,7 +124,7 @@ def test_linear_limit_free_response_frequencies_equal_campbell(case, tmp_path):
         t, y = s.run(8.0, 2e-3, (f"q_{k}", "n_contacts"))
         s.free()
         assert np.ptp(y[:, 1]) == 0  # contacts stay closed (linear limit)
-        for f in _peaks(t, y[:, 0], 3):
+        for f in spectral_peaks(t, y[:, 0], 3, floor=1e-2):
             # 8 s record: 0.125 Hz bins; Hann + parabolic interpolation locate an isolated peak
             # to ~1 % of a bin, 1e-3 Hz, i.e. < 0.03 % at the lowest mode (5.4 Hz); the trapezoidal
             # rule lengthens periods by (2 pi f h)^2/12 < 9e-4 below 65 Hz at h <= 2.5e-4 s. So
