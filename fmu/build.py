@@ -68,7 +68,7 @@ def compile_library(fmi_version: int, out_file: Path, extra_flags: tuple[str, ..
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp)
         write_sources(src, fmi_version)
-        cmd = [gcc, "-O3", "-fPIC", "-shared", "-std=c99", "-fvisibility=hidden", "-Wall", *extra_flags,
+        cmd = [gcc, "-O3", "-fno-math-errno", "-fno-trapping-math", "-fPIC", "-shared", "-std=c99", "-fvisibility=hidden", "-Wall", *extra_flags,
                "-I", str(src), str(src / "drillstring_model.c"), str(src / WRAPPER[fmi_version]),
                "-o", str(out_file), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)

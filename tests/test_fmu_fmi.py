@@ -182,3 +182,22 @@ def test_valgrind_clean_over_instantiate_and_free(fmus, tmp_path):
         assert r.stderr.count("realtime_factor") == int(repeat)  # each cycle ran its steps
         assert "ERROR SUMMARY: 0 errors" in r.stderr
         assert "definitely lost: 0 bytes" in r.stderr or "no leaks are possible" in r.stderr
+
+
+def test_baseline_and_avx2_kernels_give_identical_runs(fmus, tmp_path):
+    """The core is compiled for the x86-64 baseline and for AVX2 (chosen at load time; DS_SIMD=0
+    forces the baseline). Both perform the same IEEE operations in the same order (no contraction
+    under -std=c99, fixed partial-sum order in the reductions), so a run with impacts, stick-slip
+    and Newton refreshes must print the same table byte for byte."""
+    exe = _build_host(tmp_path)
+    args = [str(exe), str(fmus[1][2][1]), "2.0", "0.001", "kick_mode=1", "kick_qd=2.0", "mu_bs=0.9", "v_rb=0.002"]
+    avx = subprocess.run(args, capture_output=True, text=True, timeout=120, env={**os.environ, "DS_DEBUG": "1"})
+    base = subprocess.run(args, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "DS_DEBUG": "1", "DS_SIMD": "0"})
+    assert avx.returncode == 0 and base.returncode == 0, avx.stderr + base.stderr
+    if " simd 1" not in avx.stderr:
+        pytest.skip("no AVX2/FMA on this CPU: only the baseline kernels run")
+    assert " simd 0" in base.stderr
+    counters = [ln for ln in avx.stderr.splitlines() if ln.startswith("ds: steps")][0].split()
+    assert float(counters[counters.index("tangent_updates") + 1]) > 0  # the run exercised the refreshes
+    assert avx.stdout == base.stdout

@@ -89,9 +89,16 @@ struct DSInstance {
         o_Y;
     int lda; /* leading dimension of the LU slots: round4(n + 1) */
     /* workspace (no allocation in doStep) */
-    double *y, *yd, *F, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B, *Yx, *xp;
-    int *piv;
+    double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B, *Yx, *xp;
+    int *piv, *js; /* js, Dls: the candidates of a tangent update and their changes */
+    double *Dls;
     int (*step)(DSInstance *, double, double *); /* try_step, baseline or AVX2/FMA compilation */
+    void (*law_f)(int, double, double, double, const double *, const double *, const double *, const double *,
+                  const double *, const double *, const double *, const double *, const double *, const double *,
+                  double *); /* law_loop_f: forces of one block of candidates (baseline or AVX2) */
+    void (*law_fd)(int, double, double, double, const double *, const double *, const double *, const double *,
+                   const double *, const double *, const double *, const double *, const double *, const double *,
+                   double *); /* law_loop_fd: forces and tangents */
     int simd;
 };
 
@@ -289,6 +296,14 @@ static int load_model(DSInstance *d, const char *loc) {
 #define HOT static
 #endif
 
+#if defined(__GNUC__)
+#define ALWAYS_INLINE static inline __attribute__((always_inline))
+#define NOINLINE __attribute__((noinline))
+#else
+#define ALWAYS_INLINE static inline
+#define NOINLINE
+#endif
+
 static int round4(int n) { return (n + 3) & ~3; }
 
 /* LU with partial pivoting (right-looking, column axpy updates), leading dimension lda.
@@ -444,23 +459,6 @@ static double mu_law(double vg, double mu_s, double mu_d, double v_r) {
     return vg / (2.0 * v_r) * ((1.0 - xi) / den + (1.0 + xi) / (den * den));
 }
 
-/* eq. 4 with xi = sqrt(1 - mu_d/mu_s) given; with dmu: d mu / d vg =
-   [c1 + c2 - a|v| (c1 + 2 c2)/D] / (2 v_r),  D = 1 + a|v|, c1 = (1 - xi)/D, c2 = (1 + xi)/D^2 */
-static double mu_eval(double vg, double mu_s, double mu_d, double xi, double v_r, double *dmu) {
-    double a, av, den, c1, c2;
-    if (dmu) *dmu = 0.0;
-    if (mu_s <= 0.0 || v_r <= 0.0) return 0.0;
-    if (mu_d > mu_s) mu_d = mu_s;
-    if (mu_d <= 0.0) return 0.0;
-    a = (1.0 - xi) / (2.0 * v_r * mu_d);
-    av = a * fabs(vg);
-    den = 1.0 / (1.0 + av); /* one division: 1/D */
-    c1 = (1.0 - xi) * den;
-    c2 = (1.0 + xi) * (den * den);
-    if (dmu) *dmu = (c1 + c2 - av * (c1 + 2.0 * c2) * den) / (2.0 * v_r);
-    return vg / (2.0 * v_r) * (c1 + c2);
-}
-
 /* Wall contact at candidate j (eqs. 2-4), local (u, v) total displacement, velocities (ud, vd, thd):
  *   r = |(u, v)|, n = (u, v)/r, G = r - j0, Gd = (u ud + v vd)/r, w_t = (u vd - v ud)/r,
  *   K_c(G) = k_c/2 [(2/pi) atan(pi lam_k G) + 1],  C_c(G) likewise with c_c, lam_c,
@@ -470,11 +468,17 @@ static double mu_eval(double vg, double mu_s, double mu_d, double xi, double v_r
  *   D[0..5] = d(F_x, F_y, T_z)/d(u, v) (row-major 3x2), D[6..14] = d(...)/d(ud, vd, thd) (3x3),
  *   D[15..17] = d(...)/dOm, using dn_x/du = n_y^2/r, dn_x/dv = dn_y/du = -n_x n_y/r, dn_y/dv = n_x^2/r,
  *   dGd/du = -n_y w_t/r, dGd/dv = n_x w_t/r, dw_t/du = n_y Gd/r, dw_t/dv = -n_x Gd/r,
- *   dK_c/dG = k_c lam_k/(1 + (pi lam_k G)^2). */
-/* s(x) = (2/pi) atan(x) + 1 (0 ... 2). For |x| > 1e4 (lam_k = 7e9 1/m: every node more than
-   ~5e-13 m off the wall or into it) by the asymptotic series atan(x) = sign(x) pi/2 - 1/x + 1/(3x^3)
-   - ..., whose next term 1/(5x^5) < 2e-21 is below double precision; off the wall (x < -1e4) this
-   also avoids the cancellation of (2/pi) atan(x) + 1. One division instead of an atan. */
+ *   dK_c/dG = k_c lam_k/(1 + (pi lam_k G)^2).
+ * s(x) = (2/pi) atan(x) + 1 (0 ... 2). For |x| > 1e4 (lam_k = 7e9 1/m: every node more than
+ * ~5e-13 m off the wall or into it) by the asymptotic series atan(x) = sign(x) pi/2 - 1/x + 1/(3x^3)
+ * - ..., whose next term 1/(5x^5) < 2e-21 is below double precision; off the wall (x < -1e4) this
+ * also avoids the cancellation of (2/pi) atan(x) + 1. One division instead of an atan.
+ *
+ * law_body is branch-free (selects, no calls) so that the loop over all candidates in laws_all
+ * is vectorised by the compiler; it uses the asymptotic s(x) and reports |x| <= 1e4 in *far_out (1.0: near the wall), for
+ * which the caller redoes the candidate with the exact arctangent (law_body with exact = 1). The
+ * two paths perform the same operations otherwise, so a candidate's result does not depend on
+ * which one computed it. */
 static double step_shape(double x) {
     if (x > 1e4 || x < -1e4) {
         double ix = 1.0 / x, t = (2.0 / PI) * ix * (ix * ix * (1.0 / 3.0) - 1.0);
@@ -483,49 +487,183 @@ static double step_shape(double x) {
     return (2.0 / PI) * atan(x) + 1.0;
 }
 
-static void contact_law(const DSInstance *d, int j, double u, double v, double ud, double vd, double thd,
-                        double Om, double F[3], double *N_out, double *G_out, double *D) {
-    const DSModel *M = &d->M;
-    double msc = VAL(d, VR_MU_SCALE), csc = VAL(d, VR_CONTACT_DAMPING_SCALE), Re = M->Re[j];
-    double r = sqrt(u * u + v * v), ir, nx, ny, G, Gd, wt, xk, xc, atk, atc, Kc, Cc, N, vg, mu, dmu = 0.0;
-    if (r < 1e-15) r = 1e-15;
+ALWAYS_INLINE double step_shape_far(double x) {
+    double ix = 1.0 / x, t = (2.0 / PI) * ix * (ix * ix * (1.0 / 3.0) - 1.0);
+    return x > 0.0 ? 2.0 + t : t;
+}
+
+typedef struct { double j0, lk, lc, kc, cc, Re, mus, mud, xi, vr; } LawPar;
+
+ALWAYS_INLINE void law_body(const LawPar *p, double msc, double csc, double u, double v,
+                                                           double ud, double vd, double thd, double Om, int exact,
+                                                           double F[3], double *N_out, double *G_out, double *D,
+                                                           double *far_out) {
+    double r2 = u * u + v * v, r, ir, nx, ny, G, Gd, wt, xk, xc, atk, atc, Kc, Cc, N, vg, mu, dmu;
+    double mus = msc * p->mus, mud = msc * p->mud, a, av, den, c1, c2, vr2, ok;
+    r = sqrt(r2);
+    r = r < 1e-15 ? 1e-15 : r;
     ir = 1.0 / r; /* one division: 1/r */
     nx = u * ir; ny = v * ir;
-    G = r - M->j0[j];
+    G = r - p->j0;
     Gd = (u * ud + v * vd) * ir;
     wt = (u * vd - v * ud) * ir;
-    xk = PI * M->lk[j] * G;
-    atk = step_shape(xk);
-    if (M->same_lam[j]) { xc = xk; atc = atk; } else { xc = PI * M->lc[j] * G; atc = step_shape(xc); }
-    Kc = 0.5 * M->kc[j] * atk;
-    Cc = 0.5 * (csc * M->cc[j]) * atc;
+    xk = PI * p->lk * G;
+    xc = PI * p->lc * G;
+    if (exact) { atk = step_shape(xk); atc = p->lc == p->lk ? atk : step_shape(xc); }
+    else { double ac = step_shape_far(xc); atk = step_shape_far(xk); atc = p->lc == p->lk ? atk : ac; }
+    { double nk = fabs(xk) <= 1e4 ? 1.0 : 0.0, nl = fabs(xc) <= 1e4 ? 1.0 : 0.0; *far_out = nk + nl; }
+    Kc = 0.5 * p->kc * atk;
+    Cc = 0.5 * (csc * p->cc) * atc;
     N = Kc * G + Cc * Gd;
-    vg = wt + (Om + thd) * Re;
-    mu = mu_eval(vg, msc * M->mus[j], msc * M->mud[j], M->xi[j], M->vr[j], D ? &dmu : NULL);
+    vg = wt + (Om + thd) * p->Re;
+    /* eq. 4 with xi = sqrt(1 - mu_d/mu_s): mu = v/(2 v_r) (c1 + c2), D = 1 + a|v|, c1 = (1 - xi)/D,
+       c2 = (1 + xi)/D^2, a = (1 - xi)/(2 v_r mu_d); dmu/dv = [c1 + c2 - a|v| (c1 + 2 c2)/D]/(2 v_r);
+       mu = 0 when mu_s <= 0, v_r <= 0 or mu_d <= 0 (mu_d is capped at mu_s) */
+    mud = mud > mus ? mus : mud;
+    ok = mus > 0.0 ? 1.0 : 0.0;
+    ok = p->vr > 0.0 ? ok : 0.0;
+    ok = mud > 0.0 ? ok : 0.0;
+    vr2 = ok != 0.0 ? 2.0 * p->vr : 1.0;
+    a = (1.0 - p->xi) / (vr2 * (ok != 0.0 ? mud : 1.0));
+    av = a * fabs(vg);
+    den = 1.0 / (1.0 + av); /* one division: 1/D */
+    c1 = (1.0 - p->xi) * den;
+    c2 = (1.0 + p->xi) * (den * den);
+    mu = ok * (vg / vr2 * (c1 + c2));
     F[0] = -N * nx + mu * N * ny;
     F[1] = -N * ny - mu * N * nx;
-    F[2] = -mu * N * Re;
-    if (N_out) *N_out = N;
-    if (G_out) *G_out = G;
+    F[2] = -mu * N * p->Re;
+    *N_out = N;
+    *G_out = G;
     if (D) {
-        double dK = M->kc[j] * M->lk[j] / (1.0 + xk * xk), dC = csc * M->cc[j] * M->lc[j] / (1.0 + xc * xc);
-        double dNdG = dK * G + Kc + dC * Gd;
-        double dN[5], dv[5], dnx[2], dny[2];
-        int k;
-        dnx[0] = ny * ny * ir; dnx[1] = -nx * ny * ir; dny[0] = -nx * ny * ir; dny[1] = nx * nx * ir;
-        dN[0] = dNdG * nx - Cc * ny * wt * ir; dN[1] = dNdG * ny + Cc * nx * wt * ir;
-        dN[2] = Cc * nx; dN[3] = Cc * ny; dN[4] = 0.0;
-        dv[0] = ny * Gd * ir; dv[1] = -nx * Gd * ir; dv[2] = -ny; dv[3] = nx; dv[4] = Re;
-        for (k = 0; k < 5; k++) {
-            double dm = dmu * dv[k], ax = k < 2 ? dnx[k] : 0.0, ay = k < 2 ? dny[k] : 0.0;
-            double fx = dN[k] * (-nx + mu * ny) + N * (-ax + dm * ny + mu * ay);
-            double fy = dN[k] * (-ny - mu * nx) + N * (-ay - dm * nx - mu * ax);
-            double tz = -Re * (dm * N + mu * dN[k]);
-            if (k < 2) { D[k] = fx; D[2 + k] = fy; D[4 + k] = tz; }
-            else { D[6 + (k - 2)] = fx; D[9 + (k - 2)] = fy; D[12 + (k - 2)] = tz; }
-        }
+        double Re = p->Re, dK = p->kc * p->lk / (1.0 + xk * xk), dC = csc * p->cc * p->lc / (1.0 + xc * xc);
+        double dNdG = dK * G + Kc + dC * Gd, dN0, dN1, dN2, dN3, dv0, dv1;
+        double nxy = nx * ny * ir, dnx0 = ny * ny * ir, dny1 = nx * nx * ir, ax, ay, dm, mx = -nx + mu * ny, my = -ny - mu * nx;
+        dmu = ok * ((c1 + c2 - av * (c1 + 2.0 * c2) * den) / vr2);
+        dN0 = dNdG * nx - Cc * ny * wt * ir; dN1 = dNdG * ny + Cc * nx * wt * ir;
+        dN2 = Cc * nx; dN3 = Cc * ny;
+        dv0 = ny * Gd * ir; dv1 = -nx * Gd * ir;
+        /* d/du: dn_x = ny^2/r, dn_y = -nx ny/r */
+        dm = dmu * dv0; ax = dnx0; ay = -nxy;
+        D[0] = dN0 * mx + N * (-ax + dm * ny + mu * ay);
+        D[2] = dN0 * my + N * (-ay - dm * nx - mu * ax);
+        D[4] = -Re * (dm * N + mu * dN0);
+        /* d/dv: dn_x = -nx ny/r, dn_y = nx^2/r */
+        dm = dmu * dv1; ax = -nxy; ay = dny1;
+        D[1] = dN1 * mx + N * (-ax + dm * ny + mu * ay);
+        D[3] = dN1 * my + N * (-ay - dm * nx - mu * ax);
+        D[5] = -Re * (dm * N + mu * dN1);
+        /* d/dud (dv_g = -ny), d/dvd (dv_g = nx), d/dthd (dv_g = Re, dN = 0) */
+        dm = dmu * -ny;
+        D[6] = dN2 * mx + N * (dm * ny); D[9] = dN2 * my + N * (-dm * nx); D[12] = -Re * (dm * N + mu * dN2);
+        dm = dmu * nx;
+        D[7] = dN3 * mx + N * (dm * ny); D[10] = dN3 * my + N * (-dm * nx); D[13] = -Re * (dm * N + mu * dN3);
+        dm = dmu * Re;
+        D[8] = N * (dm * ny); D[11] = N * (-dm * nx); D[14] = -Re * (dm * N);
         D[15] = N * dmu * Re * ny; D[16] = -N * dmu * Re * nx; D[17] = -Re * dmu * Re * N;
     }
+}
+
+static inline LawPar law_par(const DSModel *M, int j) {
+    LawPar p;
+    p.j0 = M->j0[j]; p.lk = M->lk[j]; p.lc = M->lc[j]; p.kc = M->kc[j]; p.cc = M->cc[j]; p.Re = M->Re[j];
+    p.mus = M->mus[j]; p.mud = M->mud[j]; p.xi = M->xi[j]; p.vr = M->vr[j];
+    return p;
+}
+
+/* one candidate, exact arctangent (outputs, initialisation) */
+static void contact_law(const DSInstance *d, int j, double u, double v, double ud, double vd, double thd,
+                        double Om, double F[3], double *N_out, double *G_out, double *D) {
+    LawPar p = law_par(&d->M, j);
+    double N, G, nearw;
+    law_body(&p, VAL(d, VR_MU_SCALE), VAL(d, VR_CONTACT_DAMPING_SCALE), u, v, ud, vd, thd, Om, 1, F, &N, &G, D, &nearw);
+    if (N_out) *N_out = N;
+    if (G_out) *G_out = G;
+}
+
+/* Structure-of-arrays workspace of laws_all, in blocks of LW_B candidates: candidate j's entry of
+   array k is W[LW(k, j)]. Arrays: inputs u, v, ud, vd, thd (total local displacements and
+   velocities), outputs F_x, F_y, T_z, N, G, near (1: redo with the exact arctangent), then the ND
+   tangent entries D_k. The fixed stride LW_B lets the compiler see that the arrays do not overlap. */
+enum { LW_U, LW_V, LW_UD, LW_VD, LW_THD, LW_FX, LW_FY, LW_TZ, LW_N, LW_G, LW_NEAR, LW_D, LW_COUNT = LW_D + ND };
+#define LW_B 64
+#define LW(k, j) ((size_t)((j) / LW_B) * (LW_COUNT * LW_B) + (size_t)(k) * LW_B + (size_t)((j) % LW_B))
+
+/* the vectorisable loop of laws_all: restrict parameters (the outputs alias none of the inputs),
+   contiguous arrays, no calls, selects only */
+ALWAYS_INLINE void law_loop(
+    int nc, double msc, double csc, double Om, const double *restrict j0, const double *restrict lk,
+    const double *restrict lc, const double *restrict kc, const double *restrict cc, const double *restrict Re,
+    const double *restrict mus, const double *restrict mud, const double *restrict xi, const double *restrict vr,
+    const double *in, double *out, int want_D) { /* in, out: one block of W (the same pointer) */
+    int j;
+    for (j = 0; j < nc; j++) {
+        LawPar p;
+        double F[3], N, G, nearw, D[ND];
+        p.j0 = j0[j]; p.lk = lk[j]; p.lc = lc[j]; p.kc = kc[j]; p.cc = cc[j]; p.Re = Re[j];
+        p.mus = mus[j]; p.mud = mud[j]; p.xi = xi[j]; p.vr = vr[j];
+        law_body(&p, msc, csc, in[LW_U * LW_B + j], in[LW_V * LW_B + j], in[LW_UD * LW_B + j], in[LW_VD * LW_B + j],
+                 in[LW_THD * LW_B + j], Om, 0, F, &N, &G, want_D ? D : NULL, &nearw);
+        out[LW_FX * LW_B + j] = F[0]; out[LW_FY * LW_B + j] = F[1]; out[LW_TZ * LW_B + j] = F[2];
+        out[LW_N * LW_B + j] = N; out[LW_G * LW_B + j] = G; out[LW_NEAR * LW_B + j] = nearw;
+        if (want_D) { /* written out: a loop here would keep the outer loop from being vectorised */
+            double *o = out + LW_D * LW_B + j;
+            o[0] = D[0]; o[LW_B] = D[1]; o[2 * LW_B] = D[2]; o[3 * LW_B] = D[3]; o[4 * LW_B] = D[4]; o[5 * LW_B] = D[5];
+            o[6 * LW_B] = D[6]; o[7 * LW_B] = D[7]; o[8 * LW_B] = D[8]; o[9 * LW_B] = D[9]; o[10 * LW_B] = D[10];
+            o[11 * LW_B] = D[11]; o[12 * LW_B] = D[12]; o[13 * LW_B] = D[13]; o[14 * LW_B] = D[14];
+            o[15 * LW_B] = D[15]; o[16 * LW_B] = D[16]; o[17 * LW_B] = D[17];
+        }
+    }
+}
+
+/* non-inlined instances: their restrict parameters are what lets the compiler vectorise */
+#define LAW_LOOP_ARGS                                                                                               \
+    int nc, double msc, double csc, double Om, const double *restrict j0, const double *restrict lk,            \
+        const double *restrict lc, const double *restrict kc, const double *restrict cc, const double *restrict Re, \
+        const double *restrict mus, const double *restrict mud, const double *restrict xi,                          \
+        const double *restrict vr, double *restrict w
+#define LAW_LOOP_PASS nc, msc, csc, Om, j0, lk, lc, kc, cc, Re, mus, mud, xi, vr, w, w
+static NOINLINE void law_loop_f(LAW_LOOP_ARGS) { law_loop(LAW_LOOP_PASS, 0); }
+static NOINLINE void law_loop_fd(LAW_LOOP_ARGS) { law_loop(LAW_LOOP_PASS, 1); }
+#if DS_DISPATCH /* the AVX2 compilations (same operations, no contraction under -std=c99: same results) */
+__attribute__((target("avx2,fma"))) static NOINLINE void law_loop_f_avx2(LAW_LOOP_ARGS) { law_loop(LAW_LOOP_PASS, 0); }
+__attribute__((target("avx2,fma"))) static NOINLINE void law_loop_fd_avx2(LAW_LOOP_ARGS) { law_loop(LAW_LOOP_PASS, 1); }
+#endif
+
+/* every candidate at the local state (y, yd) of the workspace into the structure-of-arrays
+   block d->W (LW_* above). One vectorised loop over the candidates, then the exact-arctangent
+   redo of those within ~5e-13 m of the wall (law_body). */
+/* candidates b .. b + m - 1 (within one LW_B block of W) */
+HOT void laws_block(DSInstance *d, double Om, int want_D, int b, int m) {
+    const DSModel *M = &d->M;
+    int j, k;
+    double msc = VAL(d, VR_MU_SCALE), csc = VAL(d, VR_CONTACT_DAMPING_SCALE), *W = d->W, nnear = 0.0;
+    const double *y = d->y, *yd = d->yd, *cs = M->c_s;
+    for (j = b; j < b + m; j++) {
+        W[LW(LW_U, j)] = cs[3 * j] + y[3 * j];
+        W[LW(LW_V, j)] = cs[3 * j + 1] + y[3 * j + 1];
+        W[LW(LW_UD, j)] = yd[3 * j];
+        W[LW(LW_VD, j)] = yd[3 * j + 1];
+        W[LW(LW_THD, j)] = yd[3 * j + 2];
+    }
+    (want_D ? d->law_fd : d->law_f)(m, msc, csc, Om, M->j0 + b, M->lk + b, M->lc + b, M->kc + b, M->cc + b, M->Re + b,
+                                    M->mus + b, M->mud + b, M->xi + b, M->vr + b, W + LW(0, b));
+    for (j = b; j < b + m; j++) nnear += W[LW(LW_NEAR, j)];
+    if (nnear > 0.0)
+        for (j = b; j < b + m; j++)
+            if (W[LW(LW_NEAR, j)] != 0.0) {
+                double F[3], N, G, D[ND];
+                contact_law(d, j, W[LW(LW_U, j)], W[LW(LW_V, j)], W[LW(LW_UD, j)], W[LW(LW_VD, j)], W[LW(LW_THD, j)], Om, F, &N, &G,
+                            want_D ? D : NULL);
+                W[LW(LW_FX, j)] = F[0]; W[LW(LW_FY, j)] = F[1]; W[LW(LW_TZ, j)] = F[2];
+                W[LW(LW_N, j)] = N; W[LW(LW_G, j)] = G;
+                if (want_D) for (k = 0; k < ND; k++) W[LW(LW_D + k, j)] = D[k];
+            }
+}
+
+HOT void laws_all(DSInstance *d, double Om, int want_D) {
+    int b, nc = d->M.nc;
+    for (b = 0; b < nc; b += LW_B) laws_block(d, Om, want_D, b, nc - b < LW_B ? nc - b : LW_B);
 }
 
 static double softplus_ramp(double x, double eps) { return 0.5 * (x + sqrt(x * x + eps * eps)); }
@@ -593,17 +731,21 @@ static void bit_tangent(const DSInstance *d, const double bq[4], const double bv
  * each Newton increment, y = Yq + h Yv + h^2/4 (Ya + Yx), yd = Yv + h/2 (Ya + Yx): ONE projection
  * (of dx) per force evaluation instead of two (of q1 and v1), fused with the laws and the
  * transposed product in one pass over Pe (each candidate's three rows are read once). */
-HOT void cand_apply(DSInstance *d, int j, double Om, double *f, double *Nmax, double *ncont) {
+/* f += sum_j P_j^T F_j with the forces of laws_all; N_max, number in contact */
+HOT void cand_backproject(DSInstance *d, double *f, double *Nmax, double *ncont) {
     const DSModel *M = &d->M;
-    int ld = M->ld, i;
-    const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld, *y = d->y + 3 * j, *yd = d->yd + 3 * j;
-    double F3[3], N, G, fu, fv, ft;
-    contact_law(d, j, M->c_s[3 * j] + y[0], M->c_s[3 * j + 1] + y[1], yd[0], yd[1], yd[2], Om, F3, &N, &G, NULL);
-    if (N > *Nmax) *Nmax = N;
-    if (G > 0.0) *ncont += 1.0;
-    d->F[3 * j] = F3[0]; d->F[3 * j + 1] = F3[1]; d->F[3 * j + 2] = F3[2];
-    fu = F3[0]; fv = F3[1]; ft = F3[2];
-    for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+    int ld = M->ld, nc = M->nc, i, j;
+    const double *W = d->W;
+    double nm = 0.0, nk = 0.0;
+    for (j = 0; j < nc; j++) {
+        const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
+        double fu = W[LW(LW_FX, j)], fv = W[LW(LW_FY, j)], ft = W[LW(LW_TZ, j)], N = W[LW(LW_N, j)];
+        if (N > nm) nm = N;
+        if (W[LW(LW_G, j)] > 0.0) nk += 1.0;
+        for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+    }
+    *Nmax = nm;
+    *ncont = nk;
 }
 
 HOT void bit_apply(DSInstance *d, double Om, double *f, double Nmax, double ncont) {
@@ -625,29 +767,87 @@ HOT void f_init(const DSModel *M, double *f) {
 /* f at (q, qd, Om) from the full projections (initialisation, outputs, input changes) */
 HOT void forces(DSInstance *d, const double *q, const double *qd, double Om, double *f) {
     DSModel *M = &d->M;
-    int n = M->n, j;
+    int n = M->n;
     double Nmax = 0.0, ncont = 0.0;
     project2(M->PeT, M->R4, n, q, qd, d->y, d->yd);
     f_init(M, f);
-    for (j = 0; j < M->nc; j++) cand_apply(d, j, Om, f, &Nmax, &ncont);
+    laws_all(d, Om, 0);
+    cand_backproject(d, f, &Nmax, &ncont);
     bit_apply(d, Om, f, Nmax, ncont);
 }
 
-/* f at the trapezoidal iterate of step h: Yx += Pe dx (dx != NULL: the last Newton increment,
-   ld entries), then y, yd from the cached projections, laws and f in one pass */
+/* out[0..2] += the dot products of the three rows p0, p0 + ld, p0 + 2 ld with x (ld entries, a
+   multiple of 4; four partial sums per row added as (s0 + s1) + (s2 + s3)) */
+#if defined(__GNUC__)
+typedef double v4d __attribute__((vector_size(32)));
+#endif
+HOT void dot3_acc(const double *p0, int ld, const double *x, double *out) {
+    const double *p1 = p0 + ld, *p2 = p1 + ld;
+    int i;
+#if defined(__GNUC__)
+    v4d a = {0.0, 0.0, 0.0, 0.0}, b = a, c = a;
+    for (i = 0; i < ld; i += 4) {
+        v4d xv, u0, u1, u2;
+        memcpy(&xv, x + i, sizeof xv); memcpy(&u0, p0 + i, sizeof u0);
+        memcpy(&u1, p1 + i, sizeof u1); memcpy(&u2, p2 + i, sizeof u2);
+        a += u0 * xv;
+        b += u1 * xv;
+        c += u2 * xv;
+    }
+    out[0] += (a[0] + a[1]) + (a[2] + a[3]);
+    out[1] += (b[0] + b[1]) + (b[2] + b[3]);
+    out[2] += (c[0] + c[1]) + (c[2] + c[3]);
+#else
+    double a[4] = {0, 0, 0, 0}, b[4] = {0, 0, 0, 0}, c[4] = {0, 0, 0, 0};
+    int l;
+    for (i = 0; i < ld; i += 4)
+        for (l = 0; l < 4; l++) { a[l] += p0[i + l] * x[i + l]; b[l] += p1[i + l] * x[i + l]; c[l] += p2[i + l] * x[i + l]; }
+    out[0] += (a[0] + a[1]) + (a[2] + a[3]);
+    out[1] += (b[0] + b[1]) + (b[2] + b[3]);
+    out[2] += (c[0] + c[1]) + (c[2] + c[3]);
+#endif
+}
+
+/* f at the trapezoidal iterate of step h. dx (!= NULL): the last Newton increment (ld entries),
+   Yx += Pe dx; then y, yd from the cached projections, the laws and f += sum_j P_j^T F_j, in
+   blocks of FB candidates: a block's 3 FB rows of Pe are read for its projections and read again,
+   from the L1 cache, for its back-projection (Pe as a whole does not fit in L1). */
+#define FB 8 /* LW_B is a multiple of FB: a block lies within one LW_B block of W */
 HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, double *f) {
     DSModel *M = &d->M;
-    int nc = M->nc, j, k;
-    const double *Yq = d->S + d->o_Y, *Yv = Yq + M->R, *Ya = Yv + M->R;
+    int k, b, j, i, nc = M->nc, ld = M->ld, R = M->R;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R, *W = d->W;
     double *Yx = d->Yx, *y = d->y, *yd = d->yd, h2 = 0.5 * h, h4 = 0.25 * h * h, Nmax = 0.0, ncont = 0.0;
-    if (dx) project(M->PeT, M->R4, M->n, dx, Yx, 1);
-    for (k = 0; k < M->R; k++) {
+    f_init(M, f);
+    for (b = 0; b < nc; b += FB) {
+        int m = nc - b < FB ? nc - b : FB;
+        if (dx) for (j = b; j < b + m; j++) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        for (k = 3 * b; k < 3 * (b + m); k++) {
+            double s = Ya[k] + Yx[k];
+            y[k] = Yq[k] + h * Yv[k] + h4 * s;
+            yd[k] = Yv[k] + h2 * s;
+        }
+        laws_block(d, Om, 0, b, m);
+        for (j = b; j < b + m; j++) {
+            const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
+            double fu = W[LW(LW_FX, j)], fv = W[LW(LW_FY, j)], ft = W[LW(LW_TZ, j)], N = W[LW(LW_N, j)];
+            if (N > Nmax) Nmax = N;
+            if (W[LW(LW_G, j)] > 0.0) ncont += 1.0;
+            for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+        }
+    }
+    /* the bit's four rows */
+    if (dx) {
+        double t[3] = {0.0, 0.0, 0.0};
+        dot3_acc(M->Pe + (size_t)3 * nc * ld, ld, dx, Yx + 3 * nc);
+        dot3_acc(M->Pe + (size_t)(3 * nc + 1) * ld, ld, dx, t);
+        Yx[3 * nc + 3] += t[2];
+    }
+    for (k = 3 * nc; k < R; k++) {
         double s = Ya[k] + Yx[k];
         y[k] = Yq[k] + h * Yv[k] + h4 * s;
         yd[k] = Yv[k] + h2 * s;
     }
-    f_init(M, f);
-    for (j = 0; j < nc; j++) cand_apply(d, j, Om, f, &Nmax, &ncont);
     bit_apply(d, Om, f, Nmax, ncont);
 }
 
@@ -716,25 +916,35 @@ static void consistent_accel(DSInstance *d) {
 }
 
 /* ------------------------------------------------------------------ tangent (iteration matrix) */
-/* Kt -= P_j^T Dq P_j[u,v], Ct -= P_j^T Dv P_j for the change Dl (first 15 of ND) of candidate j:
-   B = D P_j (3 x n), then column k of Kt/Ct gets -sum_a B(a, k) P_j(a, :)^T (3 axpys per column). */
-HOT void apply_contact_delta(DSInstance *d, int j, const double *Dl) {
+/* Kt -= P_j^T Dq_j P_j[u,v], Ct -= P_j^T Dv_j P_j for the changes Dl_j (first 15 of ND, at
+   Dls + 15 s) of the cnt candidates js[s]: B_j = D_j P_j (3 x n each), then column k of Kt/Ct gets
+   -sum_a B_j(a, k) P_j(a, :)^T for every candidate in turn, column by column (each column of Kt and
+   Ct is read and written once for all the candidates; the same operations, in the same order per
+   entry, as applying the candidates one after another). */
+HOT void apply_contact_deltas(DSInstance *d, int cnt, const int *js, const double *Dls) {
     const DSModel *M = &d->M;
-    int n = M->n, ld = M->ld, a, k;
-    const double *Pu = M->Pe + (size_t)3 * j * ld, *Pv = Pu + ld, *Pt = Pv + ld;
-    double *Bq = d->B, *Bv = d->B + 3 * ld, *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
-    for (a = 0; a < 3; a++)
-        for (k = 0; k < n; k++) {
-            Bq[a * ld + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
-            Bv[a * ld + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
-        }
+    int n = M->n, ld = M->ld, a, k, c;
+    double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
+    for (c = 0; c < cnt; c++) {
+        const double *Pu = M->Pe + (size_t)3 * js[c] * ld, *Pv = Pu + ld, *Pt = Pv + ld, *Dl = Dls + 15 * c;
+        double *Bq = d->B + (size_t)6 * ld * c, *Bv = Bq + 3 * ld;
+        for (a = 0; a < 3; a++)
+            for (k = 0; k < n; k++) {
+                Bq[a * ld + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
+                Bv[a * ld + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
+            }
+    }
     for (k = 0; k < n; k++) {
         double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld;
-        double q0 = Bq[k], q1 = Bq[ld + k], q2 = Bq[2 * ld + k], v0 = Bv[k], v1 = Bv[ld + k], v2 = Bv[2 * ld + k];
-        int i;
-        for (i = 0; i < ld; i++) {
-            kc[i] -= (Pu[i] * q0 + Pv[i] * q1) + Pt[i] * q2;
-            cc[i] -= (Pu[i] * v0 + Pv[i] * v1) + Pt[i] * v2;
+        for (c = 0; c < cnt; c++) {
+            const double *Pu = M->Pe + (size_t)3 * js[c] * ld, *Pv = Pu + ld, *Pt = Pv + ld;
+            const double *Bq = d->B + (size_t)6 * ld * c, *Bv = Bq + 3 * ld;
+            double q0 = Bq[k], q1 = Bq[ld + k], q2 = Bq[2 * ld + k], v0 = Bv[k], v1 = Bv[ld + k], v2 = Bv[2 * ld + k];
+            int i;
+            for (i = 0; i < ld; i++) {
+                kc[i] -= (Pu[i] * q0 + Pv[i] * q1) + Pt[i] * q2;
+                cc[i] -= (Pu[i] * v0 + Pv[i] * v1) + Pt[i] * v2;
+            }
         }
     }
 }
@@ -767,7 +977,7 @@ HOT int tangent_update(DSInstance *d, const double *q1, const double *v1, double
     size_t nl = (size_t)n * ld;
     double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct, *cO = d->S + d->o_cO;
     double sd = VAL(d, VR_DAMPING_SCALE), OmJ = d->S[d->o_OmJ], sdJ = d->S[d->o_sdJ];
-    double h2 = 0.5 * h, h4 = 0.25 * h * h, Dn[ND], Dl[ND], Db[8];
+    double h2 = 0.5 * h, h4 = 0.25 * h * h, Dl[ND], Db[8];
     if (Om1 != OmJ) {
         axpy((int)nl, Om1 * Om1 - OmJ * OmJ, M->k2c, Kt);
         axpy((int)nl, Om1 - OmJ, M->gc, Ct);
@@ -780,15 +990,17 @@ HOT int tangent_update(DSInstance *d, const double *q1, const double *v1, double
         d->S[d->o_sdJ] = sd;
     }
     memset(cO, 0, sizeof(double) * ld);
+    laws_all(d, Om1, 1);
     for (j = 0; j < nc; j++) {
-        double F3[3], *Do = d->S + d->o_Dc + (size_t)ND * j, eff;
+        double *Do = d->S + d->o_Dc + (size_t)ND * j, eff;
         const double *Pj = M->Pe + (size_t)3 * j * ld;
-        contact_law(d, j, M->c_s[3 * j] + d->y[3 * j], M->c_s[3 * j + 1] + d->y[3 * j + 1], d->yd[3 * j],
-                    d->yd[3 * j + 1], d->yd[3 * j + 2], Om1, F3, NULL, NULL, Dn);
+        double Dn[ND];
+        for (k = 0; k < ND; k++) Dn[k] = d->W[LW(LW_D + k, j)];
         for (k = 0; k < 15; k++) Dl[k] = Dn[k] - Do[k];
         eff = M->pn[j] * (h4 * maxabs(Dl, 6) + h2 * maxabs(Dl + 6, 9));
-        if (thr < 0.0 || eff > thr) {
-            apply_contact_delta(d, j, Dl);
+        if (thr < 0.0 || eff > thr) { /* applied below, with the others */
+            d->js[count] = j;
+            memcpy(d->Dls + 15 * count, Dl, sizeof(double) * 15);
             memcpy(Do, Dn, sizeof(double) * 15);
             count++;
         }
@@ -800,6 +1012,7 @@ HOT int tangent_update(DSInstance *d, const double *q1, const double *v1, double
             for (i = 0; i < ld; i++) cO[i] -= (p0[i] * e0 + p1[i] * e1) + p2[i] * e2;
         }
     }
+    if (count > 0) apply_contact_deltas(d, count, d->js, d->Dls);
     bit_tangent(d, d->y + 3 * nc, d->yd + 3 * nc, Om1, Db);
     {
         double *Do = d->S + d->o_Db, eff;
@@ -1035,11 +1248,15 @@ __attribute__((target("avx2,fma"))) static int try_step_avx2(DSInstance *d, doub
 static void select_kernels(DSInstance *d) {
     const char *e = getenv("DS_SIMD");
     d->step = try_step_base;
+    d->law_f = law_loop_f;
+    d->law_fd = law_loop_fd;
     d->simd = 0;
 #if DS_DISPATCH
     __builtin_cpu_init();
     if (!(e && e[0] == '0') && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
         d->step = try_step_avx2;
+        d->law_f = law_loop_f_avx2;
+        d->law_fd = law_loop_fd_avx2;
         d->simd = 1;
     }
 #else
@@ -1422,6 +1639,7 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->yd = (double *)calloc(d->M.R4, sizeof(double));
     d->Yx = (double *)calloc(d->M.R4, sizeof(double));
     d->F = (double *)calloc(3 * nc + 1, sizeof(double));
+    d->W = (double *)calloc((size_t)LW_COUNT * LW_B * ((nc + LW_B - 1) / LW_B + 1), sizeof(double));
     d->f = (double *)calloc(nw, sizeof(double));
     d->R = (double *)calloc(nw, sizeof(double));
     d->x = (double *)calloc(nw, sizeof(double));
@@ -1432,10 +1650,12 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->v1 = (double *)calloc(nw, sizeof(double));
     d->tmp = (double *)calloc(nw, sizeof(double));
     d->kq = (double *)calloc(nw, sizeof(double));
-    d->B = (double *)calloc(6 * (size_t)nw, sizeof(double));
+    d->B = (double *)calloc(6 * (size_t)nw * (nc + 1), sizeof(double));
+    d->js = (int *)calloc((size_t)nc + 1, sizeof(int));
+    d->Dls = (double *)calloc(15 * ((size_t)nc + 1), sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
-    if (!d->S || !d->y || !d->yd || !d->Yx || !d->F || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
-        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->B || !d->piv) {
+    if (!d->S || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
+        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->B || !d->js || !d->Dls || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1466,8 +1686,8 @@ void ds_free(DSInstance *d) {
                 a[10], d->simd);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv); free(d->M.same_lam);
-    free(d->S); free(d->y); free(d->yd); free(d->F); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->Yx); free(d->xp);
+    free(d->S); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);
 }
