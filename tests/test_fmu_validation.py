@@ -243,13 +243,41 @@ def test_stick_slip_on_a_vertical_well_at_low_speed_only(vertical_fmu, rpm, stic
 
 
 # ---------------------------------------------------------------- hybrid contacts (docs/fmu.md)
-def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(tmp_path):
+@pytest.fixture(scope="module")
+def paper3d_fmu(tmp_path_factory):
+    d = tmp_path_factory.mktemp("paper3d")
+    return unzip(export_fmu("paper-3d", d / "p.fmu", 2), d / "u")
+
+
+def test_initial_equilibrium_far_from_the_export_speed_by_continuation(paper3d_fmu):
+    """paper-3d exported at 100 rpm, started at 100 and at 250 rpm. At 250 rpm plain Newton from
+    q = 0 stalls (the contact nodes have to slide along the wall); the stop-stiffness continuation
+    finds the reduced equilibrium there. An equilibrium stays put: over 50 ms the modal velocities
+    stay at round-off (both states are unstable, growth ~10 1/s, so a start error would grow, not
+    decay), and the 250 rpm state differs from the 100 rpm one (fluid stiffness Omega^2 k2, friction
+    law at the new sliding speed)."""
+    n = np.load(paper3d_fmu / "resources" / "profile.npz")["shapes"].shape[2]
+    qs = []
+    for rpm in (100.0, 250.0):
+        s = open_slave(paper3d_fmu)
+        s.init(omega_td_set=rpm * RPM)
+        q0 = s.get(*(f"q_{i + 1}" for i in range(n)))
+        t, y = s.run(0.05, 1e-3, tuple(f"q_{i + 1}" for i in range(n)) + tuple(f"qd_{i + 1}" for i in range(n)))
+        s.free()
+        scale = np.abs(q0).max()
+        assert np.abs(y[:, n:]).max() < 1e-8 * scale  # measured ~1e-13 (round-off)
+        assert np.abs(y[:, :n] - q0).max() < 1e-8 * scale
+        qs.append(q0)
+    assert np.abs(qs[1] - qs[0]).max() > 0.01 * np.abs(qs[0]).max()  # a different equilibrium
+
+
+def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(paper3d_fmu):
     """paper-3d at its case point (100 rpm, WOB 40 kN) for 12 s, through the onset of stick-slip
     and whirl: the nodes that are not contact candidates (no nonlinear law; linear K_b where in
     static contact, nothing elsewhere) must not enter the wall by more than the candidate margin
     0.1 j0 (a node that does has left the set the hybrid model assumed: raise max_candidates or
     margin). Reconstructed along MD from q (profile.npz)."""
-    u = unzip(export_fmu("paper-3d", tmp_path / "p.fmu", 2), tmp_path / "u")
+    u = paper3d_fmu
     prof = np.load(u / "resources" / "profile.npz")
     n = prof["shapes"].shape[2]
     s = open_slave(u)

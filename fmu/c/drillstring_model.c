@@ -1490,14 +1490,15 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
     if (tolerance_defined && tolerance > 0.0 && tolerance < 1.0) VAL(d, VR_RTOL) = tolerance;
 }
 
-/* Newton on the reduced equilibrium (k0 + Om^2 k2) q = f(q, 0, Om) at the initial speed; its
-   Jacobian is the tangent block Kt at (q, 0, Om), factored in the LU area */
-static int equilibrium(DSInstance *d) {
+/* Newton on the reduced equilibrium (k0 + Om^2 k2) q = f(q, 0, Om) at the speed Om, from the
+   current q; its Jacobian is the tangent block Kt at (q, 0, Om), factored in the LU area.
+   0: converged (step below 1e-10 of |q| + q_ref), 1: not within maxit iterations. */
+static int equilibrium_at(DSInstance *d, double Om, int maxit) {
     DSModel *M = &d->M;
     int n = M->n, i, it;
-    double *q = d->S + d->o_q, *zero = d->v1, Om = d->S[d->o_om], *A = d->S + d->o_lu, r0 = -1.0;
+    double *q = d->S + d->o_q, *zero = d->v1, *A = d->S + d->o_lu, r0 = -1.0;
     memset(zero, 0, sizeof(double) * n);
-    for (it = 0; it < 60; it++) {
+    for (it = 0; it < maxit; it++) {
         double nr = 0.0, lam = 1.0, nrq = 0.0;
         forces(d, q, zero, Om, d->f);
         linear_part(d, q, zero, Om, d->tmp);
@@ -1521,10 +1522,45 @@ static int equilibrium(DSInstance *d) {
             if (nt <= (1.0 - 1e-4 * lam) * nr || lam < 1e-4) break;
             lam *= 0.5;
         }
-        for (i = 0; i < n; i++) { double t = lam * d->dx[i] / (fabs(q[i]) + M->q_ref); nrq += t * t; }
+        /* converged when the full Newton step is negligible (a line search that stalls also takes
+           small steps, but its full step is not) */
+        for (i = 0; i < n; i++) { double t = d->dx[i] / (fabs(q[i]) + M->q_ref); nrq += t * t; }
         if (sqrt(nrq / n) < 1e-10) return 0;
     }
     return 1;
+}
+
+/* The reduced equilibrium at the initial speed Om = omega_td_set, from q = 0. When Newton fails
+   there (a speed far from the export speed: the contact nodes have to slide along the wall, and a
+   linear step that slides a node by s lands s^2/(2 r) outside it, a penetration whose force k_c
+   s^2/(2 r) stalls the line search at slides of ~0.1 mm), by continuation in the stop stiffness
+   (as the quasi-static solver, docs/architecture.md): k_c scaled by start, 30 start, ... up to 1,
+   each stage from the equilibrium of the softer one (start 1e-4, else 1e-3, 1e-2, 0.1); soft stops
+   let the nodes slide, the stiffer stages then only press them back out of the wall. k_c is
+   restored exactly afterwards. */
+static int equilibrium(DSInstance *d) {
+    DSModel *M = &d->M;
+    int n = M->n, nc = M->nc, j, r = 1;
+    double *q = d->S + d->o_q, Om = d->S[d->o_om], start, *kc0;
+    if (equilibrium_at(d, Om, 60) == 0) return 0;
+    kc0 = (double *)malloc(sizeof(double) * (size_t)(nc + 1));
+    if (!kc0) return 1;
+    memcpy(kc0, M->kc, sizeof(double) * nc);
+    /* softer stops slide more freely but may not hold a string whose own stiffness k0 + Om^2 k2 is
+       indefinite (the fluid term at high speed): if the softest stage fails, start stiffer */
+    for (start = 1e-4; r != 0 && start < 0.5; start *= 10.0) {
+        double scale;
+        memset(q, 0, sizeof(double) * n);
+        for (scale = start;; scale *= 30.0) { /* the last stage is the true k_c */
+            double s = scale > 1.0 ? 1.0 : scale;
+            for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * s;
+            r = equilibrium_at(d, Om, 60);
+            if (r != 0 || s == 1.0) break;
+        }
+    }
+    memcpy(M->kc, kc0, sizeof(double) * nc);
+    free(kc0);
+    return r;
 }
 
 int ds_exit_init(DSInstance *d) {
