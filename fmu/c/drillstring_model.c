@@ -1535,13 +1535,13 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
    linear step that slides a node by s lands s^2/(2 r) outside it, a penetration whose force k_c
    s^2/(2 r) stalls the line search at slides of ~0.1 mm), by continuation in the stop stiffness
    (as the quasi-static solver, docs/architecture.md): k_c scaled by start, 30 start, ... up to 1,
-   each stage from the equilibrium of the softer one (start 1e-4, else 1e-3, 1e-2, 0.1); soft stops
-   let the nodes slide, the stiffer stages then only press them back out of the wall. k_c is
-   restored exactly afterwards. */
+   each stage from the equilibrium of the softer one (a failed stage is retried with the square
+   root of the factor; start 1e-4, else 1e-3, 1e-2, 0.1); soft stops let the nodes slide, the
+   stiffer stages then only press them back out of the wall. k_c is restored exactly afterwards. */
 static int equilibrium(DSInstance *d) {
     DSModel *M = &d->M;
     int n = M->n, nc = M->nc, j, r = 1;
-    double *q = d->S + d->o_q, Om = d->S[d->o_om], start, *kc0;
+    double *q = d->S + d->o_q, Om = d->S[d->o_om], start, *kc0, *qs = d->xp;
     if (equilibrium_at(d, Om, 60) == 0) return 0;
     kc0 = (double *)malloc(sizeof(double) * (size_t)(nc + 1));
     if (!kc0) return 1;
@@ -1549,13 +1549,17 @@ static int equilibrium(DSInstance *d) {
     /* softer stops slide more freely but may not hold a string whose own stiffness k0 + Om^2 k2 is
        indefinite (the fluid term at high speed): if the softest stage fails, start stiffer */
     for (start = 1e-4; r != 0 && start < 0.5; start *= 10.0) {
-        double scale;
+        double scale = start, fac = 30.0;
         memset(q, 0, sizeof(double) * n);
-        for (scale = start;; scale *= 30.0) { /* the last stage is the true k_c */
-            double s = scale > 1.0 ? 1.0 : scale;
-            for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * s;
-            r = equilibrium_at(d, Om, 60);
-            if (r != 0 || s == 1.0) break;
+        for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * scale;
+        r = equilibrium_at(d, Om, 60);
+        while (r == 0 && scale < 1.0) { /* stiffen by fac; a failed stage is retried with sqrt(fac) */
+            double next = scale * fac > 1.0 ? 1.0 : scale * fac;
+            memcpy(qs, q, sizeof(double) * n);
+            for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * next;
+            if (equilibrium_at(d, Om, 60) == 0) scale = next;
+            else if ((fac = sqrt(fac)) < 1.1) r = 1;
+            else memcpy(q, qs, sizeof(double) * n);
         }
     }
     memcpy(M->kc, kc0, sizeof(double) * nc);
