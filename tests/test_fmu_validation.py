@@ -225,7 +225,8 @@ def test_stick_slip_on_a_vertical_well_at_low_speed_only(vertical_fmu, rpm, stic
     rotation is unstable when the bit's negative damping WOB R_b^2 |mu_b'(omega R_b)| exceeds the
     torsional damping c_M (first torsional mode, 0.59 Hz, mass-normalised: WOB R_b^2 |mu_b'| phi_bit^2
     = 7.8 c_M at 60 rpm, 0.75 c_M at 200 rpm; docs/fmu-validation.md).
-    The start (the 100 rpm quasi-static state, a sudden speed change) perturbs both runs."""
+    Both runs start from the reduced equilibrium at their own speed (the export is at 100 rpm);
+    at 60 rpm the steady rotation is unstable and stick-slip grows out of the start's residual."""
     s = open_slave(vertical_fmu)
     s.init(omega_td_set=rpm * RPM, wob_set=4e4)
     t, y = s.run(30.0, 1e-3, ("omega_bit", "ssi"), every=5)
@@ -235,11 +236,11 @@ def test_stick_slip_on_a_vertical_well_at_low_speed_only(vertical_fmu, rpm, stic
     assert abs(mean - rpm * RPM) < 0.05 * rpm * RPM  # the bit turns at the surface speed on average
     if stick:
         assert late[:, 0].min() < 0.05 * mean  # the bit stops ...
-        assert np.mean(late[:, 0] < 0.05 * mean) > 0.05  # ... for a part of each cycle (measured 16 %)
-        assert late[-1, 1] > 0.8  # full stick-slip: SSI ~ 1 (measured 1.18)
+        assert np.mean(late[:, 0] < 0.05 * mean) > 0.05  # ... for a part of each cycle (measured 8 %)
+        assert late[-1, 1] > 0.8  # full stick-slip: SSI ~ 1 (measured 1.11)
     else:
         assert late[:, 0].min() > 0.9 * mean  # no stick phase
-        assert late[-1, 1] < 0.01  # the initial perturbation has died out (measured 1e-3)
+        assert late[-1, 1] < 0.01  # the start's residual has died out (measured 2e-4)
 
 
 # ---------------------------------------------------------------- hybrid contacts (docs/fmu.md)

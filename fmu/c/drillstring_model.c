@@ -1492,11 +1492,14 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
 
 /* Newton on the reduced equilibrium (k0 + Om^2 k2) q = f(q, 0, Om) at the speed Om, from the
    current q; its Jacobian is the tangent block Kt at (q, 0, Om), factored in the LU area.
-   0: converged (step below 1e-10 of |q| + q_ref), 1: not within maxit iterations. */
+   0: converged (full Newton step below 1e-10 of |q| + q_ref; or, after maxit iterations, residual
+   below 1e-6 |f_bias|: on the vertical well of the tests the residual falls to 3e-7 |f_bias|
+   while the full steps grow, a nearly singular Jacobian, and the step criterion is never met
+   although the forces balance), 1: not converged. */
 static int equilibrium_at(DSInstance *d, double Om, int maxit) {
     DSModel *M = &d->M;
     int n = M->n, i, it;
-    double *q = d->S + d->o_q, *zero = d->v1, *A = d->S + d->o_lu, r0 = -1.0;
+    double *q = d->S + d->o_q, *zero = d->v1, *A = d->S + d->o_lu, r0 = -1.0, fb = sqrt(dot(n, M->f_bias, M->f_bias)), nlast = 1e300;
     memset(zero, 0, sizeof(double) * n);
     for (it = 0; it < maxit; it++) {
         double nr = 0.0, lam = 1.0, nrq = 0.0;
@@ -1526,8 +1529,9 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
            small steps, but its full step is not) */
         for (i = 0; i < n; i++) { double t = d->dx[i] / (fabs(q[i]) + M->q_ref); nrq += t * t; }
         if (sqrt(nrq / n) < 1e-10) return 0;
+        nlast = nr;
     }
-    return 1;
+    return nlast <= 1e-6 * fb ? 0 : 1; /* the forces balance to 1e-6 of the static loads */
 }
 
 /* The reduced equilibrium at the initial speed Om = omega_td_set, from q = 0. When Newton fails
