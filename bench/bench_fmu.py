@@ -97,8 +97,18 @@ def main() -> None:
     s.free()
     changed = (rec[:, 0] != rec[0, 0]) | (np.abs(rec[:, 1] - rec[0, 1]) > 0.01 * rec[0, 1])
     n_q = int(np.argmax(changed)) if changed.any() else n_all
+    s = open_slave(d)  # fmpy over the steady phase alone
+    s.init()
+    ta = time.perf_counter()
+    for k in range(n_q):
+        s.step(k * H, H)
+        s.get("omega_bit", "torque_surface", "wob")
+    tb = time.perf_counter()
+    s.free()
+    py_q = (tb - ta) / max(n_q, 1)
     quiet = n_q * H
-    print(f"fmpy   : {py_step * 1e6:9.1f} us per doStep (3 outputs read per step), real-time factor {H / py_step:7.1f}; "
+    print(f"fmpy   : {py_q * 1e6:9.1f} us per doStep over the steady phase (3 outputs read per step), real-time factor "
+          f"{H / py_q:.0f}; {py_step * 1e6:.1f} us over the whole run ({H / py_step:.0f}x); "
           f"steady phase (contact set of the start: {int(rec[0, 0])} candidates in contact, largest force "
           f"{rec[0, 1] / 1e3:.1f} kN, unchanged) until t = {quiet:.3f} s; whirl after: largest contact force "
           f"{rec[n_q:, 1].max() / 1e6 if n_q < n_all else 0.0:.2f} MN, fewest contacts {int(rec[n_q:, 0].min()) if n_q < n_all else 0}")
@@ -128,6 +138,22 @@ def main() -> None:
           f"final row of run 1: omega_bit {float(ens[0][2][1]):.3f} rad/s, ssi {float(ens[0][2][9]):.2f}")
     a_step = e_ss.mean() * 1e-6
     c_step = e_us.mean() * 1e-6
+
+    # 3. scipy over WINDOW s of the steady phase (from the FMU's state at its middle)
+    f = rhs(rm, default_params(rm))
+    names = [f"q_{i + 1}" for i in range(rm.n)] + [f"qd_{i + 1}" for i in range(rm.n)] + ["omega_surface"]
+    t_q = round(0.5 * quiet / H) * H
+    s = open_slave(d)
+    s.init()
+    s.run(t_q, H, ("omega_bit",))
+    y0 = s.get(*names)
+    rtol = float(s.get("rtol")[0])
+    s.free()
+    tc = time.perf_counter()
+    rad = solve_ivp(f, (t_q, t_q + WINDOW), y0, method="Radau", rtol=rtol, atol=rtol * 1e-4)
+    sp_q = (time.perf_counter() - tc) / (WINDOW / H)
+    print(f"scipy  : {sp_q * 1e6:9.1f} us per 1 ms of the steady phase (Radau, rtol {rtol:g}, {WINDOW:g} s from "
+          f"t = {t_q:g} s, status {rad.status}); scipy / C host = {sp_q / q_step:.0f}x, fmpy / C host = {py_q / q_step:.1f}x")
 
     # 3./4. from the FMU's state at T_WIN: FMU, scipy Radau at the same rtol, scipy DOP853 reference
     s = open_slave(d)
