@@ -71,7 +71,6 @@ typedef struct {
     double *xi;            /* sqrt(1 - mu_d/mu_s) of eq. 4 per candidate */
     double *pn;            /* |P_j|_F^2: scale of candidate j's rank-3 term in A */
     double pn_bit;         /* |P_w|^2 + |P_theta|^2 at the bit */
-    unsigned char *same_lam; /* lam_k == lam_c: one arctan gives K_c and C_c */
     double *dblk;          /* one block for the derived doubles */
 } DSModel;
 
@@ -410,8 +409,7 @@ static int derive_model(DSModel *M) {
     M->R = R;
     M->dblk = (double *)calloc(need, sizeof(double));
     M->m_piv = (int *)calloc((size_t)n, sizeof(int));
-    M->same_lam = (unsigned char *)calloc((size_t)nc + 1, 1);
-    if (!M->dblk || !M->m_piv || !M->same_lam) return 1;
+    if (!M->dblk || !M->m_piv) return 1;
     p = M->dblk;
     M->Pe = p; p += (size_t)R * ld;
     M->PeT = p; p += (size_t)n * R4;
@@ -438,7 +436,6 @@ static int derive_model(DSModel *M) {
         const double *Pj = M->P_c + (size_t)3 * j * n;
         M->xi[j] = mus > 0.0 ? sqrt(1.0 - mud / mus) : 0.0;
         M->pn[j] = dot(3 * n, Pj, Pj);
-        M->same_lam[j] = M->lk[j] == M->lc[j];
     }
     M->pn_bit = dot(n, M->P_bit + 2 * n, M->P_bit + 2 * n) + dot(n, M->P_bit + 3 * n, M->P_bit + 3 * n);
     return 0;
@@ -474,11 +471,11 @@ static double mu_law(double vg, double mu_s, double mu_d, double v_r) {
  * - ..., whose next term 1/(5x^5) < 2e-21 is below double precision; off the wall (x < -1e4) this
  * also avoids the cancellation of (2/pi) atan(x) + 1. One division instead of an atan.
  *
- * law_body is branch-free (selects, no calls) so that the loop over all candidates in laws_all
- * is vectorised by the compiler; it uses the asymptotic s(x) and reports |x| <= 1e4 in *far_out (1.0: near the wall), for
- * which the caller redoes the candidate with the exact arctangent (law_body with exact = 1). The
- * two paths perform the same operations otherwise, so a candidate's result does not depend on
- * which one computed it. */
+ * law_body is branch-free (selects, no calls) so that the loop over the candidates in law_loop
+ * is vectorised by the compiler. With exact = 0 it uses the asymptotic s(x) and sets *near_out
+ * (nonzero: |x| <= 1e4, within ~5e-13 m of the wall), for which the caller redoes the candidate
+ * with exact = 1 (the arctangent). The two paths perform the same operations otherwise, so a
+ * candidate's result does not depend on which one computed it. */
 static double step_shape(double x) {
     if (x > 1e4 || x < -1e4) {
         double ix = 1.0 / x, t = (2.0 / PI) * ix * (ix * ix * (1.0 / 3.0) - 1.0);
@@ -494,10 +491,9 @@ ALWAYS_INLINE double step_shape_far(double x) {
 
 typedef struct { double j0, lk, lc, kc, cc, Re, mus, mud, xi, vr; } LawPar;
 
-ALWAYS_INLINE void law_body(const LawPar *p, double msc, double csc, double u, double v,
-                                                           double ud, double vd, double thd, double Om, int exact,
-                                                           double F[3], double *N_out, double *G_out, double *D,
-                                                           double *far_out) {
+ALWAYS_INLINE void law_body(const LawPar *p, double msc, double csc, double u, double v, double ud, double vd,
+                            double thd, double Om, int exact, double F[3], double *N_out, double *G_out, double *D,
+                            double *near_out) {
     double r2 = u * u + v * v, r, ir, nx, ny, G, Gd, wt, xk, xc, atk, atc, Kc, Cc, N, vg, mu, dmu;
     double mus = msc * p->mus, mud = msc * p->mud, a, av, den, c1, c2, vr2, ok;
     r = sqrt(r2);
@@ -511,7 +507,7 @@ ALWAYS_INLINE void law_body(const LawPar *p, double msc, double csc, double u, d
     xc = PI * p->lc * G;
     if (exact) { atk = step_shape(xk); atc = p->lc == p->lk ? atk : step_shape(xc); }
     else { double ac = step_shape_far(xc); atk = step_shape_far(xk); atc = p->lc == p->lk ? atk : ac; }
-    { double nk = fabs(xk) <= 1e4 ? 1.0 : 0.0, nl = fabs(xc) <= 1e4 ? 1.0 : 0.0; *far_out = nk + nl; }
+    { double nk = fabs(xk) <= 1e4 ? 1.0 : 0.0, nl = fabs(xc) <= 1e4 ? 1.0 : 0.0; *near_out = nk + nl; }
     Kc = 0.5 * p->kc * atk;
     Cc = 0.5 * (csc * p->cc) * atc;
     N = Kc * G + Cc * Gd;
@@ -1729,7 +1725,7 @@ void ds_free(DSInstance *d) {
                 "tangent_updates %.0f rebuilds %.0f simd %d\n", d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8], a[9],
                 a[10], d->simd);
     }
-    free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv); free(d->M.same_lam);
+    free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv);
     free(d->S); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
     free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
