@@ -252,7 +252,16 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
         bar = tqdm(total=n_steps, unit="step", desc=sc.name, mininterval=0.5, leave=True)
     wall0 = time.perf_counter()
     t_log = t_fmu = 0.0
-    k, failed, n_msgs = 0, "", 0
+    k, failed = 0, ""
+    seen = {u.name: 0 for u in units if hasattr(u, "messages")}  # FMU log messages copied so far
+
+    def new_messages(u):
+        """The messages ``u`` logged since the last call (none for units without a logger)."""
+        if u.name not in seen:
+            return []
+        m = u.messages[seen[u.name]:]
+        seen[u.name] = len(u.messages)
+        return m
     if spec is not None:
         prof_idx = [np.array([i_fmu[n] for n in names], int) for names in
                     (spec.lateral, spec.contact_force, spec.axial_force, spec.torque)]
@@ -272,14 +281,17 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
         while True:
             t = t0 + k * h
             try:
+                cur = fmu
                 sig[i_out_fmu] = fmu.output_values(k)
                 for u in units[1:]:
+                    cur = u
                     u.set_inputs(inputs_of(u))
                     sig[i_out[u.name]] = u.output_values(k)
+                cur = fmu
                 fmu.set_inputs(inputs_of(fmu))
             except Exception as exc:  # FMU error status: stop cleanly, keep the log valid
-                failed = _failure("exchange", t, exc, fmu.messages[n_msgs:])
-                log.event(t, "solver_trouble", failed, level=4, name="drillstring")
+                failed = _failure("exchange", t, exc, new_messages(cur), cur.name)
+                log.event(t, "solver_trouble", failed, level=4, name=cur.name)
                 break
             tl = time.perf_counter()
             if k % every == 0 or k == n_steps:
@@ -300,23 +312,22 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
             if spec is not None and "profile" in topics and (k % every_p == 0 or k == n_steps):
                 vals = [sig[idx] if len(idx) else zeros_p for idx in prof_idx]
                 log.profile(t, *vals)
-            n_new = len(fmu.messages)
-            if n_new > n_msgs:
-                for st, text in fmu.messages[n_msgs:n_new]:
+            for u in units:  # warnings and errors the FMUs logged: events under the unit's name
+                for st, text in new_messages(u):
                     if st >= 1:
                         log.event(t, "solver_trouble" if st >= 2 else "fmu_warning", text,
-                                  level=3 if st == 1 else 4, name="drillstring")
-                n_msgs = n_new
+                                  level=3 if st == 1 else 4, name=u.name)
             t_log += time.perf_counter() - tl
             if k == n_steps or stop["flag"]:
                 break
             tf = time.perf_counter()
             try:
                 for u in units:
+                    cur = u
                     u.do_step(t, h)
             except Exception as exc:  # FMU error status: stop cleanly, keep the log valid
-                failed = _failure("doStep", t, exc, fmu.messages[n_msgs:])
-                log.event(t, "solver_trouble", failed, level=4, name="drillstring")
+                failed = _failure("doStep", t, exc, new_messages(cur), cur.name)
+                log.event(t, "solver_trouble", failed, level=4, name=cur.name)
                 break
             t_fmu += time.perf_counter() - tf
             k += 1
@@ -350,8 +361,8 @@ def run_cosim(fmu_path, scenario: Scenario, out, *, parameters=None, profile_md=
                      failed=failed, wall_time=wall, log_time=t_log, fmu_time=t_fmu)
 
 
-def _failure(where: str, t: float, exc: Exception, messages) -> str:
-    text = f"{where} at t = {t:.6g} s failed: {exc}"
+def _failure(where: str, t: float, exc: Exception, messages, unit: str = "drillstring") -> str:
+    text = f"{unit} {where} at t = {t:.6g} s failed: {exc}"
     for _, m in messages:
         text += f"; {m}"
     return text

@@ -296,3 +296,36 @@ def test_fmpy_ssp_simulation_tracks_the_speed_set_point(ctl, lumped_fmu, tmp_pat
     late = t >= 5.0
     assert np.max(np.abs(om[late] - target)) < 1e-2
     assert abs(r["omega_bit"][late].mean() - target) < 0.05 * target  # the string follows
+
+
+def test_controller_fmu_messages_and_failures_reach_the_log_under_its_name(ctl, lumped_fmu, tmp_path,
+                                                                           monkeypatch):
+    """The master copies every FMU's logged warnings and errors into /events under the unit's
+    name, and a failing controller FMU ends the run with its own reason. Faults injected into the
+    real controller unit: its logger receives a warning at t = 0.1 s; at t = 0.2 s it logs a
+    reason and its doStep raises."""
+    from cosim import units as U
+    real = U.FmuUnit.do_step
+
+    def do_step(self, t, h):
+        if self.name == "controller":
+            if abs(t - 0.1) < 1e-9:
+                self._logger(None, b"controller", 1, b"logStatusWarning", b"injected warning")
+            if t > 0.2 - 1e-9:
+                self._logger(None, b"controller", 3, b"logStatusError", b"injected reason")
+                raise RuntimeError("doStep returned fmi2Error")
+        return real(self, t, h)
+
+    monkeypatch.setattr(U.FmuUnit, "do_step", do_step)
+    rm, fmu = lumped_fmu
+    res = run_cosim(fmu, _closed_loop_scenario("pi"), tmp_path / "f.mcap", progress=False,
+                    controller="fmu", controller_fmu=ctl[2])
+    assert res.failed and res.failed.startswith("controller doStep at t = 0.2 s failed")
+    assert "injected reason" in res.failed
+    log = read_log(res.path)
+    assert log.complete
+    warn = [(e.name, e.message) for e in log.events if e.kind == "fmu_warning"]
+    assert warn == [("controller", "injected warning")]
+    trouble = [e for e in log.events if e.kind == "solver_trouble"]
+    assert trouble[-1].name == "controller" and "injected reason" in trouble[-1].message
+    assert not [e for e in log.events if e.kind == "solver_trouble" and e.name == "drillstring"]
