@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 
 from model.assembly import assemble_model, dofs_from_held  # noqa: E402
 from model.campbell import campbell  # noqa: E402
-from model.case import EXAMPLES_DIR, case_from_dict, load_case  # noqa: E402
+from model.case_load import EXAMPLES_DIR, case_from_dict, load_case  # noqa: E402
 from model.linearize import linearize  # noqa: E402
 from model.mesh import build_mesh  # noqa: E402
 from model.modes import modal_basis, reduce_model  # noqa: E402

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from model.assembly import assemble_model, dofs_from_held
-from model.case import load_case
+from model.case_load import load_case
 from model.mesh import build_mesh
 from model.pipeline import Model, solve_model_static
 from model.survey import build_trajectory

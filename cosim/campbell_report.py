@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from model.campbell import RPM, CampbellResult, campbell
-from model.case import Case, load_case
+from model.case import Case
+from model.case_load import load_case
 from model.linearize import LinearModel, linearize
 from model.pipeline import build_model, solve_model_static
 from model.tracking import TrackSettings

@@ -50,7 +50,7 @@ def _unavailable(exc: Exception) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from model.case import CaseError
+    from model.units import CaseError
     from model.static import ConvergenceError
 
     args = build_parser().parse_args(argv)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model.case import list_examples, load_case
+from model.case_load import list_examples, load_case
 from model.mesh import DOF
 from model.pipeline import Model, build_model, solve_model_static
 from model.static import StaticState

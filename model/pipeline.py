@@ -10,7 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import Dofs, Matrices, assemble_model, dofs_from_held
-from .case import Case, load_case
+from .case import Case
+from .case_load import load_case
 from .contact import ContactLaw
 from .mesh import Mesh, build_mesh
 from .static import StaticSettings, StaticState, solve_static, static_problem

@@ -11,7 +11,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from model.case import EXAMPLES_DIR, case_from_dict, list_examples, load_case
+from model.case_load import EXAMPLES_DIR, case_from_dict, list_examples, load_case
 from model.units import CaseError, to_si, to_si_array
 
 LBF = 4.4482216152605

@@ -9,7 +9,8 @@ entries match to rounding), so that entry is checked within 1 mm.
 import numpy as np
 import pytest
 
-from model.case import case_from_dict, component_spans, load_case
+from model.case import component_spans
+from model.case_load import case_from_dict, load_case
 from model.mesh import build_mesh
 from model.survey import build_trajectory
 from model.units import CaseError

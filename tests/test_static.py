@@ -16,7 +16,7 @@ import pytest
 import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
-from model.case import case_from_dict
+from model.case_load import case_from_dict
 from model.contact import ContactLaw, normal_force_magnitude
 from model.elements import section_properties
 from model.loads import buoyed_weight_per_length

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import wellpathpy.mincurve as wpp
 
-from model.case import load_case
+from model.case_load import load_case
 from model.survey import build_trajectory, tangent, trajectory_from_stations
 from model.units import CaseError
 

@@ -1,0 +1,182 @@
+"""Case files: TOML (or a built-in example) -> :class:`model.case.Case`, with one-line errors.
+
+:func:`load_case` reads a file or an example name, :func:`case_from_dict` validates a parsed
+table (a survey may come from a CSV file next to the case). Any bad input raises
+:class:`CaseError` with the one-line message ``"<field path>: got <value>; expected <what>"``,
+built from pydantic's validation errors.
+"""
+from __future__ import annotations
+
+import csv
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from model.case import _MISSING, Case
+from model.units import CaseError, Text
+
+EXAMPLES_DIR = Path(__file__).with_name("examples")
+
+_EXPECTED = {
+    "missing": "a value (required key)",
+    "float_parsing": "a number", "float_type": "a number", "finite_number": "a finite number",
+    "int_parsing": "an integer", "int_type": "an integer", "int_from_float": "an integer",
+    "bool_parsing": "true or false", "bool_type": "true or false", "string_type": "a string",
+    "list_type": "a list", "tuple_type": "a list", "model_type": "a table", "dict_type": "a table",
+    "model_attributes_type": "a table",
+}
+
+
+def _path(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif str(part).startswith(("function-", "literal[", "tuple[")):
+            continue  # union-member tags of pydantic
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def _allowed_keys(loc: tuple) -> list[str]:
+    model: Any = Case
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = getattr(model, "model_fields", {}).get(part)
+        if field is None:
+            return []
+        ann, model = field.annotation, None
+        for cand in (ann, *getattr(ann, "__args__", ())):
+            for c in (cand, *getattr(cand, "__args__", ())):
+                if isinstance(c, type) and issubclass(c, BaseModel):
+                    model = c
+        if model is None:
+            return []
+    return list(getattr(model, "model_fields", {}))
+
+
+def _case_error(err: ValidationError) -> CaseError:
+    errors = err.errors()
+    # drop errors on a parent that only repeat a child's failure (e.g. a list left too short)
+    errors = [e for e in errors if not any(o is not e and o["loc"][:len(e["loc"])] == e["loc"] for o in errors)]
+    e, more = errors[0], len(errors) - 1
+    path, ctx = _path(e["loc"]), e.get("ctx", {})
+    inner = ctx.get("error")
+    if isinstance(inner, CaseError):
+        return inner.at(path, more)
+    typ, value = e["type"], e.get("input")
+    if typ == "missing":
+        value = _MISSING
+    if typ == "extra_forbidden":
+        keys = _allowed_keys(e["loc"])
+        expected = "no such key" + (f" (allowed: {', '.join(keys)})" if keys else "")
+    elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[typ]
+        bound = next(iter(ctx.values()))
+        expected = f"a value {op} {bound}"
+    elif typ == "literal_error":
+        expected = f"one of {ctx.get('expected')}"
+    elif typ == "too_short":
+        expected = f"at least {ctx.get('min_length')} item(s)"
+    else:
+        expected = _EXPECTED.get(typ, e["msg"])
+    if isinstance(value, dict):
+        value = Text("{" + ", ".join(value) + "}")
+    return CaseError(path, value, expected, more)
+
+
+def _read_survey_csv(path: Path) -> dict:
+    """Columns ``md``, ``inc``, ``azi``, units in brackets in the header: ``md[m],inc[deg],azi[deg]``."""
+    field = "well.survey_file"
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise CaseError(field, str(path), f"a readable CSV file ({err.strerror})") from None
+    rows = [r for r in csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))]
+    if not rows:
+        raise CaseError(field, str(path), "a CSV file with a header md,inc,azi")
+    cols: dict[str, tuple[int, str | None]] = {}
+    for j, head in enumerate(rows[0]):
+        name, _, unit = head.strip().partition("[")
+        cols[name.strip().lower()] = (j, unit.rstrip("]").strip() or None)
+    if set(cols) != {"md", "inc", "azi"}:
+        raise CaseError(field + " header", ",".join(rows[0]), "columns md, inc, azi (e.g. md[m],inc[deg],azi[deg])")
+    out: dict[str, Any] = {"md_unit": cols["md"][1] or "m"}
+    if cols["inc"][1] is None or cols["inc"][1] != cols["azi"][1]:
+        raise CaseError(field + " header", ",".join(rows[0]),
+                        "one angle unit on inc and azi, e.g. inc[deg],azi[deg]")
+    out["angle_unit"] = cols["inc"][1]
+    for name, (j, _) in cols.items():
+        values = []
+        for k, row in enumerate(rows[1:], start=2):
+            try:
+                values.append(float(row[j]))
+            except (ValueError, IndexError):
+                raise CaseError(f"{field} line {k} column {name}", row[j] if j < len(row) else "",
+                                "a number") from None
+        out[name] = values
+    return out
+
+
+def case_from_dict(data: dict, base_dir: str | Path | None = None) -> Case:
+    """Validate a parsed case file (``dict`` as from :func:`tomllib.load`).
+
+    Parameters
+    ----------
+    data : dict
+        The case tables.
+    base_dir : path, optional
+        Directory that ``well.survey_file`` is relative to (default: the working directory).
+
+    Raises
+    ------
+    CaseError
+        The first problem found, as one line naming the field, the value and what was expected.
+    """
+    data = dict(data)
+    well = data.get("well")
+    if isinstance(well, dict) and "survey_file" in well:
+        if "survey" in well:
+            raise CaseError("well.survey_file", well["survey_file"], "either well.survey or well.survey_file, not both")
+        if not isinstance(well["survey_file"], str):
+            raise CaseError("well.survey_file", well["survey_file"], "a CSV file path (string)")
+        path = Path(base_dir or ".") / well["survey_file"]
+        data["well"] = {**well, "survey": _read_survey_csv(path)}
+    try:
+        return Case.model_validate(data)
+    except ValidationError as err:
+        raise _case_error(err) from None
+    except CaseError as err:  # raised outside pydantic's wrapping (wrap validators)
+        raise err from None
+
+
+def list_examples() -> list[str]:
+    """Names of the built-in example cases (files ``model/examples/NAME.toml``)."""
+    return sorted(p.stem for p in EXAMPLES_DIR.glob("*.toml"))
+
+
+def load_case(path_or_name: str | Path) -> Case:
+    """Load a case file, or a built-in example by name (see :func:`list_examples`).
+
+    Raises
+    ------
+    CaseError
+        File missing or not TOML, or any invalid value (one-line message).
+    """
+    name = str(path_or_name)
+    path = Path(path_or_name)
+    if not path.is_file() and name in list_examples():
+        path = EXAMPLES_DIR / f"{name}.toml"
+    if not path.is_file():
+        raise CaseError("case", name, f"a case file path or a built-in example ({', '.join(list_examples())})")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(f"case file {path.name}", "invalid TOML", f"valid TOML ({err})") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise CaseError("case", name, f"a readable text file ({err})") from None
+    return case_from_dict(data, path.parent)
