@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mcap_log import RunLog, read_log
+from cosim.mcap_read import RunLog, read_log
 from cosim.spectra import CampbellData, CompareError, Spectrum, analyse, load_campbell, spectrogram
 
 RPM = 60.0 / (2.0 * math.pi)  # rpm per rad/s

@@ -381,7 +381,7 @@ def write_spectra(log: McapLog, campbell, t_start: float, t_end: float) -> list:
     """Spectra of the run so far (read back from the flushed log) matched to ``campbell``,
     written to ``/spectra`` at ``t_end``; returns the :class:`cosim.spectra.Spectrum` list."""
     from cosim.compare import run_rpm, signals_from_log
-    from cosim.mcap_log import read_log
+    from cosim.mcap_read import read_log
     from cosim.spectra import analyse
     log.flush()
     partial = read_log(log.path)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mcap_log import RunLog, read_log
+from cosim.mcap_read import RunLog, read_log
 
 RPM = 60.0 / (2.0 * math.pi)
 SCALARS = {"/bit": ("omega", "tob", "wob", "lateral", "ssi"),

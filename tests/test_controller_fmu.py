@@ -21,7 +21,7 @@ from fmpy.validation import validate_fmu
 from cosim.controller import ControllerParams, TopDriveController
 from cosim.controller_fmu import (CORE_DIR, build_controller_fmu, c_header, fmu_parameters,
                                   variable_table)
-from cosim.mcap_log import read_log
+from cosim.mcap_read import read_log
 from cosim.run import run_cosim
 from cosim.scenario import parse_scenario
 from fmu.slave import open_slave, unzip

@@ -13,8 +13,9 @@ import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from cosim.mcap_log import (CLASSES, MESSAGES, PROTO_PATH, TOPICS, McapLog, McapLogError,
-                            proto_text, read_log)
+from cosim.mcap_log import McapLog
+from cosim.mcap_read import read_log
+from cosim.mcap_schema import CLASSES, MESSAGES, PROTO_PATH, TOPICS, McapLogError, proto_text
 
 START = 1_700_000_000_000_000_000
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.mcap_log import read_log
+from cosim.mcap_read import read_log
 from cosim.run import FmuUnit, RunError, run_cosim
 from cosim.scenario import parse_scenario
 
