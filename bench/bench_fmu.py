@@ -64,6 +64,19 @@ def c_host(exe: Path, d: Path, sim: float, *args: str) -> tuple[float, dict, lis
     return per_step, counters, r.stdout.strip().splitlines()[-1].split()
 
 
+def fmpy_step(d: Path, n: int) -> float:
+    """Seconds per doStep of an fmpy loop over n steps from the start, reading 3 outputs per step."""
+    s = open_slave(d)
+    s.init()
+    ta = time.perf_counter()
+    for k in range(n):
+        s.step(k * H, H)
+        s.get("omega_bit", "torque_surface", "wob")
+    tb = time.perf_counter()
+    s.free()
+    return (tb - ta) / max(n, 1)
+
+
 def main() -> None:
     case = sys.argv[1] if len(sys.argv) > 1 else "paper-3d"
     sim = float(sys.argv[2]) if len(sys.argv) > 2 else 20.0
@@ -82,30 +95,14 @@ def main() -> None:
     # 1. fmpy over the whole run (timed, 3 outputs read per step); a second, untimed run records
     #    the contact outputs, from which the end of the steady phase is found
     n_all = round(sim / H)
-    s = open_slave(d)
-    s.init()
-    ta = time.perf_counter()
-    for k in range(n_all):
-        s.step(k * H, H)
-        s.get("omega_bit", "torque_surface", "wob")
-    tb = time.perf_counter()
-    s.free()
-    py_step = (tb - ta) / n_all
+    py_step = fmpy_step(d, n_all)
     s = open_slave(d)
     s.init()
     _, rec = s.run(sim, H, ("n_contacts", "contact_force_max"))
     s.free()
     changed = (rec[:, 0] != rec[0, 0]) | (np.abs(rec[:, 1] - rec[0, 1]) > 0.01 * rec[0, 1])
     n_q = int(np.argmax(changed)) if changed.any() else n_all
-    s = open_slave(d)  # fmpy over the steady phase alone
-    s.init()
-    ta = time.perf_counter()
-    for k in range(n_q):
-        s.step(k * H, H)
-        s.get("omega_bit", "torque_surface", "wob")
-    tb = time.perf_counter()
-    s.free()
-    py_q = (tb - ta) / max(n_q, 1)
+    py_q = fmpy_step(d, n_q)  # fmpy over the steady phase alone
     quiet = n_q * H
     print(f"fmpy   : {py_q * 1e6:9.1f} us per doStep over the steady phase (3 outputs read per step), real-time factor "
           f"{H / py_q:.0f}; {py_step * 1e6:.1f} us over the whole run ({H / py_step:.0f}x); "
