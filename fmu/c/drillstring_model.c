@@ -727,21 +727,19 @@ static void bit_tangent(const DSInstance *d, const double bq[4], const double bv
  * each Newton increment, y = Yq + h Yv + h^2/4 (Ya + Yx), yd = Yv + h/2 (Ya + Yx): ONE projection
  * (of dx) per force evaluation instead of two (of q1 and v1), fused with the laws and the
  * transposed product in one pass over Pe (each candidate's three rows are read once). */
-/* f += sum_j P_j^T F_j with the forces of laws_all; N_max, number in contact */
-HOT void cand_backproject(DSInstance *d, double *f, double *Nmax, double *ncont) {
+/* f += P_j^T F_j for the candidates b .. b + m - 1, with the forces laws_block left in W; the
+   largest normal force and the number in contact are carried in *Nmax, *ncont */
+HOT void backproject_block(DSInstance *d, int b, int m, double *f, double *Nmax, double *ncont) {
     const DSModel *M = &d->M;
-    int ld = M->ld, nc = M->nc, i, j;
+    int ld = M->ld, i, j;
     const double *W = d->W;
-    double nm = 0.0, nk = 0.0;
-    for (j = 0; j < nc; j++) {
+    for (j = b; j < b + m; j++) {
         const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
         double fu = W[LW(LW_FX, j)], fv = W[LW(LW_FY, j)], ft = W[LW(LW_TZ, j)], N = W[LW(LW_N, j)];
-        if (N > nm) nm = N;
-        if (W[LW(LW_G, j)] > 0.0) nk += 1.0;
+        if (N > *Nmax) *Nmax = N;
+        if (W[LW(LW_G, j)] > 0.0) *ncont += 1.0;
         for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
     }
-    *Nmax = nm;
-    *ncont = nk;
 }
 
 HOT void bit_apply(DSInstance *d, double Om, double *f, double Nmax, double ncont) {
@@ -768,7 +766,7 @@ HOT void forces(DSInstance *d, const double *q, const double *qd, double Om, dou
     project2(M->PeT, M->R4, n, q, qd, d->y, d->yd);
     f_init(M, f);
     laws_all(d, Om, 0);
-    cand_backproject(d, f, &Nmax, &ncont);
+    backproject_block(d, 0, M->nc, f, &Nmax, &ncont);
     bit_apply(d, Om, f, Nmax, ncont);
 }
 
@@ -811,8 +809,8 @@ HOT void dot3_acc(const double *p0, int ld, const double *x, double *out) {
 #define FB 8 /* LW_B is a multiple of FB: a block lies within one LW_B block of W */
 HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, double *f) {
     DSModel *M = &d->M;
-    int k, b, j, i, nc = M->nc, ld = M->ld, R = M->R;
-    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R, *W = d->W;
+    int k, b, j, nc = M->nc, ld = M->ld, R = M->R;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R;
     double *Yx = d->Yx, *y = d->y, *yd = d->yd, h2 = 0.5 * h, h4 = 0.25 * h * h, Nmax = 0.0, ncont = 0.0;
     f_init(M, f);
     for (b = 0; b < nc; b += FB) {
@@ -824,13 +822,7 @@ HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, doubl
             yd[k] = Yv[k] + h2 * s;
         }
         laws_block(d, Om, 0, b, m);
-        for (j = b; j < b + m; j++) {
-            const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
-            double fu = W[LW(LW_FX, j)], fv = W[LW(LW_FY, j)], ft = W[LW(LW_TZ, j)], N = W[LW(LW_N, j)];
-            if (N > Nmax) Nmax = N;
-            if (W[LW(LW_G, j)] > 0.0) ncont += 1.0;
-            for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
-        }
+        backproject_block(d, b, m, f, &Nmax, &ncont);
     }
     /* the bit's four rows */
     if (dx) {
