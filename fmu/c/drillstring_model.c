@@ -1487,7 +1487,7 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
 static int equilibrium_at(DSInstance *d, double Om, int maxit) {
     DSModel *M = &d->M;
     int n = M->n, i, it;
-    double *q = d->S + d->o_q, *zero = d->v1, *A = d->S + d->o_lu, r0 = -1.0, fb = sqrt(dot(n, M->f_bias, M->f_bias)), nlast = 1e300;
+    double *q = d->S + d->o_q, *zero = d->v1, *A = d->S + d->o_lu, fb = sqrt(dot(n, M->f_bias, M->f_bias)), nlast = 1e300;
     memset(zero, 0, sizeof(double) * n);
     for (it = 0; it < maxit; it++) {
         double nr = 0.0, lam = 1.0, nrq = 0.0;
@@ -1495,7 +1495,6 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
         linear_part(d, q, zero, Om, d->tmp);
         for (i = 0; i < n; i++) { d->R[i] = d->tmp[i] - d->f[i]; nr += d->R[i] * d->R[i]; }
         nr = sqrt(nr);
-        if (r0 < 0.0) r0 = nr + 1e-300;
         tangent_rebuild(d, q, zero, Om, 0.0);
         memcpy(A, d->S + d->o_Kt, sizeof(double) * n * d->M.ld);
         if (lu_factor(A, d->M.ld, d->piv, n) != 0) return 1;
