@@ -26,14 +26,14 @@ import tracemalloc  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from model.assembly import assemble_model, dofs_from_held  # noqa: E402
-from model.campbell import campbell  # noqa: E402
-from model.case_load import EXAMPLES_DIR, case_from_dict, load_case  # noqa: E402
-from model.linearize import linearize  # noqa: E402
-from model.mesh import build_mesh  # noqa: E402
-from model.modes import modal_basis, reduce_model  # noqa: E402
-from model.pipeline import Model, solve_model_static  # noqa: E402
-from model.survey import build_trajectory  # noqa: E402
+from drillstring.model.assembly import assemble_model, dofs_from_held  # noqa: E402
+from drillstring.model.campbell import campbell  # noqa: E402
+from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict, load_case  # noqa: E402
+from drillstring.model.linearize import linearize  # noqa: E402
+from drillstring.model.mesh import build_mesh  # noqa: E402
+from drillstring.model.modes import modal_basis, reduce_model  # noqa: E402
+from drillstring.model.pipeline import Model, solve_model_static  # noqa: E402
+from drillstring.model.survey import build_trajectory  # noqa: E402
 
 
 def chain(case, speeds, n_modes) -> tuple[dict, object, object]:

@@ -18,7 +18,7 @@ opening and closing and impacts up to ~2 MN develops.
       max cost per doStep and the counters per ms of the whirl phase (whole run minus steady phase)
       are printed; with ``DS_DEBUG=1`` the core prints its counters (internal steps, force
       evaluations, Newton iterations, rejected steps, LU factorisations, tangent updates);
-3. the same reduced equations integrated by scipy (fmu/reference.py, solve_ivp Radau at the FMU's
+3. the same reduced equations integrated by scipy (fmu/validation/reference.py, solve_ivp Radau at the FMU's
    rtol) over ``WINDOW`` s of the whirl phase, from the FMU's state;
 4. accuracy of the FMU's integrator against a tight scipy reference (DOP853, rtol 1e-10) of the
    same equations over the same window, from the same state.
@@ -40,10 +40,10 @@ from scipy.integrate import solve_ivp
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fmu.export import DEFAULT_MODES, package_fmu  # noqa: E402
-from fmu.reduce import reduce_case  # noqa: E402
-from fmu.reference import default_params, rhs  # noqa: E402
-from fmu.slave import open_slave, unzip  # noqa: E402
+from drillstring.fmu.export import DEFAULT_MODES, package_fmu  # noqa: E402
+from drillstring.fmu.reduce import reduce_case  # noqa: E402
+from drillstring.fmu.validation.reference import default_params, rhs  # noqa: E402
+from drillstring.fmu.validation.slave import open_slave, unzip  # noqa: E402
 
 H = 1e-3
 T_WIN = 6.0    # s: start of the window for scipy and the accuracy check (whirl phase)

@@ -1,6 +1,6 @@
 """Benchmark of the MCAP logging and of a logged co-simulation run (not a timed test).
 
-1. MCAP writing throughput of :class:`cosim.mcap_log.McapLog` (zstd chunks): scalar groups
+1. MCAP writing throughput of :class:`drillstring.cosim.mcap_log.McapLog` (zstd chunks): scalar groups
    (the /bit, /surface, /hook messages) and profiles (4 arrays per message), in scalar values
    per second. Target: >= 1 million scalar values per second.
 2. A 60 s simulated ``paper-3d`` run (scenario ``bench-60s``: 1 ms step, every output and the
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mcap_log import McapLog
+from drillstring.cosim.mcap_log import McapLog
 
 
 def throughput(n_steps: int = 100_000, n_nodes: int = 100) -> None:
@@ -48,8 +48,9 @@ def throughput(n_steps: int = 100_000, n_nodes: int = 100) -> None:
 
 
 def logged_run(case: str, seconds: float) -> None:
-    from cosim.run import cached_fmu, run_cosim
-    from cosim.scenario import load_scenario
+    from drillstring.cosim.run import run_cosim
+    from drillstring.fmu.cache import cached_fmu
+    from drillstring.cosim.scenario import load_scenario
     t0 = time.perf_counter()
     fmu = cached_fmu(case, Path("logs") / ".fmu-cache", 2)
     print(f"  FMU {fmu.name}: {time.perf_counter() - t0:.2f} s (export or cache)")

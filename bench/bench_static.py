@@ -13,11 +13,11 @@ import time
 
 import numpy as np
 
-from model.assembly import assemble_model, dofs_from_held
-from model.case_load import load_case
-from model.mesh import build_mesh
-from model.pipeline import Model, solve_model_static
-from model.survey import build_trajectory
+from drillstring.model.assembly import assemble_model, dofs_from_held
+from drillstring.model.case_load import load_case
+from drillstring.model.mesh import build_mesh
+from drillstring.model.pipeline import Model, solve_model_static
+from drillstring.model.survey import build_trajectory
 
 
 def run_once(name: str) -> dict:

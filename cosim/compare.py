@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mcap_read import RunLog, read_log
-from cosim.spectra import CampbellData, CompareError, Spectrum, analyse, load_campbell, spectrogram
+from drillstring.cosim.mcap_read import RunLog, read_log
+from drillstring.cosim.spectra import CampbellData, CompareError, Spectrum, analyse, load_campbell, spectrogram
 
 RPM = 60.0 / (2.0 * math.pi)  # rpm per rad/s
 
@@ -148,26 +148,3 @@ def compare(run_path, campbell_dir, out_dir, t_start: float = 0.0, fmax: float |
                  t_start, fmax)
     (out / "compare.json").write_text(json.dumps(result, indent=1))
     return result
-
-
-def add_compare_parser(subparsers) -> None:
-    """``drillstring compare RUN.mcap --campbell DIR --out DIR2 [--from T] [--fmax F]``."""
-    p = subparsers.add_parser("compare", help="spectra of a run vs the Campbell frequencies")
-    p.add_argument("run", help="run log (.mcap)")
-    p.add_argument("--campbell", required=True, help="folder with campbell.json")
-    p.add_argument("--out", required=True, help="output folder for compare.json / compare.png")
-    p.add_argument("--from", dest="t_start", type=float, default=0.0,
-                   help="analyse from this simulated time [s]")
-    p.add_argument("--fmax", type=float, default=None,
-                   help="highest frequency analysed [Hz] (default 1.5 x the highest branch)")
-    p.add_argument("--peaks", type=int, default=6, help="peaks per signal")
-    p.set_defaults(func=handle_compare)
-
-
-def handle_compare(args) -> int:
-    """Handler of ``drillstring compare``."""
-    res = compare(args.run, args.campbell, args.out, args.t_start, args.fmax, args.peaks)
-    matched = [p for p in res["peaks"] if p["branch"] >= 0]
-    print(f"compare: {len(res['peaks'])} peaks, {len(matched)} matched at {res['rpm']:.1f} rpm "
-          f"-> {Path(args.out) / 'compare.json'}")
-    return 0

@@ -2,10 +2,10 @@
 
 The law is written once, in docs/cosim.md ("Top-drive controller"); :func:`torque_command` and
 :func:`advance` implement it here, and the native controller FMU
-(``fmu/c/controller/controller_model.c``, built by :mod:`cosim.controller_fmu`) performs the same
+(``fmu/c/controller/controller_model.c``, built by :mod:`drillstring.cosim.controller_fmu`) performs the same
 floating-point operations in the same order, so the two give the same torque sequence on the same
 inputs (test). The unit :class:`TopDriveController` has the step interface of every unit of the
-master (:mod:`cosim.run`): ``set_inputs`` / ``output_values`` (algebraic, from the inputs and the
+master (:mod:`drillstring.cosim.run`): ``set_inputs`` / ``output_values`` (algebraic, from the inputs and the
 state at ``t``) / ``do_step`` (advance the state over ``[t, t + h]`` with the inputs held,
 zero-order hold).
 

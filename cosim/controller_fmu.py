@@ -3,11 +3,11 @@
 The model core ``fmu/c/controller/controller_model.c`` implements the model-core API
 ``fmu/c/model_core.h``, so the project's generic FMI layers ``fmu/c/fmi2_cs.c`` and
 ``fmu/c/fmi3_cs.c`` serve it unchanged: the build copies them and the API header next to the
-controller core. The control law is the one of :mod:`cosim.controller` (the same
+controller core. The control law is the one of :mod:`drillstring.cosim.controller` (the same
 floating-point operations; docs/cosim.md, "Top-drive controller").
 
-As for the drillstring FMU (:mod:`fmu.variables`, :mod:`fmu.model_description`,
-:mod:`fmu.build`), one variable table (:func:`variable_table`) generates both model
+As for the drillstring FMU (:mod:`drillstring.fmu.variables`, :mod:`drillstring.fmu.model_description`,
+:mod:`drillstring.fmu.build`), one variable table (:func:`variable_table`) generates both model
 descriptions and the C value-reference header ``fmu/c/controller/variables.h``
 (``python -m cosim.controller_fmu`` rewrites it; a test checks that it is current). The GUID /
 instantiation token is a hash of the C sources and that header. The FMU is generic (no
@@ -24,9 +24,9 @@ import uuid
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from cosim.controller import MODES, ControllerParams
-from fmu.build import C_DIR, HEADERS, PLATFORM_DIR, WRAPPER, BuildError, zip_dir
-from fmu.variables import Variable
+from drillstring.cosim.controller import MODES, ControllerParams
+from drillstring.fmu.build import C_DIR, HEADERS, PLATFORM_DIR, WRAPPER, BuildError, zip_dir
+from drillstring.fmu.variables import Variable
 
 MODEL_IDENTIFIER = "topdrive_controller"
 CORE_DIR = C_DIR / "controller"

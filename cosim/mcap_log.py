@@ -1,4 +1,4 @@
-"""MCAP run logs: the streaming writer (schemas in :mod:`cosim.mcap_schema`).
+"""MCAP run logs: the streaming writer (schemas in :mod:`drillstring.cosim.mcap_schema`).
 
 Every message carries ``sim_time`` [s]; the MCAP ``log_time`` of a message is
 ``start_ns + round(sim_time * 1e9)`` [ns since the Unix epoch], ``start_ns`` being the
@@ -8,7 +8,7 @@ The hot messages (scalar groups and profiles) are encoded directly with ``struct
 protobuf wire format (doubles as fixed64, arrays as packed repeated doubles), which any protobuf
 decoder reads; the rest go through the generated classes. The writer finishes a chunk at least
 every ``flush_interval`` seconds of wall time, so a run that is killed leaves a file whose complete
-chunks the MCAP readers still read (:func:`cosim.mcap_read.read_log` tolerates a missing summary
+chunks the MCAP readers still read (:func:`drillstring.cosim.mcap_read.read_log` tolerates a missing summary
 and footer).
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from cosim.mcap_schema import CLASSES, MESSAGES, SCALAR_TOPICS, TOPICS, McapLogError
+from drillstring.cosim.mcap_schema import CLASSES, MESSAGES, SCALAR_TOPICS, TOPICS, McapLogError
 
 def _varint(n: int) -> bytes:
     out = bytearray()

@@ -10,7 +10,7 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 
-from cosim.mcap_schema import CLASSES, MESSAGES, SCALAR_TOPICS, TOPICS, McapLogError
+from drillstring.cosim.mcap_schema import CLASSES, MESSAGES, SCALAR_TOPICS, TOPICS, McapLogError
 
 @dataclass(frozen=True)
 class RunLog:

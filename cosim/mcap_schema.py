@@ -3,8 +3,8 @@
 One Python definition (:data:`MESSAGES`) gives both the protobuf descriptors used to write and
 read the log and the ``.proto`` text kept in ``cosim/proto/drillstring_v1.proto`` for
 documentation (:func:`proto_text`; a test keeps the file in sync). No ``protoc`` is needed.
-Topics and their message types are fixed in :data:`TOPICS`. Writer: :mod:`cosim.mcap_log`;
-reader: :mod:`cosim.mcap_read`.
+Topics and their message types are fixed in :data:`TOPICS`. Writer: :mod:`drillstring.cosim.mcap_log`;
+reader: :mod:`drillstring.cosim.mcap_read`.
 """
 from __future__ import annotations
 

@@ -9,16 +9,16 @@ The master uses a fixed communication step ``h``; time is counted by an integer,
 2. evaluate the feedthrough units in order (scenario set-points, then the controller),
 3. set the FMU inputs, log the signals at ``t_k``, 4. step every unit over ``[t_k, t_k + h]``.
 
-The wiring (:func:`cosim.units.wiring`) depends on the drive: ``speed`` (the scenario's speed set-point goes
+The wiring (:func:`drillstring.cosim.units.wiring`) depends on the drive: ``speed`` (the scenario's speed set-point goes
 to the FMU's ``omega_td_set``, FMU ``drive_mode`` 0) or ``pi`` / ``soft_torque`` (the controller
 closes the loop on ``omega_surface`` and ``torque_surface`` and commands ``torque_motor``,
-``drive_mode`` 1). The controller is the Python unit :class:`cosim.controller.TopDriveController`
-(``controller="python"``, default) or the native controller FMU of :mod:`cosim.controller_fmu`
+``drive_mode`` 1). The controller is the Python unit :class:`drillstring.cosim.controller.TopDriveController`
+(``controller="python"``, default) or the native controller FMU of :mod:`drillstring.cosim.controller_fmu`
 stepped like the drillstring FMU (``controller="fmu"``); both compute the same torques. The same
-wiring is written as SSP by :mod:`cosim.ssp`. The command line (``drillstring run``) and the FMU
-cache are in :mod:`cosim.run_cli`.
+wiring is written as SSP by :mod:`drillstring.cosim.ssp`. The command line (``drillstring run``) is
+:mod:`drillstring.cli.run`, the FMU cache :mod:`drillstring.fmu.cache`.
 
-Results stream to MCAP (:mod:`cosim.mcap_log`) while the run goes; events (stick phases, bit
+Results stream to MCAP (:mod:`drillstring.cosim.mcap_log`) while the run goes; events (stick phases, bit
 bounce, solver trouble, interruption) are logged as they happen. Ctrl-C (SIGINT) stops the run
 at the end of the current step and closes a valid log.
 """
@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mcap_log import McapLog
-from cosim.scenario import Scenario
-from cosim.units import (  # noqa: F401  (FmuUnit, RunError: re-exported as the master's public names)
+from drillstring.cosim.mcap_log import McapLog
+from drillstring.cosim.scenario import Scenario
+from drillstring.cosim.units import (  # noqa: F401  (FmuUnit, RunError: re-exported as the master's public names)
     FMU_INPUTS, FMU_OUTPUTS, FmuUnit, RunError, ScenarioUnit, controller_unit, set_start_torque, wiring)
 
 
@@ -78,7 +78,7 @@ class ProfileSpec:
 def profile_spec(fmu: FmuUnit, md=None) -> ProfileSpec | None:
     """Profile layout of an FMU: ``lateral_k``/``contact_force_k`` (and ``axial_force_k``,
     ``torque_k`` when present); node MDs from ``md``, else ``resources/profile.npz`` (``md``
-    indexed by ``out_nodes``, as written by :mod:`fmu.export`), else ``resources/*.json``
+    indexed by ``out_nodes``, as written by :mod:`drillstring.fmu.export`), else ``resources/*.json``
     (key ``output_md``), else the node numbers 1..n_out."""
     lat, k = [], 1
     while f"lateral_{k}" in fmu.variables:
@@ -369,7 +369,7 @@ def _failure(where: str, t: float, exc: Exception, messages, unit: str = "drills
 
 
 def write_campbell(log: McapLog, campbell, sim_time: float) -> None:
-    """Write a :class:`cosim.spectra.CampbellData` as a ``/campbell`` message."""
+    """Write a :class:`drillstring.cosim.spectra.CampbellData` as a ``/campbell`` message."""
     branches = [dict(branch=b.index, f_hz=b.f_hz.tolist(), alpha=b.alpha.tolist(),
                      type=list(b.type), whirl=list(b.whirl)) for b in campbell.branches]
     log.message("/campbell", sim_time, speeds_rpm=campbell.speeds_rpm.tolist(),
@@ -379,10 +379,10 @@ def write_campbell(log: McapLog, campbell, sim_time: float) -> None:
 
 def write_spectra(log: McapLog, campbell, t_start: float, t_end: float) -> list:
     """Spectra of the run so far (read back from the flushed log) matched to ``campbell``,
-    written to ``/spectra`` at ``t_end``; returns the :class:`cosim.spectra.Spectrum` list."""
-    from cosim.compare import run_rpm, signals_from_log
-    from cosim.mcap_read import read_log
-    from cosim.spectra import analyse
+    written to ``/spectra`` at ``t_end``; returns the :class:`drillstring.cosim.spectra.Spectrum` list."""
+    from drillstring.cosim.compare import run_rpm, signals_from_log
+    from drillstring.cosim.mcap_read import read_log
+    from drillstring.cosim.spectra import analyse
     log.flush()
     partial = read_log(log.path)
     rpm = run_rpm(partial, t_start)
@@ -394,15 +394,3 @@ def write_spectra(log: McapLog, campbell, t_start: float, t_end: float) -> list:
         log.message("/spectra", t_end, signal=sp.signal, unit=sp.unit,
                     frequency_hz=sp.f.tolist(), psd=sp.psd.tolist(), peaks=peaks, rpm=rpm)
     return spectra
-
-
-def add_run_parser(subparsers) -> None:
-    """``drillstring run ...`` (defined in :mod:`cosim.run_cli`; kept here for ``cosim.cli``)."""
-    from cosim.run_cli import add_run_parser as add
-    add(subparsers)
-
-
-def cached_fmu(case: str, cache_dir, fmi_version: int = 2, n_modes: int | None = None) -> Path:
-    """The case's FMU, exported once (:func:`cosim.run_cli.cached_fmu`)."""
-    from cosim.run_cli import cached_fmu as cached
-    return cached(case, cache_dir, fmi_version, n_modes)

@@ -23,7 +23,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from model.units import CaseError, to_si
+from drillstring.model.units import CaseError, to_si
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
 PULSE_INPUTS = ("rpm", "wob", "torque_motor")
@@ -111,7 +111,7 @@ class Pulse(_Model):
 
 class Drive(_Model):
     """Top-drive drive: ``speed`` (FMU follows omega_td_set), ``pi`` or ``soft_torque`` (a
-    controller unit computes torque_motor, see :mod:`cosim.controller`)."""
+    controller unit computes torque_motor, see :mod:`drillstring.cosim.controller`)."""
     mode: Literal["speed", "pi", "soft_torque"] = "speed"
     kp: float = Field(2.0e4, gt=0)          # N m s/rad
     ki: float = Field(2.0e4, ge=0)          # N m/rad

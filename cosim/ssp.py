@@ -6,13 +6,13 @@
 * the component ``drillstring`` (``resources/drillstring.fmu``) with its connectors (inputs,
   the logged outputs and its parameters),
 * in the ``pi`` / ``soft_torque`` drives, the component ``controller``: the native top-drive
-  controller FMU (``resources/controller.fmu``, :mod:`cosim.controller_fmu`) with its inputs
+  controller FMU (``resources/controller.fmu``, :mod:`drillstring.cosim.controller_fmu`) with its inputs
   ``omega_set``, ``omega_surface``, ``torque_surface``, ``torque_ff``, its output
   ``torque_motor`` and its parameters,
 * the system connectors: the scenario set-points as system inputs (``omega_set``, ``wob_set``,
   and ``torque_pulse`` in the controller drives) and the system outputs (the drillstring
   outputs, and ``torque_motor`` in the controller drives),
-* the connections between them: exactly those of the master, :func:`cosim.units.wiring`, with
+* the connections between them: exactly those of the master, :func:`drillstring.cosim.units.wiring`, with
   the master's ``scenario`` unit as the system itself,
 * the parameter values as one inline ``ssv:ParameterSet`` binding: ``drillstring.drive_mode``
   (0 speed, 1 motor torque) and any extra drillstring parameter; ``controller.mode`` (0 PI, 1 soft
@@ -36,8 +36,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from cosim.units import FMU_INPUTS, FMU_OUTPUTS, wiring
-from cosim.scenario import Scenario
+from drillstring.cosim.units import FMU_INPUTS, FMU_OUTPUTS, wiring
+from drillstring.cosim.scenario import Scenario
 
 NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
       'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -77,7 +77,7 @@ def _typ(v) -> str:
 
 def system_connections(drive: str) -> list[tuple[str, str, str, str]]:
     """``(startElement, startConnector, endElement, endConnector)`` of the system for a drive:
-    :func:`cosim.units.wiring` with the scenario unit as the system (element ``""``)."""
+    :func:`drillstring.cosim.units.wiring` with the scenario unit as the system (element ``""``)."""
     el = lambda unit: "" if unit == "scenario" else unit
     return [(el(c.start_unit), c.start_var, el(c.end_unit), c.end_var) for c in wiring(drive)]
 
@@ -156,8 +156,8 @@ def write_ssp(path, fmu_path, scenario: Scenario, parameters=None, controller_fm
     """
     from fmpy import read_model_description
 
-    from cosim.controller import ControllerParams
-    from cosim.controller_fmu import build_controller_fmu, fmu_parameters
+    from drillstring.cosim.controller import ControllerParams
+    from drillstring.cosim.controller_fmu import build_controller_fmu, fmu_parameters
     md = read_model_description(str(fmu_path), validate=False)
     names = {v.name: v for v in md.modelVariables}
     drive = scenario.drive.mode

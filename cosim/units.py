@@ -1,5 +1,5 @@
 """Co-simulation units with one step interface: the FMUs (drillstring, controller) through fmpy,
-the scenario set-points, and the wiring between them (used by :mod:`cosim.run` and :mod:`cosim.ssp`).
+the scenario set-points, and the wiring between them (used by :mod:`drillstring.cosim.run` and :mod:`drillstring.cosim.ssp`).
 
 Interface: ``start(t0, t_stop)``, ``set_inputs(values)``, ``output_values(k)``, ``do_step(t, h)``,
 ``terminate()``; ``feedthrough`` tells whether outputs depend on the inputs at the same time.
@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.controller import ControllerParams, TopDriveController
-from cosim.scenario import Scenario, setpoints
+from drillstring.cosim.controller import ControllerParams, TopDriveController
+from drillstring.cosim.scenario import Scenario, setpoints
 
 #: instance name -> message sink of the running FMI 2 units (see ``_fmi2_logger``)
 _LOG_SINKS: dict = {}
@@ -256,7 +256,7 @@ def controller_unit(sc: Scenario, torque0: float, controller: str = "python",
                     controller_fmu=None, *, fmi_version: int = 2, cache_dir=None):
     """The top-drive controller unit of a ``pi`` / ``soft_torque`` scenario.
 
-    ``controller="python"``: :class:`cosim.controller.TopDriveController`; ``"fmu"``: the
+    ``controller="python"``: :class:`drillstring.cosim.controller.TopDriveController`; ``"fmu"``: the
     native controller FMU (``controller_fmu``, or built once into ``cache_dir``) stepped as an
     :class:`FmuUnit` named ``controller`` with the same parameters. ``torque0`` [N m] is the
     start value ``I(t0) = T_bar(t0)``; :func:`run_cosim` replaces it by the string's measured
@@ -273,7 +273,7 @@ def controller_unit(sc: Scenario, torque0: float, controller: str = "python",
         return TopDriveController(params, torque0)
     if controller != "fmu":
         raise RunError(f"controller: got {controller!r}; expected 'python' or 'fmu'")
-    from cosim.controller_fmu import cached_controller_fmu, fmu_parameters
+    from drillstring.cosim.controller_fmu import cached_controller_fmu, fmu_parameters
     path = controller_fmu or cached_controller_fmu(cache_dir or ".fmu-cache", fmi_version)
     return FmuUnit(path, inputs=TopDriveController.inputs, outputs=TopDriveController.outputs,
                    parameters=fmu_parameters(params, torque0), name="controller")

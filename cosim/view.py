@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mcap_read import RunLog, read_log
+from drillstring.cosim.mcap_read import RunLog, read_log
 
 RPM = 60.0 / (2.0 * math.pi)
 SCALARS = {"/bit": ("omega", "tob", "wob", "lateral", "ssi"),
@@ -73,8 +73,8 @@ def _frames(n: int, max_frames: int) -> np.ndarray:
 def log_run(rec, log: RunLog, max_frames: int = 1000) -> None:
     """Log a decoded run into the Rerun recording stream ``rec``."""
     import rerun as rr
-    from cosim.compare import signals_from_log
-    from cosim.spectra import spectrogram
+    from drillstring.cosim.compare import signals_from_log
+    from drillstring.cosim.spectra import spectrogram
     for topic, fields in SCALARS.items():
         s = log.series[topic]
         if not len(s["sim_time"]):
@@ -151,29 +151,3 @@ def view(path, save=None, web: bool = False, max_frames: int = 1000):
     if save is not None:
         rec.disconnect()  # writes the .rrd footer
     return rec
-
-
-def add_view_parser(subparsers) -> None:
-    """``drillstring view FILE.mcap [--save FILE.rrd] [--web] [--max-frames N]``."""
-    p = subparsers.add_parser("view", help="open a run log in Rerun")
-    p.add_argument("log", help="run log (.mcap)")
-    p.add_argument("--save", default=None, help="write a .rrd file instead of opening a viewer")
-    p.add_argument("--web", action="store_true", help="serve the web viewer")
-    p.add_argument("--max-frames", type=int, default=1000, help="profile frames at most")
-    p.set_defaults(func=handle_view)
-
-
-def handle_view(args) -> int:
-    """Handler of ``drillstring view``."""
-    view(args.log, args.save, args.web, args.max_frames)
-    if args.save:
-        print(f"view: recording saved to {args.save}")
-    elif args.web:
-        print("view: web viewer served; press Ctrl-C to stop")
-        try:
-            import time
-            while True:
-                time.sleep(1)
-        except KeyboardInterrupt:
-            pass
-    return 0

@@ -7,8 +7,6 @@ description and the C sources.  ``package_fmu`` does the packaging for any Reduc
 """
 from __future__ import annotations
 
-import argparse
-import sys
 import tempfile
 from pathlib import Path
 
@@ -17,10 +15,10 @@ import numpy as np
 from .build import PLATFORM_DIR, compile_library, guid, write_sources, zip_dir
 from .model_description import (MODEL_IDENTIFIER, build_description_fmi3, model_description_fmi2,
                                 model_description_fmi3)
-from .reduced import ReducedModel, write_resources
+from .reduce import reduce_case
+from .reduced import DEFAULT_MODES, ReducedModel, write_resources
 from .variables import variable_table
 
-DEFAULT_MODES = 16  # paper-3d: n = 42 coordinates; lowest 10 frequencies as with 24 modes (docs/fmu.md)
 
 
 def defaults_of(rm: ReducedModel) -> dict[str, float]:
@@ -73,28 +71,5 @@ def export_fmu(case, out_path: str | Path, fmi_version: int = 2, n_modes: int = 
     Path
         ``out_path``.
     """
-    from .reduce import reduce_case
-
     rm, profile = reduce_case(case, n_modes=n_modes, **reduce_kw)
     return package_fmu(rm, out_path, fmi_version, profile=profile)
-
-
-def add_export_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``export-fmu CASE --out FILE.fmu [--fmi 2|3] [--modes N]`` to an argparse subparsers object."""
-    p = subparsers.add_parser("export-fmu", help="export a case as an FMI 2.0/3.0 Co-Simulation FMU")
-    p.add_argument("case", help="case file or built-in example name")
-    p.add_argument("--out", required=True, help="output .fmu file")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
-    p.add_argument("--modes", type=int, default=DEFAULT_MODES, help=f"number of modes (default {DEFAULT_MODES})")
-    p.set_defaults(func=run_export)
-    return p
-
-
-def run_export(args) -> int:
-    """Handler of ``export-fmu``; returns the exit code."""
-    if args.modes < 1:
-        print(f"--modes: got {args.modes}; expected an integer >= 1", file=sys.stderr)
-        return 2
-    path = export_fmu(args.case, args.out, fmi_version=args.fmi, n_modes=args.modes)
-    print(path)
-    return 0

@@ -1,5 +1,5 @@
 """FMI 2.0 and 3.0 ``modelDescription.xml`` (and FMI 3 ``buildDescription.xml``) from the one
-variable table of :mod:`fmu.variables`."""
+variable table of :mod:`drillstring.fmu.variables`."""
 from __future__ import annotations
 
 import datetime as _dt

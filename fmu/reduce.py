@@ -37,7 +37,15 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from drillstring.model.contact import contact_law
+from drillstring.model.linearize import linearize
+from drillstring.model.loads import bit_loads
+from drillstring.model.modes import ModalBasis, modal_basis, modal_fluid_damping
+from drillstring.model.pipeline import build_model, rotary_speed, solve_model_static
+from drillstring.model.static import contact_forces, static_problem
+
 from .reduced import ReducedModel
+from .transient import TransientSystem
 
 __all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "transient_system",
            "transient_basis", "project", "case_linear_model"]
@@ -78,8 +86,9 @@ def _subspace_modes(K, M, dofs, k):
     return out
 
 
-def _m_orthonormal(V, M, K, tol=1e-10):
-    """M-orthonormal basis of span(V), diagonalising sym(K): returns (T, omega^2)."""
+def _m_orthonormal(V, M, K, tol=1e-10, tangential=None):
+    """M-orthonormal basis of span(V), diagonalising sym(K): returns (T, omega^2), oriented by
+    :func:`_orient` (``tangential``: its reference rows)."""
     Mr = V.T @ (M @ V)
     Mr = 0.5 * (Mr + Mr.T)
     lam, U = np.linalg.eigh(Mr)
@@ -88,7 +97,51 @@ def _m_orthonormal(V, M, K, tol=1e-10):
     Kr = W.T @ (K @ W)
     Kr = 0.5 * (Kr + Kr.T)
     w2, Z = np.linalg.eigh(Kr)
-    return W @ Z, w2
+    return _orient(W @ Z, w2, tangential), w2
+
+
+def _orient(T: np.ndarray, w2: np.ndarray, tangential=None, rtol: float = 1e-9) -> np.ndarray:
+    """The basis ``T`` with a deterministic orientation where the eigensolver's is arbitrary.
+
+    Inside a cluster of equal ``omega^2`` (relative spread below ``rtol``: e.g. the u/v pair of
+    an isotropic tube) ``eigh`` returns any rotation of the eigenspace, and which one depends on
+    the BLAS kernel's round-off. The cluster ``T_c`` is rotated to the eigenvectors (ascending) of
+    ``B = (L T_c)^T (L T_c)`` with ``L`` the ``tangential`` rows (the tangential displacement of
+    each contact candidate, perpendicular to its static normal): the first vectors of a pair then
+    move the candidates radially only, as the paper's contact law sees them. Where ``L`` does not
+    tell the vectors apart (no candidate moves in the cluster), ``B = T_c^T D T_c`` with
+    ``D = diag(1, 2, ..., n)``, a fixed weight per dof. Either rotation leaves ``T^T M T = I`` and
+    ``T^T K T`` diagonal. Each column's sign is then fixed by its first entry above 1e-6 of its
+    largest (positive).
+    """
+    T = T.copy()
+    n, m = T.shape
+    d = np.arange(1.0, n + 1.0)
+    i = 0
+    while i < m:
+        j = i + 1
+        while j < m and abs(w2[j] - w2[i]) <= rtol * max(abs(w2[i]), abs(w2[j])):
+            j += 1
+        if j - i > 1:
+            C = T[:, i:j]
+            LC = None if tangential is None else np.asarray(tangential @ C)
+            B = None
+            if LC is not None and LC.size:
+                B = LC.T @ LC
+                ev = np.linalg.eigvalsh(B)
+                if ev[-1] <= 0 or np.min(np.diff(ev)) <= 1e-6 * ev[-1]:
+                    B = None  # L does not separate the cluster's vectors
+            if B is None:
+                B = C.T @ (d[:, None] * C)
+            _, R = np.linalg.eigh(0.5 * (B + B.T))
+            T[:, i:j] = C @ R
+        i = j
+    for k in range(m):
+        col = T[:, k]
+        big = np.flatnonzero(np.abs(col) > 1e-6 * np.abs(col).max())
+        if big.size and col[big[0]] < 0:
+            T[:, k] = -col
+    return T
 
 
 def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: float = 0.1,
@@ -103,11 +156,9 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
 
     Returns
     -------
-    TransientSystem (fmu/full_order.py), ``n = n_free``, ``P_c``/``P_bit`` sparse selectors.
+    TransientSystem (fmu/validation/full_order.py), ``n = n_free``, ``P_c``/``P_bit`` sparse selectors.
     """
-    from model.loads import bit_loads
 
-    from .full_order import TransientSystem
 
     mesh, st = lm.mesh, lm.static
     free = np.asarray(lm.free)
@@ -159,7 +210,6 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
     sense = float(np.sign(lm.Omega0)) if lm.Omega0 != 0 else 1.0
     F_bit = bit_loads(mesh, loads_c.wob, loads_c.tob, sense)
     if static_problem is not None and K_a_full is not None:
-        from model.static import contact_forces
 
         F_cs = contact_forces(static_problem, st.delta)[0]
         F_cand = np.zeros(mesh.n_dofs)
@@ -211,7 +261,7 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
     full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
         the same transient equations unreduced, to measure the reduction error (the sparse
-        full-order integrator of ``fmu/full_order.py`` is the fast way to do this)
+        full-order integrator of ``fmu/validation/full_order.py`` is the fast way to do this)
 
     Returns
     -------
@@ -242,7 +292,6 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     T : (n_free, n) M-orthonormal, diagonalising ``K_t``; w2 : (n,) its ``omega^2`` [rad^2/s^2];
     c_ax : axial static compliance ``K_t^-1`` at the bit w [m/N] (0 when the bit w is held).
     """
-    from model.modes import modal_basis
 
     mesh = lm.mesh
     free = ts.free
@@ -289,7 +338,7 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
         X = X - V @ (V.T @ (M @ X))
         R, w2 = _m_orthonormal(X, M, Kt)
         V = np.column_stack([V, R[:, :n_static]])
-    T, w2 = _m_orthonormal(V, M, Kt)
+    T, w2 = _m_orthonormal(V, M, Kt, tangential=_tangential_rows(ts))
     c_ax = 0.0
     if pos[6 * bit + 2] >= 0:
         e_w = np.zeros(nf)
@@ -298,11 +347,23 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     return T, w2, c_ax
 
 
+def _tangential_rows(ts):
+    """``(nc, n)`` rows: each candidate's lateral displacement perpendicular to its static normal
+    (``c_static`` u, v); a candidate at the centre (no static normal) gives a zero row."""
+    nc = ts.nc
+    if nc == 0:
+        return None
+    uv = np.asarray(ts.c_static)[:, :2]
+    r = np.linalg.norm(uv, axis=1)
+    t = np.where(r[:, None] > 0, np.column_stack([-uv[:, 1], uv[:, 0]]) / np.maximum(r, 1e-300)[:, None], 0.0)
+    P = ts.P_c.tocsr() if sp.issparse(ts.P_c) else sp.csr_matrix(ts.P_c)
+    return sp.diags(t[:, 0]) @ P[0::3] + sp.diags(t[:, 1]) @ P[1::3]
+
+
 def project(ts, T: np.ndarray, w2: np.ndarray, lm=None, *, c_ax: float | None = None, name: str = "drillstring",
             m_identity: bool = True) -> ReducedModel:
     """:class:`ReducedModel` of the system ``ts`` on the M-orthonormal basis ``T`` (``w2`` its
     ``omega^2``, for the modal fluid damping ``c_eta`` of §3.2 when ``lm`` has fluid data)."""
-    from model.modes import ModalBasis, modal_fluid_damping
 
     n = T.shape[1]
     proj = lambda A: np.asarray(T.T @ (A @ T))  # noqa: E731
@@ -333,9 +394,6 @@ def case_linear_model(case, *, contact_model: str = "isotropic", friction: bool 
     to at a closed candidate); ``friction=False`` solves the frictionless static state (no mu_s
     forces), about which the FMU run with ``mu_scale = 0`` starts in exact equilibrium.
     """
-    from model.linearize import linearize
-    from model.pipeline import build_model, contact_law, rotary_speed, solve_model_static
-    from model.static import static_problem
 
     model = build_model(case)
     st = solve_model_static(model, friction=friction)

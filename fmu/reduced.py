@@ -33,10 +33,15 @@ _SCALARS = ("Omega0", "T_s", "H_s", "WOB_s", "TOB_s", "R_b", "k_bit", "c_bit", "
 _CAND = ("j0", "R_e", "k_c", "lam_k", "c_c", "lam_c", "mu_s", "mu_d", "v_r")
 
 
+#: Default size of the modal basis of an export (paper-3d: n = 42 coordinates; lowest 10 frequencies
+#: as with 24 modes, docs/fmu.md).
+DEFAULT_MODES = 16
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class TransientData:
     """What the transient equations share in any coordinates (modal: :class:`ReducedModel`;
-    physical, sparse: :class:`fmu.full_order.TransientSystem`): the top-drive inertial load, the
+    physical, sparse: :class:`drillstring.fmu.validation.full_order.TransientSystem`): the top-drive inertial load, the
     constant loads, the top reactions, the bit and candidate rows' static values, the wall and
     bit-rock laws and the static scalars (units in :class:`ReducedModel`)."""
 

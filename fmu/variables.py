@@ -1,7 +1,7 @@
 """The one variable table of the drillstring FMU.
 
 Everything a host sees comes from :func:`variable_table`: both ``modelDescription.xml`` files
-(FMI 2.0 and 3.0, :mod:`fmu.model_description`), the C value-reference header
+(FMI 2.0 and 3.0, :mod:`drillstring.fmu.model_description`), the C value-reference header
 ``fmu/c/variables.h`` (:func:`c_header`) and ``docs/fmu-variables.md`` (:func:`render_markdown`),
 so that they cannot drift.  Value references follow table order, starting at 1.  The first
 ``N_FIXED`` variables have the same value reference in every exported FMU; the per-node outputs

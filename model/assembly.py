@@ -17,8 +17,8 @@ from typing import Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from model import elements as el
-from model.mesh import DOF, N_DOF_NODE, Mesh
+from drillstring.model import elements as el
+from drillstring.model.mesh import DOF, N_DOF_NODE, Mesh
 
 
 def element_rotations(mesh: Mesh) -> np.ndarray:

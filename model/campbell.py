@@ -217,7 +217,7 @@ def campbell(
     -------
     CampbellResult
         ``n_modes`` tracked branches (one root per mode: ``f > 0``, or ``f = 0`` where a branch
-        has become overdamped, see :func:`model.modes.qep_modes`).
+        has become overdamped, see :func:`drillstring.model.modes.qep_modes`).
     """
     speeds_rpm = np.asarray(speeds_rpm, float)
     if speeds_rpm.ndim != 1 or speeds_rpm.size < 2 or np.any(np.diff(speeds_rpm) <= 0):

@@ -1,10 +1,10 @@
 """The case schema: validated, frozen :class:`Case` with SI values.
 
 The format is documented key by key in ``docs/case-format.md``. Every model is frozen and
-forbids unknown keys. Quantities may carry units (see :mod:`model.units`); they are converted
+forbids unknown keys. Quantities may carry units (see :mod:`drillstring.model.units`); they are converted
 to SI on validation. Reading a TOML file, the example cases and the one-line error messages
 (``"<field path>: got <value>; expected <what>"``, :class:`CaseError`) are in
-:mod:`model.case_load`.
+:mod:`drillstring.model.case_load`.
 """
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from model.mesh import DOF
-from model.units import CaseError, Text, to_si, to_si_array
+from drillstring.model.mesh import DOF
+from drillstring.model.units import CaseError, Text, to_si, to_si_array
 
 #: Relative tolerance on lengths when comparing the string with the well [-].
 LENGTH_RTOL = 1e-9

@@ -1,4 +1,4 @@
-"""Case files: TOML (or a built-in example) -> :class:`model.case.Case`, with one-line errors.
+"""Case files: TOML (or a built-in example) -> :class:`drillstring.model.case.Case`, with one-line errors.
 
 :func:`load_case` reads a file or an example name, :func:`case_from_dict` validates a parsed
 table (a survey may come from a CSV file next to the case). Any bad input raises
@@ -14,8 +14,8 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from model.case import _MISSING, Case
-from model.units import CaseError, Text
+from drillstring.model.case import _MISSING, Case
+from drillstring.model.units import CaseError, Text
 
 EXAMPLES_DIR = Path(__file__).with_name("examples")
 
@@ -180,3 +180,29 @@ def load_case(path_or_name: str | Path) -> Case:
     except (OSError, UnicodeDecodeError) as err:
         raise CaseError("case", name, f"a readable text file ({err})") from None
     return case_from_dict(data, path.parent)
+
+
+def case_files(path_or_name: str | Path) -> list[Path]:
+    """The files a case is made of: the case file itself and every file it references
+    (``well.survey_file``), resolved as :func:`load_case` resolves them. Used to key caches.
+
+    Raises
+    ------
+    CaseError
+        As :func:`load_case` for a missing or unreadable case file.
+    """
+    name = str(path_or_name)
+    path = Path(path_or_name)
+    if not path.is_file() and name in list_examples():
+        path = EXAMPLES_DIR / f"{name}.toml"
+    if not path.is_file():
+        raise CaseError("case", name, f"a case file path or a built-in example ({', '.join(list_examples())})")
+    files = [path]
+    try:
+        well = tomllib.loads(path.read_text()).get("well", {})
+    except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError):
+        return files  # load_case reports it
+    ref = well.get("survey_file") if isinstance(well, dict) else None
+    if isinstance(ref, str) and (path.parent / ref).is_file():
+        files.append(path.parent / ref)
+    return files

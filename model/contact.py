@@ -108,3 +108,9 @@ def static_contact(u, v, j0, R_e, mu_s, law: ContactLaw, sense: float) -> NodalC
     J[..., 2, 0] = -m * df * nx * R_e
     J[..., 2, 1] = -m * df * ny * R_e
     return NodalContact(F=np.stack([Fx, Fy], axis=-1), T=T, J=J, f=f, r=r)
+
+
+def contact_law(case) -> ContactLaw:
+    """The wall contact law of a case (``case.contact``: k_c, lambda_k, c_c, lambda_c, v_r)."""
+    c = case.contact
+    return ContactLaw(k_c=c.k_c, lam_k=c.lambda_k, c_c=c.c_c, lam_c=c.lambda_c, v_r=c.v_r)

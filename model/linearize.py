@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .contact import ContactLaw, normal_force_magnitude
+from . import assembly, elements
+from .contact import ContactLaw, contact_law, normal_force_magnitude
 from .mesh import Mesh
 
 CLASSES = ("F", "T", "L")
@@ -195,8 +196,6 @@ def linearize(case, mesh: Mesh, matrices, dofs, static, contact_model: str = "is
         restricted to ``dofs.free``; K_geo from the static element axial forces and torques,
         K_b at the static contact nodes.
     """
-    from .pipeline import contact_law
-
     return linear_model(mesh, matrices, dofs.free, static, contact_law(case), c_M=case.damping.c_M,
                         c_K=case.damping.c_K, eta=fluid_viscosity(case), Omega0=case.loads.Omega,
                         contact_model=contact_model)
@@ -214,8 +213,6 @@ def linear_model(mesh: Mesh, matrices, free, static=None, law: ContactLaw | None
     viscosity (c_eta); Omega0 [rad/s] the speed of the static state; contact_model: K_b reading
     ("isotropic" or "tangent", module docstring).
     """
-    from . import assembly, elements  # the stage modules of the foundation issue
-
     free = np.asarray(free)
     n = mesh.n_dofs
     if static is None:

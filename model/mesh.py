@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.units import CaseError
+from drillstring.model.units import CaseError
 
 #: Dofs per node, in order. Global dof index of node ``i``, dof ``k`` is ``6*i + k``.
 DOF = ("u", "v", "w", "theta_x", "theta_y", "theta_z")

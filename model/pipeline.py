@@ -12,7 +12,7 @@ import numpy as np
 from .assembly import Dofs, Matrices, assemble_model, dofs_from_held
 from .case import Case
 from .case_load import load_case
-from .contact import ContactLaw
+from .contact import contact_law
 from .mesh import Mesh, build_mesh
 from .static import StaticSettings, StaticState, solve_static, static_problem
 from .survey import Trajectory, build_trajectory
@@ -38,11 +38,6 @@ def build_model(case: Case | str) -> Model:
     matrices = assemble_model(mesh)
     dofs = dofs_from_held(mesh.n_nodes, case.boundary.top, case.boundary.bottom)
     return Model(case=case, trajectory=trajectory, mesh=mesh, matrices=matrices, dofs=dofs)
-
-
-def contact_law(case: Case) -> ContactLaw:
-    c = case.contact
-    return ContactLaw(k_c=c.k_c, lam_k=c.lambda_k, c_c=c.c_c, lam_c=c.lambda_c, v_r=c.v_r)
 
 
 def rotary_speed(case: Case) -> float:

@@ -12,12 +12,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .contact import ContactLaw, static_contact
+from .errors import ConvergenceError  # noqa: F401  (raised here; re-exported)
 from .loads import bit_loads, element_to_nodal_rotations, gravity_load
 from .mesh import Mesh
-
-
-class ConvergenceError(RuntimeError):
-    """The Newton solve did not converge; the message gives the iteration count and residual."""
 
 
 @dataclass(frozen=True)

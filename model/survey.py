@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.units import CaseError, Text
+from drillstring.model.units import CaseError, Text
 
 _BETA_SMALL = 1e-12
 
@@ -131,6 +131,6 @@ def trajectory_from_stations(md: np.ndarray, inc: np.ndarray, azi: np.ndarray) -
 
 
 def build_trajectory(case) -> Trajectory:
-    """Trajectory of ``case.well.survey`` (a :class:`model.case.Case`)."""
+    """Trajectory of ``case.well.survey`` (a :class:`drillstring.model.case.Case`)."""
     s = case.well.survey
     return trajectory_from_stations(np.array(s.md), np.array(s.inc), np.array(s.azi))

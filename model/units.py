@@ -1,4 +1,4 @@
-"""Unit conversion of case-file quantities to SI, and the case-file error type.
+"""Unit conversion of case-file quantities to SI (the case-file error type: :mod:`drillstring.model.errors`).
 
 A quantity in a case file is either a plain number, taken as SI, or a string with a unit that
 pint understands: ``"8.5 in"``, ``"12 ppg"``, ``"25 klbf"``, ``"120 rpm"``, ``"5 kft.lbf"``,
@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 import pint
+
+from drillstring.model.errors import CaseError, Text  # noqa: F401  (re-exported)
 
 #: dimension name -> (SI unit the value is converted to, example shown in errors)
 DIMENSIONS: dict[str, tuple[str, str]] = {
@@ -46,54 +48,6 @@ _OILFIELD = (
     "sg = 1000 * kilogram / meter ** 3",  # specific gravity relative to water
     "kft = 1000 * foot",
 )
-
-
-class Text(str):
-    """A value shown verbatim (unquoted) in a :class:`CaseError`, e.g. a derived ``"190 deg"``."""
-
-
-class CaseError(ValueError):
-    """Bad value in a case file: one line ``"<field path>: got <value>; expected <what>"``.
-
-    Parameters
-    ----------
-    field : str
-        Dotted path of the offending key, e.g. ``"string[2].inner_diameter"``; may be empty
-        and completed later with :meth:`at`.
-    value : Any
-        The offending input (``repr`` for a plain ``str``; :class:`Text` verbatim).
-    expected : str
-        What would have been accepted.
-    more : int
-        Number of further errors not shown.
-    """
-
-    def __init__(self, field: str, value: Any, expected: str, more: int = 0):
-        self.field, self.value, self.expected, self.more = field, value, expected, more
-        super().__init__(self._line())
-
-    def _line(self) -> str:
-        got = repr(str(self.value)) if type(self.value) is str else _fmt(self.value)
-        text = f"{self.field or '<case>'}: got {got}; expected {self.expected}"
-        if self.more:
-            text += f" (and {self.more} more error{'s' if self.more > 1 else ''})"
-        return text.replace("\n", " ")
-
-    def at(self, prefix: str, more: int = 0) -> "CaseError":
-        """Copy of the error with ``prefix`` put in front of its field path."""
-        if prefix and self.field and not self.field.startswith("["):
-            field = f"{prefix}.{self.field}"
-        else:
-            field = f"{prefix}{self.field}"
-        return CaseError(field, self.value, self.expected, more)
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    if isinstance(value, (list, tuple)) and len(value) > 6:
-        return "[" + ", ".join(_fmt(v) for v in value[:6]) + ", ...]"
-    return str(value)
 
 
 @lru_cache(maxsize=1)

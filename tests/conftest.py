@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model.mesh import Mesh
+from drillstring.model.mesh import Mesh
 
 #: Academic tube of paper §4 (SI units).
 TUBE = dict(length=11.0, r_out=0.06, r_in=0.04, rho=7860.0, E=2.1e11, nu=0.3)

@@ -15,8 +15,8 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from conftest import TUBE, rotation_about, tube_mesh
-from model import elements as el
-from model.assembly import (Dofs, assemble, assemble_model, dofs_from_held, element_rotations,
+from drillstring.model import elements as el
+from drillstring.model.assembly import (Dofs, assemble, assemble_model, dofs_from_held, element_rotations,
                             geometric_stiffness, node_frames_to_global, restrict)
 
 L, RO, RI, RHO, E, NU = (TUBE[k] for k in ("length", "r_out", "r_in", "rho", "E", "nu"))

@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 from conftest import tube_mesh
-from model.assembly import assemble_model, dofs_from_held
-from model.campbell import RPM, campbell, classify, critical_speeds, unstable_ranges
-from model.linearize import constructed, linear_model
-from model.modes import full_order_eigs, modal_basis, qep_modes, reduce_model
+from drillstring.model.assembly import assemble_model, dofs_from_held
+from drillstring.model.campbell import RPM, campbell, classify, critical_speeds, unstable_ranges
+from drillstring.model.linearize import constructed, linear_model
+from drillstring.model.modes import full_order_eigs, modal_basis, qep_modes, reduce_model
 
 RHO, E, NU, RO, RI, L = 7860.0, 2.1e11, 0.3, 0.06, 0.04, 11.0
 S = np.pi * (RO**2 - RI**2)

@@ -7,9 +7,9 @@ the paper, with bounds taken from the paper's text or from a closed form where o
 import numpy as np
 import pytest
 
-from model.campbell import campbell
-from model.linearize import linearize
-from model.pipeline import build_model, solve_model_static
+from drillstring.model.campbell import campbell
+from drillstring.model.linearize import linearize
+from drillstring.model.pipeline import build_model, solve_model_static
 
 SPEEDS = np.linspace(0.0, 3000.0, 31)  # the academic diagrams of Fig. 7 span 0-3000 rpm
 

@@ -11,8 +11,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from model.case_load import EXAMPLES_DIR, case_from_dict, list_examples, load_case
-from model.units import CaseError, to_si, to_si_array
+from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict, list_examples, load_case
+from drillstring.model.units import CaseError, to_si, to_si_array
 
 LBF = 4.4482216152605
 LINE = re.compile(r"^\S+.*: got .+; expected .+$")

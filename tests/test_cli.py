@@ -17,7 +17,7 @@ STATIC_KEYS = {
 
 
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "drillstring.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_examples_lists_the_built_in_cases():

@@ -10,10 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from cosim.compare import compare
-from cosim.mcap_log import McapLog
-from cosim.run import write_campbell
-from cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, load_campbell,
+from drillstring.cosim.compare import compare
+from drillstring.cosim.mcap_log import McapLog
+from drillstring.cosim.run import write_campbell
+from drillstring.cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, load_campbell,
                            match_peaks, welch)
 
 FS = 1000.0
@@ -106,12 +106,12 @@ def test_compare_writes_json_and_png_with_matched_peaks(tmp_path):
 
 def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
     """Issue 5 item 4 on the real FMU: academic-2 at its static speed, small WOB/rpm pulses."""
-    from cosim import campbell_report as report
-    from fmu import export
+    from drillstring.report import campbell_report as report
+    from drillstring.fmu import export
 
     fmu = export.export_fmu("academic-2", tmp_path / "a2.fmu", 2)
-    from cosim.run import run_cosim
-    from cosim.scenario import load_scenario
+    from drillstring.cosim.run import run_cosim
+    from drillstring.cosim.scenario import load_scenario
     from fmpy import read_model_description
     md = read_model_description(str(fmu), validate=False)
     omega0 = float([v for v in md.modelVariables if v.name == "omega_td_set"][0].start)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from model.contact import ContactLaw, K_c, mu, static_contact
+from drillstring.model.contact import ContactLaw, K_c, mu, static_contact
 
 MU_S, MU_D, V_R = 0.3, 0.2, 1e-3
 

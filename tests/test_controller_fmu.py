@@ -2,7 +2,7 @@
 Python unit (cosim/controller.py) and against the exact answers of its law; the SSP system of
 drillstring FMU + controller FMU run by fmpy's SSP simulator and by our master.
 
-The drillstring FMU here is the lumped test string of fmu/lumped.py (the real C core, built in
+The drillstring FMU here is the lumped test string of fmu/validation/lumped.py (the real C core, built in
 about a second). Its bit law is made rate-independent (``mu_bs = mu_bd``) where a smooth closed
 loop is wanted: with the default velocity-weakening bit the set-point change drives the soft
 lumped string into stick-slip.
@@ -18,13 +18,13 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from cosim.controller import ControllerParams, TopDriveController
-from cosim.controller_fmu import (CORE_DIR, build_controller_fmu, c_header, fmu_parameters,
+from drillstring.cosim.controller import ControllerParams, TopDriveController
+from drillstring.cosim.controller_fmu import (CORE_DIR, build_controller_fmu, c_header, fmu_parameters,
                                   variable_table)
-from cosim.mcap_read import read_log
-from cosim.run import run_cosim
-from cosim.scenario import parse_scenario
-from fmu.slave import open_slave, unzip
+from drillstring.cosim.mcap_read import read_log
+from drillstring.cosim.run import run_cosim
+from drillstring.cosim.scenario import parse_scenario
+from drillstring.fmu.validation.slave import open_slave, unzip
 
 INPUTS = ("omega_set", "omega_surface", "torque_surface", "torque_ff")
 
@@ -37,8 +37,8 @@ def ctl(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def lumped_fmu(tmp_path_factory):
-    from fmu.export import package_fmu
-    from fmu.lumped import lumped_string
+    from drillstring.fmu.export import package_fmu
+    from drillstring.fmu.validation.lumped import lumped_string
     rm = lumped_string()
     return rm, package_fmu(rm, tmp_path_factory.mktemp("lumped") / "lumped.fmu", 2)
 
@@ -254,7 +254,7 @@ def test_master_with_controller_fmu_equals_the_python_unit(ctl, lumped_fmu, tmp_
 
 
 def test_ssp_holds_both_fmus_and_the_master_wiring(ctl, lumped_fmu, tmp_path):
-    from cosim.ssp import read_ssp, system_parameter_set, write_ssp
+    from drillstring.cosim.ssp import read_ssp, system_parameter_set, write_ssp
     rm, fmu = lumped_fmu
     ssp = write_ssp(tmp_path / "st.ssp", fmu, _closed_loop_scenario("soft_torque"),
                     controller_fmu=ctl[2])
@@ -279,7 +279,7 @@ def test_ssp_holds_both_fmus_and_the_master_wiring(ctl, lumped_fmu, tmp_path):
 @pytest.mark.parametrize("mode", ["pi", "soft_torque"])
 def test_fmpy_ssp_simulation_tracks_the_speed_set_point(ctl, lumped_fmu, tmp_path, mode):
     from fmpy.ssp.simulation import simulate_ssp
-    from cosim.ssp import system_parameter_set, write_ssp
+    from drillstring.cosim.ssp import system_parameter_set, write_ssp
     rm, fmu = lumped_fmu
     ssp = write_ssp(tmp_path / f"{mode}.ssp", fmu, _closed_loop_scenario(mode),
                     parameters={"mu_bs": 0.5}, controller_fmu=ctl[2])
@@ -304,7 +304,7 @@ def test_controller_fmu_messages_and_failures_reach_the_log_under_its_name(ctl, 
     name, and a failing controller FMU ends the run with its own reason. Faults injected into the
     real controller unit: its logger receives a warning at t = 0.1 s; at t = 0.2 s it logs a
     reason and its doStep raises."""
-    from cosim import units as U
+    from drillstring.cosim import units as U
     real = U.FmuUnit.do_step
 
     def do_step(self, t, h):

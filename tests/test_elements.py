@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import sympy as sym
 
-from model import elements as el
+from drillstring.model import elements as el
 
 L_EL = np.array([0.11, 0.5, 2.0])  # short (Phi ~ 6), medium and long elements
 RO, RI, RHO, E, NU = 0.06, 0.04, 7860.0, 2.1e11, 0.3

@@ -1,5 +1,5 @@
-"""Dynamics of the FMU core on the lumped test strings (fmu/lumped.py): integrator against an
-independent scipy solution of the same reduced equations (fmu/reference.py), energy in the
+"""Dynamics of the FMU core on the lumped test strings (fmu/validation/lumped.py): integrator against an
+independent scipy solution of the same reduced equations (fmu/validation/reference.py), energy in the
 conservative limit, linear-limit frequencies, stick-slip at low speed only, bit bounce."""
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fmu.export import package_fmu
-from fmu.lumped import lumped_string
-from fmu.reference import default_params, linear_jacobian, mu_law, rhs
-from fmu.slave import open_slave, unzip
+from drillstring.fmu.export import package_fmu
+from drillstring.fmu.validation.lumped import lumped_string
+from drillstring.fmu.validation.reference import default_params, linear_jacobian, mu_law, rhs
+from drillstring.fmu.validation.slave import open_slave, unzip
 from conftest import spectral_peaks
 
 

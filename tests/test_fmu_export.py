@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from fmu.export import package_fmu
-from fmu.reduce import reduce_case
-from fmu.slave import open_slave, unzip
+from drillstring.fmu.export import package_fmu
+from drillstring.fmu.reduce import reduce_case
+from drillstring.fmu.validation.slave import open_slave, unzip
 
 
 @pytest.fixture(scope="module")

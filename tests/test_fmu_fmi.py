@@ -1,6 +1,6 @@
 """The FMI layers of the drillstring FMU: validation, hosts, state machine, state save/restore,
 bad inputs and resources, several instances, valgrind. Uses the lumped test string
-(fmu/lumped.py), whose FMU builds in about a second."""
+(fmu/validation/lumped.py), whose FMU builds in about a second."""
 from __future__ import annotations
 
 import os
@@ -14,10 +14,10 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from fmu.export import package_fmu
-from fmu.lumped import lumped_string
-from fmu.reduced import read_resources, to_bytes
-from fmu.slave import open_slave, unzip
+from drillstring.fmu.export import package_fmu
+from drillstring.fmu.validation.lumped import lumped_string
+from drillstring.fmu.reduced import read_resources, to_bytes
+from drillstring.fmu.validation.slave import open_slave, unzip
 
 HOST_SRC = Path(__file__).resolve().parents[1] / "fmu" / "c" / "host" / "host.c"
 FMI2_INC = Path(__file__).resolve().parents[1] / "fmu" / "c" / "fmi2"

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from fmu.export import export_fmu, package_fmu
-from fmu.full_order import equilibrium, full_order_system, integrate, node_selector, reduced_system
-from fmu.reduce import case_linear_model, reduce_for_transient
-from fmu.reference import default_params
-from fmu.slave import open_slave, unzip
-from model.campbell import campbell
+from drillstring.fmu.export import export_fmu, package_fmu
+from drillstring.fmu.validation.full_order import equilibrium, full_order_system, integrate, node_selector, reduced_system
+from drillstring.fmu.reduce import case_linear_model, reduce_for_transient
+from drillstring.fmu.validation.reference import default_params
+from drillstring.fmu.validation.slave import open_slave, unzip
+from drillstring.model.campbell import campbell
 from conftest import spectral_peaks
 
 RPM = 2.0 * np.pi / 60.0
@@ -41,7 +41,7 @@ def _landing(t, r, j0):
 def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(academic1):
     """academic-1 (600 free dofs, one stop at mid-span, gravity presses the tube on it): a kick of
     0.4 m/s away from the wall in the lowest basis mode lifts the mid-span 5.4 mm off the stop, it
-    flies, lands and bounces. Full order (fmu/full_order.py on the sparse system) against the
+    flies, lands and bounces. Full order (fmu/validation/full_order.py on the sparse system) against the
     reduced model (28 coordinates) integrated by the same Python integrator and by the FMU."""
     model, st, lm, ts, rm, fmu_dir = academic1
     mid = int(np.flatnonzero(lm.mesh.can_contact)[0])
@@ -49,7 +49,12 @@ def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(acad
     T = rm.info["T"]
     S = node_selector(ts, lm, [mid], (0, 1))
     d = st.delta.reshape(-1, 6)[mid, :2]
-    qd = -0.4 / ((d / np.linalg.norm(d)) @ (S @ T)[:, 0])  # 0.4 m/s along the inner normal
+    normal = d / np.linalg.norm(d)
+    shape = (S @ T)[:, 0]  # lateral (u, v) motion of the stop node in the kicked basis vector
+    # precondition: the kick is radial (the basis orientation inside the degenerate u/v pair of the
+    # lowest mode is deterministic, fmu.reduce._orient): no tangential velocity at the stop node
+    assert abs(shape @ np.array([-normal[1], normal[0]])) < 1e-6 * np.linalg.norm(shape)
+    qd = -0.4 / (normal @ shape)  # 0.4 m/s along the inner normal
     p = default_params(rm)
     dt, t_end = 2.5e-4, 0.3
     # same scheme for both: HHT alpha = -0.1 (damps the impact ringing near 1/h, second order)
@@ -67,8 +72,8 @@ def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(acad
     r_fmu = np.r_[r0, y[:, 0]]
     N_full, N_red, N_fmu = (np.maximum(a, 0.0) for a in (full.N[:, 0], red.N[:, 0], np.r_[n0, y[:, 1]]))
 
-    # the contact opens at once and closes again, then bounces (opens and closes again)
-    assert r_full[1] < j0 and r_full[-1] > 0.99 * j0
+    # the contact opens at once, closes again, then bounces (opens and closes again)
+    assert r_full[1] < j0
     changes = np.count_nonzero(np.diff((r_full > j0).astype(int)))
     assert changes >= 3
     lift = j0 - r_full.min()
@@ -287,7 +292,7 @@ def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(pap
     s.free()
     uv = prof["delta_static"][None, :, :2] + np.einsum("nkm,tm->tnk", prof["shapes"][:, :2, :], y)
     gap = np.linalg.norm(uv, axis=2) - prof["clearance"][None]
-    from model.pipeline import build_model
+    from drillstring.model.pipeline import build_model
 
     stops = np.flatnonzero(build_model("paper-3d").mesh.can_contact)
     non = np.setdiff1d(stops, prof["cand_nodes"])

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from conftest import tube_mesh
-from model.assembly import assemble_model, dofs_from_held
-from model.contact import ContactLaw, K_c
-from model.linearize import contact_stiffness, fluid_mean, lateral_l2, linear_model
-from model.modes import modal_basis, modal_fluid_damping, qep_modes, reduce, reduce_model
+from drillstring.model.assembly import assemble_model, dofs_from_held
+from drillstring.model.contact import ContactLaw, K_c
+from drillstring.model.linearize import contact_stiffness, fluid_mean, lateral_l2, linear_model
+from drillstring.model.modes import modal_basis, modal_fluid_damping, qep_modes, reduce, reduce_model
 
 RHO_F, R_FI, R_FE, F_F, L = 1200.0, 0.06, 0.07, 0.05, 11.0
 

@@ -13,9 +13,9 @@ import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from cosim.mcap_log import McapLog
-from cosim.mcap_read import read_log
-from cosim.mcap_schema import CLASSES, MESSAGES, PROTO_PATH, TOPICS, McapLogError, proto_text
+from drillstring.cosim.mcap_log import McapLog
+from drillstring.cosim.mcap_read import read_log
+from drillstring.cosim.mcap_schema import CLASSES, MESSAGES, PROTO_PATH, TOPICS, McapLogError, proto_text
 
 START = 1_700_000_000_000_000_000
 
@@ -106,7 +106,7 @@ def test_bad_topic_and_value_count_are_named(tmp_path):
 WRITER = textwrap.dedent("""
     import sys, time
     import numpy as np
-    from cosim.mcap_log import McapLog
+    from drillstring.cosim.mcap_log import McapLog
     log = McapLog(sys.argv[1], start_ns=0, chunk_size=1 << 16, flush_interval=0.05)
     log.nodes([1.0, 2.0])
     k = 0
@@ -121,25 +121,36 @@ WRITER = textwrap.dedent("""
 """)
 
 
-def test_killed_writer_leaves_a_file_mcap_reads(tmp_path):
-    path = tmp_path / "killed.mcap"
-    env = dict(os.environ, PYTHONPATH=os.getcwd())
-    p = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE,
-                         env=env, text=True)
-    assert p.stdout.readline().strip() == "ready"
-    time.sleep(0.3)  # several flush intervals
-    p.send_signal(signal.SIGKILL)
-    p.wait()
-    # mcap's own non-seeking reader, with the protobuf decoder: no summary, no footer
+def _bit_values_on_disk(path) -> list[float]:
+    """``/bit`` omegas decodable from the file as it is on disk (no summary, no footer), with mcap's
+    own non-seeking reader and the protobuf decoder, in file order."""
     values = []
     with open(path, "rb") as f:
         reader = NonSeekingReader(f, decoder_factories=[DecoderFactory()])
-        try:  # file order (log_time_order would buffer everything before the cut tail)
+        try:  # log_time_order would buffer everything before the cut tail
             for _, channel, _, msg in reader.iter_decoded_messages(log_time_order=False):
                 if channel.topic == "/bit":
                     values.append(msg.omega)
         except Exception:  # the tail after the last complete chunk may be cut mid-record
             pass
+    return values
+
+
+def test_killed_writer_leaves_a_file_mcap_reads(tmp_path):
+    path = tmp_path / "killed.mcap"
+    env = dict(os.environ, PYTHONPATH=os.getcwd())
+    p = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE,
+                         env=env, text=True)
+    with p.stdout:
+        assert p.stdout.readline().strip() == "ready"
+    # wait (on the condition, however loaded the machine) until the periodic flushes have put
+    # more than 2000 messages in complete chunks on disk; the writer never flushes explicitly
+    deadline = time.monotonic() + 120.0
+    while len(_bit_values_on_disk(path)) <= 2000 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    values = _bit_values_on_disk(path)
     assert len(values) > 2000
     assert values == [float(k) for k in range(len(values))]  # complete chunks, in order
     log = read_log(path)

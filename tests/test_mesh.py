@@ -9,11 +9,11 @@ entries match to rounding), so that entry is checked within 1 mm.
 import numpy as np
 import pytest
 
-from model.case import component_spans
-from model.case_load import case_from_dict, load_case
-from model.mesh import build_mesh
-from model.survey import build_trajectory
-from model.units import CaseError
+from drillstring.model.case import component_spans
+from drillstring.model.case_load import case_from_dict, load_case
+from drillstring.model.mesh import build_mesh
+from drillstring.model.survey import build_trajectory
+from drillstring.model.units import CaseError
 
 
 def _mesh(name):

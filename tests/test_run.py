@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.mcap_read import read_log
-from cosim.run import FmuUnit, RunError, run_cosim
-from cosim.scenario import parse_scenario
+from drillstring.cosim.mcap_read import read_log
+from drillstring.cosim.run import FmuUnit, RunError, run_cosim
+from drillstring.cosim.scenario import parse_scenario
 
 
 TOY_C = r"""
@@ -236,7 +236,7 @@ def test_speed_mode_holds_the_quasi_static_state(toy_fmu, tmp_path):
 
 
 def test_impulse_spectra_match_the_exact_frequencies_within_2_percent(toy_fmu, tmp_path):
-    from cosim.spectra import Branch, CampbellData
+    from drillstring.cosim.spectra import Branch, CampbellData
     f_d = F_T * math.sqrt(1 - ZETA_T**2)
     campbell = CampbellData(np.array([0.0, 200.0]), (
         Branch(0, np.full(2, F_T), np.zeros(2), ("T", "T"), ("none", "none")),
@@ -306,8 +306,8 @@ def test_unknown_fmu_names_are_rejected(toy_fmu, tmp_path):
 
 RUNNER = textwrap.dedent("""
     import sys
-    from cosim.run import run_cosim
-    from cosim.scenario import parse_scenario
+    from drillstring.cosim.run import run_cosim
+    from drillstring.cosim.scenario import parse_scenario
     sc = parse_scenario({"name": "long", "duration": "600 s", "step": "1 ms"})
     res = run_cosim(sys.argv[1], sc, sys.argv[2], progress=False)
     print("steps", res.steps, "interrupted", res.interrupted, flush=True)
@@ -337,7 +337,7 @@ def test_ctrl_c_stops_cleanly_with_a_complete_log(toy_fmu, tmp_path):
 
 def test_ssp_is_schema_valid_and_fmpy_runs_the_same_system(toy_fmu, tmp_path):
     from fmpy.ssp.simulation import simulate_ssp
-    from cosim.ssp import read_ssp, write_ssp
+    from drillstring.cosim.ssp import read_ssp, write_ssp
     sc = _sc(duration="1 s", rpm={"initial": "60 rpm", "changes": [
         {"at": "0.2 s", "to": "90 rpm", "ramp": "0.3 s"}]}, wob={"initial": "50 kN"})
     ssp = write_ssp(tmp_path / "sys.ssp", toy_fmu, sc)
@@ -358,7 +358,7 @@ def test_ssp_is_schema_valid_and_fmpy_runs_the_same_system(toy_fmu, tmp_path):
 
 def test_master_equals_fmpy_simulate_fmu_on_the_same_inputs(toy_fmu, tmp_path):
     from fmpy import simulate_fmu
-    from cosim.scenario import setpoints
+    from drillstring.cosim.scenario import setpoints
     sc = _sc(duration="1 s", rpm={"initial": "60 rpm", "changes": [
         {"at": "0.2 s", "to": "90 rpm", "ramp": "0.3 s"}]}, wob={"initial": "50 kN"})
     t = np.arange(1001) * 1e-3
@@ -377,7 +377,7 @@ def test_master_equals_fmpy_simulate_fmu_on_the_same_inputs(toy_fmu, tmp_path):
 
 
 def test_ssp_records_the_controller_in_torque_drives(toy_fmu, tmp_path):
-    from cosim.ssp import read_ssp, write_ssp
+    from drillstring.cosim.ssp import read_ssp, write_ssp
     import zipfile as zf
     sc = _sc(drive={"mode": "soft_torque", "kp": 1e4})
     read_ssp(write_ssp(tmp_path / "st.ssp", toy_fmu, sc))
@@ -389,7 +389,7 @@ def test_ssp_records_the_controller_in_torque_drives(toy_fmu, tmp_path):
 
 def test_cli_run_with_a_given_fmu(toy_fmu, tmp_path, capsys):
     import argparse
-    from cosim.run import add_run_parser
+    from drillstring.cli.run import add_parser as add_run_parser
     parser = argparse.ArgumentParser()
     add_run_parser(parser.add_subparsers())
     sc_file = tmp_path / "s.toml"
@@ -408,7 +408,7 @@ def test_cli_run_with_a_given_fmu(toy_fmu, tmp_path, capsys):
 
 def test_cli_controller_fmu_gives_the_torques_of_the_python_unit(toy_fmu, tmp_path):
     import argparse
-    from cosim.run import add_run_parser
+    from drillstring.cli.run import add_parser as add_run_parser
     parser = argparse.ArgumentParser()
     add_run_parser(parser.add_subparsers())
     sc_file = tmp_path / "pi.toml"

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.scenario import (ScenarioError, list_scenarios, load_scenario, parse_scenario,
+from drillstring.cosim.scenario import (ScenarioError, list_scenarios, load_scenario, parse_scenario,
                             schedule, setpoints)
 
 RPM = 2 * math.pi / 60

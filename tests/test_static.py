@@ -16,12 +16,12 @@ import pytest
 import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
-from model.case_load import case_from_dict
-from model.contact import ContactLaw, normal_force_magnitude
-from model.elements import section_properties
-from model.loads import buoyed_weight_per_length
-from model.pipeline import Model, build_model, contact_law, global_displacements, solve_model_static
-from model.static import ConvergenceError, StaticSettings, solve_static, static_problem
+from drillstring.model.case_load import case_from_dict
+from drillstring.model.contact import ContactLaw, normal_force_magnitude
+from drillstring.model.elements import section_properties
+from drillstring.model.loads import buoyed_weight_per_length
+from drillstring.model.pipeline import Model, build_model, contact_law, global_displacements, solve_model_static
+from drillstring.model.static import ConvergenceError, StaticSettings, solve_static, static_problem
 
 L, RO, RI, RHO, E, NU, G_ACC = 11.0, 0.06, 0.04, 7860.0, 2.1e11, 0.3, 9.81
 
@@ -111,8 +111,12 @@ def test_one_stop_equilibrium_matches_a_condensed_two_dof_solution():
         t = np.array([-n[1], n[0]])
         return -f * n - sense * mu_s * f * t
 
-    sol = so.fsolve(lambda uv: uv - (x_free[[iu, iv]] + C @ fc(uv)), s.delta[[300, 301]] * 1.01, xtol=1e-13)
-    assert s.delta[300:302] == pytest.approx(sol, rel=1e-7, abs=1e-12)
+    # the condensed 2-dof equation, solved independently (Levenberg-Marquardt from a 1 % offset
+    # start; residual scaled by the flexibility so that it reads in metres)
+    res = lambda uv: uv - (x_free[[iu, iv]] + C @ fc(uv))  # noqa: E731
+    ref = so.root(res, s.delta[[300, 301]] * 1.01, method="lm", options={"xtol": 1e-15, "ftol": 1e-15})
+    assert np.abs(res(ref.x)).max() < 1e-14  # the reference itself is converged (metres)
+    assert s.delta[300:302] == pytest.approx(ref.x, rel=1e-7, abs=1e-12)
 
 
 def test_friction_moves_the_tube_out_of_plane_on_the_side_set_by_the_rotation():

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import wellpathpy.mincurve as wpp
 
-from model.case_load import load_case
-from model.survey import build_trajectory, tangent, trajectory_from_stations
-from model.units import CaseError
+from drillstring.model.case_load import load_case
+from drillstring.model.survey import build_trajectory, tangent, trajectory_from_stations
+from drillstring.model.units import CaseError
 
 RTOL = 1e-9
 

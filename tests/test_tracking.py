@@ -8,8 +8,8 @@ Veering: the same with a coupling ``eps`` off the diagonal; the exact eigenvalue
 import numpy as np
 import pytest
 
-from model.modes import qep_modes
-from model.tracking import ModeSet, TrackSettings, degenerate_groups, nco, track
+from drillstring.model.modes import qep_modes
+from drillstring.model.tracking import ModeSet, TrackSettings, degenerate_groups, nco, track
 
 
 def _solver(eps, gyro=0.0):

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from cosim.mcap_log import McapLog
-from cosim.run import write_campbell
-from cosim.spectra import Branch, CampbellData
-from cosim.view import view
+from drillstring.cosim.mcap_log import McapLog
+from drillstring.cosim.run import write_campbell
+from drillstring.cosim.spectra import Branch, CampbellData
+from drillstring.cosim.view import view
 
 from rerun.chunk import RrdReader  # noqa: E402
 

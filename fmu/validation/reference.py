@@ -17,8 +17,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .reduced import ReducedModel
-from .variables import variable_table
+from ..export import defaults_of
+from ..reduced import ReducedModel
+from ..variables import variable_table
 
 BIT_EPS = 1e-7
 
@@ -51,7 +52,6 @@ class Params:
 
 def default_params(rm: ReducedModel, **changes) -> Params:
     """The FMU's start values for ``rm`` (variable table), with ``changes`` applied."""
-    from .export import defaults_of
 
     starts = {v.name: v.start for v in variable_table(rm.n, rm.n_out, defaults_of(rm)) if v.start is not None}
     kw = {k: starts[k] for k in Params.__dataclass_fields__ if k in starts}

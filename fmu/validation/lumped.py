@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import scipy.linalg as sla
 
-from .reduced import ReducedModel
+from ..reduced import ReducedModel
 from .reference import default_params, equilibrium_bias
 
 

@@ -11,7 +11,7 @@ docs/fmu-validation.md):
 
 with ``x`` the displacements from the quasi-static state on the free dofs [m, rad], ``S_c``,
 ``S_bit`` the 0/1 selectors of (u, v, theta_z) at the contact candidates and (u, v, w, theta_z) at
-the bit, and the wall and bit-rock laws of ``fmu/reference.py`` (eqs. 2-4). The reduced model
+the bit, and the wall and bit-rock laws of ``fmu/validation/reference.py`` (eqs. 2-4). The reduced model
 is exactly this system projected on ``T`` (``reduce.project``), so reduced and full order differ
 only by the basis. The modal fluid damping ``c_eta`` (§3.2) is defined per mode and has no
 full-order counterpart: the full-order system has none (compare dry cases).
@@ -28,68 +28,24 @@ with the Zienkiewicz-Xie estimate ``e = (beta - 1/6) h^2 (a_1 - a_0)`` in the ma
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .reduced import TransientData
+from ..reduce import transient_system
+from ..transient import TransientSystem
 from .reference import Params, bit_forces, wall_forces
 
 __all__ = ["TransientSystem", "Transient", "full_order_system", "reduced_system", "integrate", "equilibrium",
            "node_selector"]
 
 
-@dataclass(frozen=True, eq=False, kw_only=True)
-class TransientSystem(TransientData):
-    """Transient equations ``M xdd + (s_d C0 + Omega G) xd + (K0 + Omega^2 K2) x + r_theta dOmega/dt
-    = f_bias + P_c^T F_c + P_bit^T F_bit`` (module docstring), in physical coordinates on the free
-    dofs (sparse, :func:`full_order_system`) or in modal coordinates (dense, :func:`reduced_system`).
-
-    ``M, C0, G, K0, K2`` (n, n) [kg, N s/m, N/m]; ``r_theta = M 1_theta`` (n,); ``f_bias`` (n,) [N];
-    ``T_row``, ``H_row`` (n,) top reactions; ``P_c`` (3 nc, n) rows (u, v, theta_z) per candidate,
-    ``P_bit`` (4, n) rows (u, v, w, theta_z) at the bit; the candidate and bit data as in
-    :class:`fmu.reduced.ReducedModel` (same names, same units). ``weight`` candidates' group sizes,
-    ``free`` the free global dofs, ``one_theta`` (n,) the rigid rotation about the axis.
-    """
-
-    M: object
-    C0: object
-    G: object
-    K0: object
-    K2: object
-    P_c: object
-    out_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    weight: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    free: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    one_theta: np.ndarray | None = None
-
-    @property
-    def n(self) -> int:
-        return int(self.M.shape[0])
-
-    @property
-    def nc(self) -> int:
-        return int(self.j0.shape[0])
-
-    @property
-    def n_out(self) -> int:
-        return int(self.out_idx.shape[0])
-
-    @property
-    def sparse(self) -> bool:
-        return sp.issparse(self.M)
-
-
 def full_order_system(case, lm, **kw) -> TransientSystem:
     """Unreduced system of ``reduce.transient_system`` with the axial bit compliance ``c_ax``
-    (``K_t^-1`` at the bit w [m/N]) filled in; ``kw`` as :func:`fmu.reduce.transient_system`."""
-    from dataclasses import replace
-
-    from .reduce import transient_system
-
+    (``K_t^-1`` at the bit w [m/N]) filled in; ``kw`` as :func:`drillstring.fmu.reduce.transient_system`."""
     ts = transient_system(case, lm, **kw)
     bit_w = ts.P_bit[2].toarray().ravel()
     c_ax = 0.0
@@ -103,7 +59,7 @@ def full_order_system(case, lm, **kw) -> TransientSystem:
 
 
 def reduced_system(rm) -> TransientSystem:
-    """A :class:`fmu.reduced.ReducedModel` as a (dense) :class:`TransientSystem`."""
+    """A :class:`drillstring.fmu.reduced.ReducedModel` as a (dense) :class:`TransientSystem`."""
     names = [f for f in TransientSystem.__dataclass_fields__ if hasattr(rm, f) and f not in ("out_nodes", "weight",
                                                                                           "free", "one_theta")]
     kw = {f: getattr(rm, f) for f in names if f not in ("M", "C0", "K0", "K2", "P_c")}

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from model.case_load import list_examples, load_case
-from model.mesh import DOF
-from model.pipeline import Model, build_model, solve_model_static
-from model.static import StaticState
+from drillstring.model.case_load import list_examples, load_case
+from drillstring.model.mesh import DOF
+from drillstring.model.pipeline import Model, build_model, solve_model_static
+from drillstring.model.static import StaticState
 
 
 def static_to_dict(model: Model, state: StaticState) -> dict:
@@ -121,28 +121,3 @@ def run_static(case: str, out_dir: str | Path, plots: bool = True) -> dict:
         static0 = solve_model_static(model, friction=False) if state.friction else None
         plot_static(model, state, static0, out)
     return data
-
-
-def _static_cmd(args) -> int:
-    data = run_static(args.case, args.out, plots=not args.no_plots)
-    s = data["solver"]
-    n_contact = int(np.sum(data["nodes"]["in_contact"]))
-    print(
-        f"{data['case']}: {len(data['nodes']['md'])} nodes, {n_contact} in contact, "
-        f"hook load {data['reactions']['hook_load']:.6g} N, surface torque {data['reactions']['surface_torque']:.6g} N m, "
-        f"Newton {s['iterations']} iterations, residual {s['residual']:.2e} -> {Path(args.out) / 'static.json'}"
-    )
-    return 0
-
-
-def add_static_parser(sub) -> None:
-    p = sub.add_parser("static", help="quasi-static state of the string in the well")
-    p.add_argument("case", help="case TOML file or built-in example name (see `drillstring examples`)")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.set_defaults(func=_static_cmd)
-
-
-def add_examples_parser(sub) -> None:
-    p = sub.add_parser("examples", help="list the built-in example cases")
-    p.set_defaults(func=lambda args: print("\n".join(list_examples())) or 0)

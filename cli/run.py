@@ -1,62 +1,16 @@
-"""``drillstring run``: the command line of the co-simulation master and the FMU cache.
+"""``drillstring run CASE --scenario S --out logs/NAME.mcap``: a co-simulation on fmpy, logged to MCAP.
 
-``add_run_parser`` adds the sub-command (``cosim.run.add_run_parser`` forwards here, for
-:mod:`cosim.cli`); ``handle_run`` runs it; ``cached_fmu`` exports a case's FMU once into
-``<out folder>/.fmu-cache/`` (the file name carries a hash of the case file and of the FMU
-sources). The master itself is :func:`cosim.run.run_cosim`.
+The case's FMU comes from the cache ``<out folder>/.fmu-cache/`` (:func:`drillstring.fmu.cache.cached_fmu`)
+unless ``--fmu`` names one; the master is :func:`drillstring.cosim.run.run_cosim`.
 """
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
-
-from cosim.run import RunError, run_cosim
-from cosim.scenario import load_scenario
-
-
-def _case_file(case: str) -> Path | None:
-    p = Path(case)
-    if p.is_file():
-        return p
-    builtin = Path(__file__).resolve().parent.parent / "model" / "examples" / f"{case}.toml"
-    return builtin if builtin.is_file() else None
-
-
-def cached_fmu(case: str, cache_dir, fmi_version: int = 2, n_modes: int | None = None) -> Path:
-    """Export the case's FMU once and reuse it: the file name carries a hash of the case file
-    and of the FMU sources (``fmu/*.py``, ``fmu/c/**`` but the controller core in
-    ``fmu/c/controller/``), so any change re-exports.
-
-    Raises
-    ------
-    RunError
-        Unknown case.
-    """
-    cf = _case_file(case)
-    if cf is None:
-        raise RunError(f"case: got {case!r}; expected a case file or a built-in example name")
-    h = hashlib.sha256(cf.read_bytes())
-    root = Path(__file__).resolve().parent.parent / "fmu"
-    for src in sorted(list(root.glob("*.py")) + list(root.glob("c/**/*.[ch]"))):
-        if src.parent.name == "controller":
-            continue
-        h.update(src.name.encode() + src.read_bytes())
-    h.update(f"{fmi_version}-{n_modes}".encode())
-    cache = Path(cache_dir)
-    cache.mkdir(parents=True, exist_ok=True)
-    path = cache / f"{cf.stem}-fmi{fmi_version}-{h.hexdigest()[:12]}.fmu"
-    if not path.is_file():
-        from fmu.export import export_fmu
-        tmp = path.with_suffix(".tmp.fmu")
-        if n_modes is None:
-            export_fmu(case, tmp, fmi_version)
-        else:
-            export_fmu(case, tmp, fmi_version, n_modes)
-        tmp.replace(path)
-    return path
 
 
 def _parse_set(items) -> dict:
+    from drillstring.cosim.units import RunError
+
     out = {}
     for it in items or []:
         name, sep, value = it.partition("=")
@@ -69,7 +23,7 @@ def _parse_set(items) -> dict:
     return out
 
 
-def add_run_parser(subparsers) -> None:
+def add_parser(subparsers) -> None:
     """``drillstring run CASE --scenario SCENARIO --out logs/NAME.mcap [...]``."""
     p = subparsers.add_parser("run", help="co-simulate a scenario on the case's FMU, log to MCAP")
     p.add_argument("case", help="case file or built-in example name")
@@ -88,11 +42,19 @@ def add_run_parser(subparsers) -> None:
                    help="top-drive controller of the pi / soft_torque drives: the Python unit "
                         "(default) or the native controller FMU (same law, same torques)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=handle_run)
+    p.set_defaults(func=run)
 
 
-def handle_run(args) -> int:
+def run(args) -> int:
     """Handler of ``drillstring run``; returns 130 after Ctrl-C, 1 after an FMU failure."""
+    from drillstring.cosim.run import RunError, run_cosim
+    from drillstring.cosim.scenario import load_scenario
+    from drillstring.cosim.compare import compare
+    from drillstring.cosim.spectra import load_campbell
+    from drillstring.cosim.ssp import write_ssp
+    from drillstring.fmu.cache import cached_fmu
+    from drillstring.report.campbell_report import run_campbell
+
     sc = load_scenario(args.scenario)
     out = Path(args.out)
     if out.suffix != ".mcap":
@@ -101,15 +63,12 @@ def handle_run(args) -> int:
                                                           args.fmi, args.modes)
     campbell = None
     if args.campbell:
-        from cosim.spectra import load_campbell
         cdir = Path(args.campbell)
         if not (cdir / "campbell.json").is_file():
-            from cosim.campbell_report import run_campbell
             run_campbell(args.case, cdir, n_modes=args.modes)
         campbell = load_campbell(cdir)
     params = _parse_set(args.set)
     if args.ssp:
-        from cosim.ssp import write_ssp
         write_ssp(args.ssp, fmu_path, sc, parameters={**sc.parameters, **params})
     res = run_cosim(fmu_path, sc, out, parameters=params, case_name=str(args.case),
                     progress=not args.no_progress, campbell=campbell,
@@ -117,7 +76,6 @@ def handle_run(args) -> int:
     print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
           f"(logging {res.log_time:.2f} s) -> {out}")
     if campbell is not None and res.steps > 0 and not res.failed:
-        from cosim.compare import compare
         t_from = sc.start_time + (sc.duration / 2 if args.compare_from is None
                                   else args.compare_from)
         cmp_dir = out.with_name(out.stem + "-compare")

@@ -1,0 +1,24 @@
+"""``drillstring export-fmu CASE --out FILE.fmu``: the case as an FMI 2.0/3.0 Co-Simulation FMU."""
+from __future__ import annotations
+
+from drillstring.fmu.reduced import DEFAULT_MODES
+
+
+def add_parser(sub) -> None:
+    """Add ``export-fmu CASE --out FILE.fmu [--fmi 2|3] [--modes N]``."""
+    p = sub.add_parser("export-fmu", help="export a case as an FMI 2.0/3.0 Co-Simulation FMU")
+    p.add_argument("case", help="case file or built-in example name")
+    p.add_argument("--out", required=True, help="output .fmu file")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+    p.add_argument("--modes", type=int, default=DEFAULT_MODES, help=f"number of modes (default {DEFAULT_MODES})")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from drillstring.fmu.export import export_fmu
+
+    if args.modes < 1:
+        raise ValueError(f"--modes: got {args.modes}; expected an integer >= 1")
+    path = export_fmu(args.case, args.out, fmi_version=args.fmi, n_modes=args.modes)
+    print(path)
+    return 0

@@ -1,0 +1,1 @@
+"""JSON, CSV and PNG reports of the stages (static state, Campbell diagram)."""
