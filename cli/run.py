@@ -49,7 +49,7 @@ def run(args) -> int:
     """Handler of ``drillstring run``; returns 130 after Ctrl-C, 1 after an FMU failure."""
     from drillstring.cosim.run import RunError, run_cosim
     from drillstring.cosim.scenario import load_scenario
-    from drillstring.cosim.compare import compare
+    from drillstring.cosim.compare import write_comparison
     from drillstring.cosim.spectra import load_campbell
     from drillstring.cosim.ssp import write_ssp
     from drillstring.fmu.cache import cached_fmu
@@ -75,11 +75,9 @@ def run(args) -> int:
                     compare_from=args.compare_from, controller=args.controller)
     print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
           f"(logging {res.log_time:.2f} s) -> {out}")
-    if campbell is not None and res.steps > 0 and not res.failed:
-        t_from = sc.start_time + (sc.duration / 2 if args.compare_from is None
-                                  else args.compare_from)
+    if res.analysis is not None and not res.failed:  # the run's own analysis, written once
         cmp_dir = out.with_name(out.stem + "-compare")
-        r = compare(out, args.campbell, cmp_dir, t_start=t_from)
+        r = write_comparison(cmp_dir, str(out), res.signals, *res.surface_speed, res.analysis, campbell)
         print(f"compare: {sum(p['branch'] >= 0 for p in r['peaks'])}/{len(r['peaks'])} peaks "
               f"matched at {r['rpm']:.1f} rpm -> {cmp_dir / 'compare.json'}")
     if res.failed:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,11 +51,17 @@ def signals_from_log(log: RunLog) -> dict:
 def run_rpm(log: RunLog, t_start: float = 0.0) -> float:
     """Operating speed [rpm]: median surface speed over ``t >= t_start``."""
     s = log.series["/surface"]
-    sel = s["sim_time"] >= t_start
+    return signals_rpm(s["sim_time"], s["omega"], t_start)
+
+
+def signals_rpm(t, omega, t_start: float = 0.0) -> float:
+    """Median of the surface speed ``omega (t)`` [rad/s] over ``t >= t_start``, in rpm."""
+    t, omega = np.asarray(t), np.asarray(omega)
+    sel = t >= t_start
     if not np.any(sel):
         raise CompareError(f"from: got {t_start:g} s; expected a time before the end of the run "
-                           f"({s['sim_time'][-1] if len(s['sim_time']) else 0:g} s)")
-    return float(np.median(s["omega"][sel]) * RPM)
+                           f"({t[-1] if len(t) else 0:g} s)")
+    return float(np.median(omega[sel]) * RPM)
 
 
 def comparison_dict(spectra: list[Spectrum], rpm: float, campbell: CampbellData | None,
@@ -123,6 +130,41 @@ def plot_overlay(path, signals: dict, spectra: list[Spectrum], campbell: Campbel
     return main.signal if main else ""
 
 
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """Spectra of a run matched to a Campbell result: ``spectra``, the operating speed ``rpm``, the
+    band ``fmax`` [Hz] and the window start ``t_start`` [s]."""
+    spectra: list
+    rpm: float
+    fmax: float | None
+    t_start: float
+
+
+def analyse_run(signals: dict, surface_t, surface_omega, campbell: CampbellData | None, t_start: float = 0.0,
+                fmax: float | None = None, n_peaks: int = 6, max_rel: float = 0.1) -> Analysis:
+    """Welch spectra of ``signals`` (``name -> (t, x, unit)``) from ``t_start`` matched to ``campbell`` at the
+    run's speed (median of ``surface_omega`` [rad/s] over the window). Default band: up to 1.5 times
+    the highest Campbell frequency at that speed. The one analysis of both ``drillstring compare``
+    and ``drillstring run --campbell``."""
+    rpm = signals_rpm(surface_t, surface_omega, t_start)
+    if fmax is None and campbell is not None:  # default band: up to 1.5 x the highest branch
+        fmax = 1.5 * max((b["f_hz"] for b in campbell.at(rpm)), default=0.0) or None
+    spectra = analyse(signals, rpm, campbell, t_start=t_start, n_peaks=n_peaks, fmax=fmax, max_rel=max_rel)
+    return Analysis(spectra=spectra, rpm=rpm, fmax=fmax, t_start=t_start)
+
+
+def write_comparison(out_dir, run: str, signals: dict, surface_t, surface_omega, analysis: Analysis,
+                     campbell: CampbellData | None) -> dict:
+    """Write ``compare.json`` and ``compare.png`` of an :class:`Analysis`; returns the JSON content."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = comparison_dict(analysis.spectra, analysis.rpm, campbell, run)
+    plot_overlay(out / "compare.png", signals, analysis.spectra, campbell,
+                 (np.asarray(surface_t), np.asarray(surface_omega) * RPM), analysis.t_start, analysis.fmax)
+    (out / "compare.json").write_text(json.dumps(result, indent=1))
+    return result
+
+
 def compare(run_path, campbell_dir, out_dir, t_start: float = 0.0, fmax: float | None = None,
             n_peaks: int = 6, max_rel: float = 0.1) -> dict:
     """Compare a run log with a Campbell result; writes compare.json and compare.png.
@@ -134,17 +176,7 @@ def compare(run_path, campbell_dir, out_dir, t_start: float = 0.0, fmax: float |
     """
     log = read_log(run_path)
     campbell = load_campbell(campbell_dir) if campbell_dir is not None else None
-    rpm = run_rpm(log, t_start)
-    if fmax is None and campbell is not None:  # default band: up to 1.5 x the highest branch
-        fmax = 1.5 * max((b["f_hz"] for b in campbell.at(rpm)), default=0.0) or None
     sig = signals_from_log(log)
-    spectra = analyse(sig, rpm, campbell, t_start=t_start, n_peaks=n_peaks, fmax=fmax,
-                      max_rel=max_rel)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    result = comparison_dict(spectra, rpm, campbell, str(run_path))
     s = log.series["/surface"]
-    plot_overlay(out / "compare.png", sig, spectra, campbell, (s["sim_time"], s["omega"] * RPM),
-                 t_start, fmax)
-    (out / "compare.json").write_text(json.dumps(result, indent=1))
-    return result
+    analysis = analyse_run(sig, s["sim_time"], s["omega"], campbell, t_start, fmax, n_peaks, max_rel)
+    return write_comparison(out_dir, str(run_path), sig, s["sim_time"], s["omega"], analysis, campbell)

@@ -12,7 +12,7 @@ import pytest
 
 from drillstring.cosim.compare import compare
 from drillstring.cosim.mcap_log import McapLog
-from drillstring.cosim.run import write_campbell
+from drillstring.cosim.sink import write_campbell
 from drillstring.cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, load_campbell,
                            match_peaks, welch)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from drillstring.cosim.mcap_log import McapLog
-from drillstring.cosim.run import write_campbell
+from drillstring.cosim.sink import write_campbell
 from drillstring.cosim.spectra import Branch, CampbellData
 from drillstring.cosim.view import view
 
