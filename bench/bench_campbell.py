@@ -1,9 +1,10 @@
 """Benchmark of the Campbell chain (issue 3 item 10); prints figures, asserts nothing.
 
 1. ``paper-3d``: load + mesh + assembly -> quasi-static state -> linearise -> modal basis and
-   reduction -> 200-speed Campbell with classification and tracking; seconds per stage (best of
-   ``--repeat``) and peak memory (peak RSS of the process, and the peak of Python/numpy
-   allocations from tracemalloc in a separate traced run). Targets: < 2 s, < 500 MB (2 cores).
+   reduction -> 200-speed Campbell with classification and tracking; seconds per stage of the
+   fastest of ``--repeat`` whole runs (the total is that run's; each stage's best beside it) and
+   peak memory (peak RSS of the process, and the peak of Python/numpy allocations from
+   tracemalloc in a separate traced run). Targets: < 2 s, < 500 MB (2 cores).
 2. A 400-element straight pinned tube (the academic tube, no stops): 20 speeds, 12 modes.
 
 BLAS threads: OpenBLAS's thread start-up dominates the many tiny dense problems here (seen:
@@ -26,29 +27,22 @@ import tracemalloc  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from drillstring.model.assembly import assemble_model, dofs_from_held  # noqa: E402
 from drillstring.model.campbell import campbell  # noqa: E402
 from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict, load_case  # noqa: E402
-from drillstring.model.linearize import linearize  # noqa: E402
-from drillstring.model.mesh import build_mesh  # noqa: E402
 from drillstring.model.modes import modal_basis, reduce_model  # noqa: E402
-from drillstring.model.pipeline import Model, solve_model_static  # noqa: E402
-from drillstring.model.survey import build_trajectory  # noqa: E402
+from drillstring.model.pipeline import linearize_model, mesh_case, model_from_mesh, solve_model_static  # noqa: E402
 
 
 def chain(case, speeds, n_modes) -> tuple[dict, object, object]:
     t = {}
     t0 = time.perf_counter()
-    traj = build_trajectory(case)
-    mesh = build_mesh(case, traj)
-    mats = assemble_model(mesh)
-    dofs = dofs_from_held(mesh.n_nodes, case.boundary.top, case.boundary.bottom)
+    model = model_from_mesh(*mesh_case(case))
     t["mesh + assembly"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    static = solve_model_static(Model(case, traj, mesh, mats, dofs))
+    static = solve_model_static(model)
     t["quasi-static"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    lm = linearize(case, mesh, mats, dofs, static)
+    lm = linearize_model(model, static)
     t["linearise"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     basis = modal_basis(lm, n_modes)
@@ -61,19 +55,21 @@ def chain(case, speeds, n_modes) -> tuple[dict, object, object]:
 
 
 def best_of(case, speeds, n_modes, repeat):
-    best = None
-    for _ in range(repeat):
-        t, lm, r = chain(case, speeds, n_modes)
-        best = t if best is None else {k: min(best[k], t[k]) for k in t}
-    return best, lm, r
+    """``repeat`` whole runs: (stage times of the fastest whole run, each stage's best over the
+    runs, lm, result)."""
+    runs = [chain(case, speeds, n_modes) for _ in range(repeat)]
+    whole = min((t for t, _, _ in runs), key=lambda t: sum(t.values()))
+    best = {k: min(t[k] for t, _, _ in runs) for k in whole}
+    return whole, best, runs[-1][1], runs[-1][2]
 
 
-def report(title, t, lm, r):
+def report(title, whole, best, lm, r):
     print(f"\n{title}: {lm.n} free dofs, {r.basis.n} modes, {r.speeds_rpm.size} speeds, "
           f"{r.refined_rpm.size} refined speeds, {r.ambiguous_rpm.size} ambiguous steps")
-    for k, v in t.items():
-        print(f"  {k:28s} {v:8.3f} s")
-    print(f"  {'total':28s} {sum(t.values()):8.3f} s")
+    print(f"  {'stage':28s} {'best run':>8s}   {'stage best':>10s}")
+    for k, v in whole.items():
+        print(f"  {k:28s} {v:8.3f} s {best[k]:8.3f} s")
+    print(f"  {'total':28s} {sum(whole.values()):8.3f} s  (the fastest whole run)")
 
 
 def tube_case():
@@ -93,8 +89,7 @@ def main() -> None:
 
     case = load_case("paper-3d")
     speeds = np.linspace(0.0, 400.0, 200)
-    t, lm, r = best_of(case, speeds, 10, args.repeat)
-    report("paper-3d", t, lm, r)
+    report("paper-3d", *best_of(case, speeds, 10, args.repeat))
     print(f"  peak RSS of the process      {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:8.1f} MB")
     tracemalloc.start()
     chain(case, speeds, 10)
@@ -102,8 +97,7 @@ def main() -> None:
     tracemalloc.stop()
     print(f"  peak traced allocations      {peak / 2**20:8.1f} MB (Python + numpy; SuperLU not traced)")
 
-    t, lm, r = best_of(tube_case(), np.linspace(0.0, 3000.0, 20), 12, args.repeat)
-    report("straight tube, 400 elements", t, lm, r)
+    report("straight tube, 400 elements", *best_of(tube_case(), np.linspace(0.0, 3000.0, 20), 12, args.repeat))
 
 
 if __name__ == "__main__":

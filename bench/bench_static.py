@@ -1,6 +1,7 @@
 """Benchmark of the foundation chain on ``paper-3d``: mesh, assembly, quasi-static solve.
 
-Prints dofs, contact-node count, Newton iterations and seconds per stage (best of ``--repeat``).
+Prints dofs, contact-node count, Newton iterations and seconds per stage of the fastest whole run
+(and, beside it, each stage's best of ``--repeat``); the total is that of the fastest whole run.
 Target (issue 2): under 1 s in total on a 2-core machine.
 
     python bench/bench_static.py [--case paper-3d] [--repeat 3]
@@ -13,30 +14,26 @@ import time
 
 import numpy as np
 
-from drillstring.model.assembly import assemble_model, dofs_from_held
 from drillstring.model.case_load import load_case
-from drillstring.model.mesh import build_mesh
-from drillstring.model.pipeline import Model, solve_model_static
-from drillstring.model.survey import build_trajectory
+from drillstring.model.pipeline import mesh_case, model_from_mesh, solve_model_static
 
 
 def run_once(name: str) -> dict:
+    """One whole run of the chain through ``model.pipeline``, timed stage by stage [s]."""
     t = {}
     t0 = time.perf_counter()
     case = load_case(name)
     t["load case"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    traj = build_trajectory(case)
-    mesh = build_mesh(case, traj)
+    _, traj, mesh = mesh_case(case)
     t["mesh"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    mats = assemble_model(mesh)
-    dofs = dofs_from_held(mesh.n_nodes, case.boundary.top, case.boundary.bottom)
+    model = model_from_mesh(case, traj, mesh)
     t["assembly"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    state = solve_model_static(Model(case, traj, mesh, mats, dofs), friction=True)
+    state = solve_model_static(model, friction=True)
     t["quasi-static solve"] = time.perf_counter() - t0
-    return {"times": t, "mesh": mesh, "state": state, "dofs": dofs}
+    return {"times": t, "mesh": mesh, "state": state, "dofs": model.dofs}
 
 
 def main() -> None:
@@ -46,15 +43,17 @@ def main() -> None:
     args = ap.parse_args()
     runs = [run_once(args.case) for _ in range(args.repeat)]
     best = {k: min(r["times"][k] for r in runs) for k in runs[0]["times"]}
+    whole = min(runs, key=lambda r: sum(r["times"].values()))
     r = runs[-1]
     print(f"case {args.case} on {os.cpu_count()} cores")
     print(f"  nodes {r['mesh'].n_nodes}, elements {r['mesh'].n_el}, dofs {r['mesh'].n_dofs} ({r['dofs'].free.size} free)")
     print(f"  contact nodes {int(np.count_nonzero(r['state'].in_contact))}, Newton iterations {r['state'].iterations}, "
           f"residual {r['state'].residual:.2e}")
+    print(f"  {'stage':<20s} {'best run':>8s}   {'best of ' + str(args.repeat):>9s}")
     for k, v in best.items():
-        print(f"  {k:<20s} {v:8.3f} s")
-    print(f"  {'total':<20s} {sum(best.values()):8.3f} s  (target < 1 s)")
-
+        print(f"  {k:<20s} {whole['times'][k]:8.3f} s {v:8.3f} s")
+    print(f"  {'total':<20s} {sum(whole['times'].values()):8.3f} s  (the best whole run of {args.repeat}; "
+          f"target < 1 s)")
 
 if __name__ == "__main__":
     main()

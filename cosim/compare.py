@@ -26,10 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from drillstring.cosim.mcap_read import RunLog, read_log
+from drillstring.model.units import RAD_PER_S_PER_RPM
 from drillstring.cosim.spectra import CampbellData, CompareError, Spectrum, analyse, load_campbell, spectrogram
-
-RPM = 60.0 / (2.0 * math.pi)  # rpm per rad/s
-
 
 def signals_from_log(log: RunLog) -> dict:
     """Signals to analyse: ``name -> (t [s], x, unit)`` from a decoded log."""
@@ -54,7 +52,7 @@ def run_rpm(log: RunLog, t_start: float = 0.0) -> float:
     if not np.any(sel):
         raise CompareError(f"from: got {t_start:g} s; expected a time before the end of the run "
                            f"({s['sim_time'][-1] if len(s['sim_time']) else 0:g} s)")
-    return float(np.median(s["omega"][sel]) * RPM)
+    return float(np.median(s["omega"][sel]) / RAD_PER_S_PER_RPM)
 
 
 def comparison_dict(spectra: list[Spectrum], rpm: float, campbell: CampbellData | None,
@@ -144,7 +142,7 @@ def compare(run_path, campbell_dir, out_dir, t_start: float = 0.0, fmax: float |
     out.mkdir(parents=True, exist_ok=True)
     result = comparison_dict(spectra, rpm, campbell, str(run_path))
     s = log.series["/surface"]
-    plot_overlay(out / "compare.png", sig, spectra, campbell, (s["sim_time"], s["omega"] * RPM),
+    plot_overlay(out / "compare.png", sig, spectra, campbell, (s["sim_time"], s["omega"] / RAD_PER_S_PER_RPM),
                  t_start, fmax)
     (out / "compare.json").write_text(json.dumps(result, indent=1))
     return result

@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from drillstring.cosim.mcap_read import RunLog, read_log
+from drillstring.model.units import RAD_PER_S_PER_RPM
 
-RPM = 60.0 / (2.0 * math.pi)
 SCALARS = {"/bit": ("omega", "tob", "wob", "lateral", "ssi"),
            "/surface": ("omega", "omega_set", "torque", "torque_motor"),
            "/hook": ("hook_load", "wob_set", "contact_force_max")}
@@ -118,7 +118,7 @@ def log_run(rec, log: RunLog, max_frames: int = 1000) -> None:
                     static=True)
         s = log.series["/surface"]
         for k in _frames(len(s["sim_time"]), max_frames):
-            r = float(s["omega"][k] * RPM)
+            r = float(s["omega"][k] / RAD_PER_S_PER_RPM)
             rec.set_time("sim_time", duration=float(s["sim_time"][k]))
             rec.log("/campbell/operating_speed",
                     rr.LineStrips2D([[[r, 0.0], [r, 1.05 * fmax]]], colors=[(255, 255, 255)]))

@@ -30,25 +30,23 @@ non-candidate nodes stay as constant loads.
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from drillstring.model.contact import contact_law
-from drillstring.model.linearize import linearize
+from drillstring.model.assembly import dof_selector, free_index
 from drillstring.model.loads import bit_loads
+from drillstring.model.mesh import by_node, dof, dofs
 from drillstring.model.modes import ModalBasis, modal_basis, modal_fluid_damping
-from drillstring.model.pipeline import build_model, rotary_speed, solve_model_static
-from drillstring.model.static import contact_forces, static_problem
+from drillstring.model.pipeline import case_linear_model
+from drillstring.model.static import contact_forces
 
 from .reduced import ReducedModel
 from .transient import TransientSystem
 
 __all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "transient_system",
-           "transient_basis", "project", "case_linear_model"]
+           "transient_basis", "project"]
 
 
 def select_candidates(mesh, static, margin: float, max_candidates: int):
@@ -163,8 +161,7 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
     mesh, st = lm.mesh, lm.static
     free = np.asarray(lm.free)
     nf = free.size
-    pos = -np.ones(mesh.n_dofs, int)
-    pos[free] = np.arange(nf)
+    pos = free_index(mesh.n_dofs, free)
     M = lm.M.tocsr()
 
     # candidates and output nodes
@@ -184,26 +181,23 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
     # hybrid contact: permanent (linearised) contact K_b at the static contact nodes that are not
     # candidates, explicit nonlinear contact at the candidates
     keep = np.ones(nf)
-    for i in cand:
-        for a in (0, 1):
-            if pos[6 * i + a] >= 0:
-                keep[pos[6 * i + a]] = 0.0
+    p = pos[dofs(cand, ("u", "v"))].ravel()
+    keep[p[p >= 0]] = 0.0
     D = sp.diags(keep)
     Kt = (lm.K_a + lm.K_geo + D @ lm.K_b @ D).tocsr()
 
-    def selector(nodes, comps):
-        rows, cols = [], []
-        for r, (i, k) in enumerate((i, k) for i in nodes for k in comps):
-            if pos[6 * i + k] >= 0:
-                rows.append(r)
-                cols.append(pos[6 * i + k])
-        return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(nodes) * len(comps), nf))
+    def selector(nodes, names):
+        return dof_selector(mesh.n_dofs, free, nodes, names)
+
+    def free_pos(nodes, name):  # positions in the free dofs of dof ``name`` at the nodes not held
+        p = pos[dof(nodes, name)]
+        return p[p >= 0]
 
     bit = mesh.n_nodes - 1
+    all_nodes = np.arange(mesh.n_nodes)
     one_theta = np.zeros(nf)
-    th = np.array([pos[6 * i + 5] for i in range(mesh.n_nodes) if pos[6 * i + 5] >= 0], int)
-    one_theta[th] = 1.0
-    d = st.delta.reshape(-1, 6)
+    one_theta[free_pos(all_nodes, "theta_z")] = 1.0
+    d = by_node(st.delta)
     law = case.contact
     loads_c = case.loads
     # constant loads: f_bias = F_s - F_bit_s - K_a delta_s = -(F_cs + F_bit_s) on the free dofs
@@ -213,19 +207,20 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
 
         F_cs = contact_forces(static_problem, st.delta)[0]
         F_cand = np.zeros(mesh.n_dofs)
-        for a in (0, 1, 5):
-            F_cand[6 * cand + a] = F_cs[6 * cand + a]
+        idx = dofs(cand, ("u", "v", "theta_z"))
+        F_cand[idx] = F_cs[idx]
         f_bias = -(F_cand + F_bit)[free]
         K_a_full = sp.csr_matrix(K_a_full)
-        T_row = K_a_full[5][:, free].toarray().ravel() if pos[5] < 0 else np.zeros(nf)
-        H_row = -K_a_full[2][:, free].toarray().ravel() if pos[2] < 0 else np.zeros(nf)
+        top_tz, top_w = dof(0, "theta_z"), dof(0, "w")
+        T_row = K_a_full[top_tz][:, free].toarray().ravel() if pos[top_tz] < 0 else np.zeros(nf)
+        H_row = -K_a_full[top_w][:, free].toarray().ravel() if pos[top_w] < 0 else np.zeros(nf)
     else:
         f_bias, T_row, H_row = np.zeros(nf), np.zeros(nf), np.zeros(nf)
-    mass = float(np.sum(M.diagonal()[[pos[6 * i] for i in range(mesh.n_nodes) if pos[6 * i] >= 0]]))
+    mass = float(np.sum(M.diagonal()[free_pos(all_nodes, "u")]))
     return TransientSystem(
         M=M, C0=lm.C_ad.tocsr(), G=lm.G.tocsr(), K0=Kt, K2=lm.K_fe.tocsr(), r_theta=M @ one_theta,
-        f_bias=f_bias, T_row=T_row, H_row=H_row, P_bit=selector([bit], (0, 1, 2, 5)),
-        bit_static=d[bit, [0, 1, 2, 5]].copy(), P_c=selector(cand, (0, 1, 5)),
+        f_bias=f_bias, T_row=T_row, H_row=H_row, P_bit=selector([bit], ("u", "v", "w", "theta_z")),
+        bit_static=d[bit, [0, 1, 2, 5]].copy(), P_c=selector(cand, ("u", "v", "theta_z")),
         c_static=d[cand][:, [0, 1, 5]] if cand.size else np.zeros((0, 3)),
         j0=mesh.clearance[cand], R_e=mesh.contact_radius[cand], k_c=law.k_c * weight,
         lam_k=np.full(cand.size, law.lambda_k), c_c=law.c_c * weight, lam_c=np.full(cand.size, law.lambda_c),
@@ -279,7 +274,7 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     shapes = np.zeros((mesh.n_dofs, T.shape[1]))
     shapes[ts.free] = T
     profile = {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
-               "delta_static": lm.static.delta.reshape(-1, 6), "shapes": shapes.reshape(mesh.n_nodes, 6, T.shape[1]),
+               "delta_static": by_node(lm.static.delta), "shapes": by_node(shapes),
                "cand_nodes": ts.cand_nodes, "out_nodes": ts.out_nodes, "omega2": w2}
     return rm, profile
 
@@ -296,18 +291,21 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     mesh = lm.mesh
     free = ts.free
     nf = free.size
-    pos = -np.ones(mesh.n_dofs, int)
-    pos[free] = np.arange(nf)
+    pos = free_index(mesh.n_dofs, free)
     M = ts.M
     Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
     Kt = ts.K0
     cand = ts.cand_nodes
     basis = modal_basis(lm, min(n_modes, nf - 1))
-    dof_of = lambda nodes, k: np.array([pos[6 * i + k] for i in nodes if pos[6 * i + k] >= 0], int)  # noqa: E731
+
+    def free_pos(nodes, name):  # positions in the free dofs of dof ``name`` at the nodes not held
+        p = pos[dof(nodes, name)]
+        return p[p >= 0]
+
     all_nodes = np.arange(mesh.n_nodes)
     parts = [basis.Phi,
-             _subspace_modes(Kb, M, dof_of(all_nodes, 5), n_torsion),
-             _subspace_modes(Kb, M, dof_of(all_nodes, 2), n_axial)]
+             _subspace_modes(Kb, M, free_pos(all_nodes, "theta_z"), n_torsion),
+             _subspace_modes(Kb, M, free_pos(all_nodes, "w"), n_axial)]
     try:
         lu = spla.splu(Kt.tocsc())
         solve = lu.solve
@@ -319,10 +317,10 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
         solve = lu.solve
     bit = mesh.n_nodes - 1
     loads = []
-    for k in (0, 1, 2, 5):
-        if pos[6 * bit + k] >= 0:
+    for name in ("u", "v", "w", "theta_z"):
+        if pos[dof(bit, name)] >= 0:
             e = np.zeros(nf)
-            e[pos[6 * bit + k]] = 1.0
+            e[pos[dof(bit, name)]] = 1.0
             loads.append(e)
     loads.append(ts.r_theta)
     parts.append(np.column_stack([solve(e) for e in loads]))
@@ -330,20 +328,20 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     V, _ = _m_orthonormal(V, M, Kb)
     if n_static > 0 and cand.size:
         E = np.zeros((nf, 2 * cand.size))
-        for j, i in enumerate(cand):
-            for a in (0, 1):
-                if pos[6 * i + a] >= 0:
-                    E[pos[6 * i + a], 2 * j + a] = 1.0
+        p = pos[dofs(cand, ("u", "v"))]  # (nc, 2)
+        j, a = np.nonzero(p >= 0)
+        E[p[j, a], 2 * j + a] = 1.0
         X = np.column_stack([solve(E[:, c]) for c in range(E.shape[1]) if E[:, c].any()])
         X = X - V @ (V.T @ (M @ X))
         R, w2 = _m_orthonormal(X, M, Kt)
         V = np.column_stack([V, R[:, :n_static]])
     T, w2 = _m_orthonormal(V, M, Kt, tangential=_tangential_rows(ts))
     c_ax = 0.0
-    if pos[6 * bit + 2] >= 0:
+    bit_w = pos[dof(bit, "w")]
+    if bit_w >= 0:
         e_w = np.zeros(nf)
-        e_w[pos[6 * bit + 2]] = 1.0
-        c_ax = float(solve(e_w)[pos[6 * bit + 2]])
+        e_w[bit_w] = 1.0
+        c_ax = float(solve(e_w)[bit_w])
     return T, w2, c_ax
 
 
@@ -386,36 +384,13 @@ def project(ts, T: np.ndarray, w2: np.ndarray, lm=None, *, c_ax: float | None = 
     )
 
 
-def case_linear_model(case, *, contact_model: str = "isotropic", friction: bool = True):
-    """The chain up to the linear model: ``(model, static, lm, static_problem)``.
-
-    ``contact_model`` is the K_b reading of ``model.linearize`` ("isotropic" default, "tangent" =
-    the consistent tangent of eq. (2), which is what the FMU's nonlinear contact law linearises
-    to at a closed candidate); ``friction=False`` solves the frictionless static state (no mu_s
-    forces), about which the FMU run with ``mu_scale = 0`` starts in exact equilibrium.
-    """
-
-    model = build_model(case)
-    st = solve_model_static(model, friction=friction)
-    lm = linearize(model.case, model.mesh, model.matrices, model.dofs, st, contact_model=contact_model)
-    c = model.case
-    prob = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
-                          g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob, Omega=rotary_speed(c),
-                          friction=friction)
-    return model, st, lm, prob
-
-
 def reduce_case(case, n_modes: int = 24, *, contact_model: str = "isotropic", friction: bool = True, **kw):
     """The whole chain for a case (Case, path or example name): returns (ReducedModel, profile).
 
-    ``contact_model``, ``friction``: see :func:`case_linear_model` (defaults: the FMU export's);
-    ``kw`` go to :func:`reduce_for_transient`.
+    ``contact_model``, ``friction``: see ``model.pipeline.case_linear_model`` (defaults: the FMU
+    export's); ``kw`` go to :func:`reduce_for_transient`.
     """
-    model, _, lm, prob = case_linear_model(case, contact_model=contact_model, friction=friction)
-    return reduce_for_transient(model.case, lm, n_modes, static_problem=prob,
-                                K_a_full=sp.csr_matrix(model.matrices.K_a), **kw)
+    chain = case_linear_model(case, contact_model=contact_model, friction=friction)
+    return reduce_for_transient(chain.model.case, chain.linear, n_modes, static_problem=chain.problem,
+                                K_a_full=sp.csr_matrix(chain.model.matrices.K_a), **kw)
 
-
-def with_defaults(rm: ReducedModel, **changes) -> ReducedModel:
-    """Copy of ``rm`` with fields changed (thin wrapper of dataclasses.replace)."""
-    return replace(rm, **changes)

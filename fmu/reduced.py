@@ -20,7 +20,7 @@ scalars = Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit, c_bit, c_ax, q_ref, 0 x 6.
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -219,7 +219,3 @@ def read_resources(path: str | Path) -> ReducedModel:
     kw["out_idx"] = np.array(ints[N_INT_FIXED: N_INT_FIXED + nout], dtype=int)
     return ReducedModel(**kw)
 
-
-def field_names() -> tuple[str, ...]:
-    """Names of the dataclass fields (for docs and tests)."""
-    return tuple(f.name for f in fields(ReducedModel))

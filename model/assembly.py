@@ -1,6 +1,6 @@
 """Sparse assembly of the element matrices in nodal frames, boundary conditions by condensation.
 
-Global dofs are ``6*i + k`` (``k`` in ``model.mesh.DOF``), expressed in the NODAL frame of node
+Global dofs are ``dof(i, name) = 6*i + k`` (``name = DOF[k]``, ``model.mesh``), in the NODAL frame of node
 ``i`` (the frame of element ``i-1``; node 0 uses element 0's frame, see docs/architecture.md).
 Element ``e`` joins nodes ``e`` and ``e+1``; its dofs in its own frame are ``T_e`` times the
 nodal dofs, ``T_e = blockdiag(R_a, R_a, R_b, R_b)`` with ``R_a = frames[e] @ node_frames[e].T``
@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from drillstring.model import elements as el
-from drillstring.model.mesh import DOF, N_DOF_NODE, Mesh
+from drillstring.model.mesh import DOF, N_DOF_NODE, Mesh, dof, dofs
 
 
 def element_rotations(mesh: Mesh) -> np.ndarray:
@@ -210,32 +210,32 @@ def dofs_from_held(n_nodes: int, top: Sequence[str] = (), bottom: Sequence[str] 
         for name in names:
             if name not in DOF:
                 raise ValueError(f"{where}: got {name!r}; expected one of {', '.join(DOF)}")
-            fixed.append(N_DOF_NODE * node + DOF.index(name))
+            fixed.append(dof(node, name))
     fixed = np.unique(np.asarray(fixed, dtype=int))
     free = np.setdiff1d(np.arange(N_DOF_NODE * int(n_nodes)), fixed)
     return Dofs(free=free, fixed=fixed)
 
 
-def restrict(A, dofs: Dofs) -> sp.csr_matrix:
-    """The ``free x free`` block of a global sparse matrix (condensation of held dofs)."""
+def restrict(A, free) -> sp.csr_matrix:
+    """The ``free x free`` block ``A[free][:, free]`` of a global sparse matrix (condensation of the
+    held dofs); ``free``: (n_free,) int global dof indices (e.g. ``Dofs.free``)."""
     A = sp.csr_matrix(A)
-    return A[dofs.free][:, dofs.free].tocsr()
+    return A[free][:, free].tocsr()
 
 
-def node_frames_to_global(mesh: Mesh, delta) -> np.ndarray:
-    """Nodal translations ``(u, v, w)`` of ``delta`` rotated to global ``(X, Y, Z)``.
+def free_index(n_dofs: int, free) -> np.ndarray:
+    """Position of each global dof in ``free`` ``(n_dofs,)`` int: ``pos[free[j]] = j``, -1 at held dofs."""
+    free = np.asarray(free, dtype=int)
+    pos = -np.ones(int(n_dofs), int)
+    pos[free] = np.arange(free.size)
+    return pos
 
-    Parameters
-    ----------
-    mesh : Mesh
-    delta : (n_dofs,) array (real or complex) in nodal frames [m, rad]
 
-    Returns
-    -------
-    (n_nodes, 3) array: ``node_frames[i].T @ (u_i, v_i, w_i)`` [m]
-    """
-    d = np.asarray(delta)
-    if d.shape != (mesh.n_dofs,):
-        raise ValueError(f"delta: got shape {d.shape}; expected ({mesh.n_dofs},)")
-    loc = d.reshape(mesh.n_nodes, N_DOF_NODE)[:, :3]
-    return np.einsum("nji,nj->ni", mesh.node_frames, loc)
+def dof_selector(n_dofs: int, free, nodes, names: Sequence[str]) -> sp.csr_matrix:
+    """Sparse 0/1 selector ``(len(nodes) len(names), n_free)`` of the dofs ``names`` at ``nodes`` on
+    the free dofs: row ``j len(names) + k`` picks ``dof(nodes[j], names[k])`` (a zero row where that
+    dof is held)."""
+    pos = free_index(n_dofs, free)
+    p = pos[dofs(nodes, names)].ravel()
+    rows = np.flatnonzero(p >= 0)
+    return sp.csr_matrix((np.ones(rows.size), (rows, p[rows])), shape=(p.size, len(free)))

@@ -29,11 +29,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .linearize import CLASSES, LinearModel
+from .mesh import by_node
 from .modes import ModalBasis, Reduced, full_order_eigs, modal_basis, qep_modes, reduce_model, single_blas
 from .tracking import ModeSet, Tracking, TrackSettings, _subspace_nco, degenerate_groups, nco, track
-
-RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
-
+from .units import RAD_PER_S_PER_RPM
 
 @dataclass(frozen=True)
 class CriticalSpeed:
@@ -133,9 +132,9 @@ def whirl_map(lm: LinearModel, basis: ModalBasis) -> WhirlMap:
         Pu, Pv, w = basis.Phi[0:2 * m:2], basis.Phi[1:2 * m:2], np.ones(m)
     else:
         nn = lm.mesh.n_nodes
-        full = np.zeros((6 * nn, n))
+        full = np.zeros((lm.mesh.n_dofs, n))
         full[lm.free] = basis.Phi
-        full = full.reshape(nn, 6, n)
+        full = by_node(full)
         Pu, Pv = full[:, 0], full[:, 1]
         dl = np.diff(lm.mesh.md)
         w = np.zeros(nn)
@@ -228,7 +227,7 @@ def campbell(
     red = reduce_model(lm, basis)
     n_b = basis.n
     with single_blas():
-        tr: Tracking = track(_modes_at(red), speeds_rpm * RPM, red.m, settings)
+        tr: Tracking = track(_modes_at(red), speeds_rpm * RAD_PER_S_PER_RPM, red.m, settings)
     K = speeds_rpm.size
     lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(K)]).T  # (n_b, K)
     Q = np.array([tr.sets[k].Q[:, tr.order[k]] for k in range(K)]).transpose(2, 0, 1)  # (n_b, K, n)
@@ -242,7 +241,7 @@ def campbell(
         speeds_rpm=speeds_rpm, f_hz=f_hz, alpha=alpha, S=S, type=types, whirl_index=wi, Q=Q,
         nco=tr.nco.T, critical_speeds=critical_speeds(speeds_rpm, f_hz, types, orders),
         unstable_ranges=unstable_ranges(speeds_rpm, alpha), basis=basis, reduced=red,
-        orders=tuple(int(k) for k in orders), refined_rpm=tr.refined / RPM,
+        orders=tuple(int(k) for k in orders), refined_rpm=tr.refined / RAD_PER_S_PER_RPM,
         ambiguous_rpm=speeds_rpm[tr.ambiguous], full_order=checks,
     )
 
@@ -255,8 +254,8 @@ def full_order_check(lm: LinearModel, basis: ModalBasis, red: Reduced, rpm: floa
     the same spatial shape and whirl sense); ``mac`` is the NCO of X with the span of that reduced mode and of those
     degenerate with it (relative gap < ``degenerate_tol``: a pair at rest has no unique shapes)."""
     n = n or max(1, basis.n // 2)
-    lam_f, X = full_order_eigs(lm, rpm * RPM, n)
-    lam_r, Qr = qep_modes(*red.at(rpm * RPM))
+    lam_f, X = full_order_eigs(lm, rpm * RAD_PER_S_PER_RPM, n)
+    lam_r, Qr = qep_modes(*red.at(rpm * RAD_PER_S_PER_RPM))
     Xr = basis.Phi @ Qr
     A = nco(X, Xr, lm.M)
     dist = np.abs(lam_f[:, None] - lam_r[None, :]) / np.abs(lam_f)[:, None]

@@ -14,8 +14,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from drillstring.model.mesh import DOF
-from drillstring.model.units import CaseError, Text, to_si, to_si_array
+from drillstring.model.mesh import DOF, DofName
+from drillstring.model.units import RAD_PER_S_PER_RPM, CaseError, Text, to_si, to_si_array
 
 #: Relative tolerance on lengths when comparing the string with the well [-].
 LENGTH_RTOL = 1e-9
@@ -271,7 +271,7 @@ class Damping(_Model):
 
 def _rpm(v: Any) -> Any:
     if isinstance(v, str) and any(c.isalpha() for c in v):
-        return to_si(v, "angular_velocity") * 60.0 / (2.0 * math.pi)
+        return to_si(v, "angular_velocity") / RAD_PER_S_PER_RPM
     return to_si(v, "dimensionless")
 
 
@@ -284,10 +284,7 @@ class Loads(_Model):
     @property
     def Omega(self) -> float:
         """Quasi-static rotary speed [rad/s], positive clockwise seen from the surface."""
-        return self.rpm * 2.0 * math.pi / 60.0
-
-
-DofName = Literal["u", "v", "w", "theta_x", "theta_y", "theta_z"]
+        return self.rpm * RAD_PER_S_PER_RPM
 
 
 class Boundary(_Model):

@@ -37,12 +37,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import assembly, elements
+from .assembly import restrict
 from .contact import ContactLaw, contact_law, normal_force_magnitude
-from .mesh import Mesh
+from .mesh import Mesh, by_node, dof, dofs
 
 CLASSES = ("F", "T", "L")
-#: Element-frame dofs of each class, per node (u, v, w, theta_x, theta_y, theta_z).
-CLASS_DOFS = {"F": (0, 1, 3, 4), "T": (5,), "L": (2,)}
+#: Element-frame dofs of each class, per node.
+CLASS_DOFS = {"F": ("u", "v", "theta_x", "theta_y"), "T": ("theta_z",), "L": ("w",)}
 
 
 @dataclass(frozen=True)
@@ -111,12 +112,6 @@ class LinearModel:
         return (self.K0() + Omega**2 * self.K_fe).tocsr()
 
 
-def restrict(A: sp.spmatrix, free: np.ndarray) -> sp.csr_matrix:
-    """Sub-matrix on the free dofs ``A[free][:, free]`` (CSR)."""
-    A = sp.csr_matrix(A)
-    return A[free][:, free].tocsr()
-
-
 CONTACT_MODELS = ("isotropic", "tangent")
 
 
@@ -133,7 +128,7 @@ def contact_stiffness(mesh: Mesh, delta: np.ndarray, nodes: np.ndarray, law: Con
     if model not in CONTACT_MODELS:
         raise ValueError(f"contact_model: got {model!r}; expected one of {', '.join(CONTACT_MODELS)}")
     nodes = np.asarray(nodes, int)
-    u, v = delta[6 * nodes], delta[6 * nodes + 1]
+    u, v = delta[dof(nodes, "u")], delta[dof(nodes, "v")]
     r = np.hypot(u, v)
     f, df = normal_force_magnitude(r, mesh.clearance[nodes], law)
     rs = np.where(r > 0, r, 1.0)
@@ -141,7 +136,7 @@ def contact_stiffness(mesh: Mesh, delta: np.ndarray, nodes: np.ndarray, law: Con
     nn = n[:, :, None] * n[:, None, :]
     tang = df if model == "isotropic" else np.where(r > 0, f / rs, 0.0)
     blocks = df[:, None, None] * nn + tang[:, None, None] * (np.eye(2) - nn)
-    idx = 6 * nodes[:, None] + np.arange(2)[None, :]
+    idx = dofs(nodes, ("u", "v"))
     rows = np.repeat(idx[:, :, None], 2, axis=2)
     cols = np.repeat(idx[:, None, :], 2, axis=1)
     return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(mesh.n_dofs, mesh.n_dofs))
@@ -154,9 +149,10 @@ def lateral_l2(mesh: Mesh) -> sp.csr_matrix:
     half = 0.5 * mesh.length * (mesh.rho_f_out > 0)
     np.add.at(w, np.arange(mesh.n_el), half)
     np.add.at(w, np.arange(mesh.n_el) + 1, half)
-    d = np.zeros((mesh.n_nodes, 6))
-    d[:, 0] = d[:, 1] = w
-    return sp.diags(d.ravel()).tocsr()
+    d = np.zeros(mesh.n_dofs)
+    all_nodes = np.arange(mesh.n_nodes)
+    d[dof(all_nodes, "u")] = d[dof(all_nodes, "v")] = w
+    return sp.diags(d).tocsr()
 
 
 def fluid_mean(mesh: Mesh, eta: float) -> FluidMean | None:
@@ -173,7 +169,7 @@ def class_blocks(blocks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     """F, T, L principal sub-blocks of element matrices ``(n_el, 12, 12)`` (others zeroed)."""
     out = []
     for c in CLASSES:
-        d = np.array([6 * a + k for a in (0, 1) for k in CLASS_DOFS[c]])
+        d = dofs((0, 1), CLASS_DOFS[c]).ravel()  # element dofs of both end nodes
         mask = np.zeros((12, 12))
         mask[np.ix_(d, d)] = 1.0
         out.append(blocks * mask)

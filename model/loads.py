@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mesh import Mesh
+from .mesh import Mesh, dof
 
 
 def element_to_nodal_rotations(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -62,7 +62,7 @@ def bit_loads(mesh: Mesh, wob: float, tob: float, sense: float) -> np.ndarray:
     positive rotation).
     """
     F = np.zeros(mesh.n_dofs)
-    b = 6 * (mesh.n_nodes - 1)
-    F[b + 2] = -wob
-    F[b + 5] = -(sense if sense != 0 else 1.0) * tob
+    bit = mesh.n_nodes - 1
+    F[dof(bit, "w")] = -wob
+    F[dof(bit, "theta_z")] = -(sense if sense != 0 else 1.0) * tob
     return F

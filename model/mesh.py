@@ -6,14 +6,49 @@ Nodes run from the surface (node 0) to the bit (node n-1); element ``e`` joins n
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, Sequence, get_args
 
 import numpy as np
 
 from drillstring.model.units import CaseError
 
-#: Dofs per node, in order. Global dof index of node ``i``, dof ``k`` is ``6*i + k``.
-DOF = ("u", "v", "w", "theta_x", "theta_y", "theta_z")
-N_DOF_NODE = 6
+#: Name of a nodal dof (translations u, v, w [m]; rotations theta_x, theta_y, theta_z [rad]).
+DofName = Literal["u", "v", "w", "theta_x", "theta_y", "theta_z"]
+#: Dofs per node, in order. Global dof index of node ``i``, dof ``k`` is ``dof(i, DOF[k])``.
+DOF: tuple[str, ...] = get_args(DofName)
+N_DOF_NODE = len(DOF)
+
+
+def dof(node, name: str):
+    """Global index ``N_DOF_NODE * node + DOF.index(name)`` of dof ``name`` at ``node``.
+
+    ``node`` an int (returns an int) or an int array (returns an array of the same shape).
+
+    Raises
+    ------
+    ValueError
+        On a name not in ``DOF``.
+    """
+    if name not in DOF:
+        raise ValueError(f"dof name: got {name!r}; expected one of {', '.join(DOF)}")
+    k = DOF.index(name)
+    if np.ndim(node) == 0:
+        return N_DOF_NODE * int(node) + k
+    return N_DOF_NODE * np.asarray(node, dtype=int) + k
+
+
+def dofs(nodes, names: Sequence[str]) -> np.ndarray:
+    """Global indices ``(len(nodes), len(names))`` of the dofs ``names`` at each of ``nodes`` (the
+    vectorised :func:`dof`; row ``j`` belongs to ``nodes[j]``)."""
+    nodes = np.asarray(nodes, dtype=int).reshape(-1)
+    return np.stack([dof(nodes, n) for n in names], axis=1) if len(names) else np.zeros((nodes.size, 0), int)
+
+
+def by_node(delta) -> np.ndarray:
+    """View of a global dof vector ``(n_dofs,)`` (or ``(n_dofs, m)``) as ``(n_nodes, N_DOF_NODE)``
+    (``(n_nodes, N_DOF_NODE, m)``): entry ``[i, k]`` is dof ``DOF[k]`` of node ``i``."""
+    d = np.asarray(delta)
+    return d.reshape((-1, N_DOF_NODE) + d.shape[1:])
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,6 +20,9 @@ import pint
 
 from drillstring.model.errors import CaseError, Text  # noqa: F401  (re-exported)
 
+#: Angular speed of one revolution per minute [rad/s]: ``Omega [rad/s] = rpm * RAD_PER_S_PER_RPM``.
+RAD_PER_S_PER_RPM = 2.0 * math.pi / 60.0
+
 #: dimension name -> (SI unit the value is converted to, example shown in errors)
 DIMENSIONS: dict[str, tuple[str, str]] = {
     "length": ("m", "'8.5 in' or metres"),

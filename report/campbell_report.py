@@ -18,12 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from drillstring.model.campbell import RPM, CampbellResult, campbell
+from drillstring.model.campbell import CampbellResult, campbell
 from drillstring.model.case import Case
 from drillstring.model.case_load import load_case
-from drillstring.model.linearize import LinearModel, linearize
-from drillstring.model.pipeline import build_model, solve_model_static
+from drillstring.model.linearize import LinearModel
+from drillstring.model.mesh import by_node
+from drillstring.model.pipeline import case_linear_model
 from drillstring.model.tracking import TrackSettings
+from drillstring.model.units import RAD_PER_S_PER_RPM
 
 #: Default speed grids (start, stop, count) [rpm] and basis sizes: the paper's ranges (§4: the
 #: academic tube up to 3000 rpm with 8 modes; §5: the 3D well with 10 modes).
@@ -52,7 +54,7 @@ def result_to_dict(case: Case, lm: LinearModel, r: CampbellResult, settings: Tra
     fm = lm.fluid_mean
     return {
         "case": case.name,
-        "static_rpm": lm.Omega0 / RPM,
+        "static_rpm": lm.Omega0 / RAD_PER_S_PER_RPM,
         "speeds_rpm": r.speeds_rpm.tolist(),
         "orders": list(r.orders),
         "modes": modes,
@@ -152,7 +154,7 @@ def plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show
     for i, b in enumerate(order[:n_show]):
         X = np.zeros(mesh.n_dofs, complex)
         X[lm.free] = r.basis.Phi @ r.Q[b, k]
-        U, V = X[0::6], X[1::6]
+        U, V = by_node(X)[:, 0], by_node(X)[:, 1]
         s = max(np.abs(U).max(), np.abs(V).max(), 1e-300)
         U, V = U / s, V / s
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
@@ -201,9 +203,7 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
         full_speeds = tuple(float(s) for s in full_order)
     else:
         full_speeds = ()
-    model = build_model(case)
-    static = solve_model_static(model)
-    lm = linearize(case, model.mesh, model.matrices, model.dofs, static)
+    lm = case_linear_model(case).linear
     settings = TrackSettings()
     r = campbell(lm, speeds, n_modes, orders=orders, full_order_speeds=full_speeds, settings=settings)
     out = Path(out_dir)
@@ -212,5 +212,5 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     write_csv(r, out / "campbell.csv")
     if plots:
         plot_campbell(r, out, f"({case.name})")
-        plot_modes(lm, r, lm.Omega0 / RPM if mode_rpm is None else mode_rpm, out)
+        plot_modes(lm, r, lm.Omega0 / RAD_PER_S_PER_RPM if mode_rpm is None else mode_rpm, out)
     return r

@@ -17,15 +17,16 @@ from pathlib import Path
 import numpy as np
 
 from drillstring.model.case_load import list_examples, load_case
-from drillstring.model.mesh import DOF
+from drillstring.model.mesh import DOF, by_node
 from drillstring.model.pipeline import Model, build_model, solve_model_static
 from drillstring.model.static import StaticState
+from drillstring.model.units import RAD_PER_S_PER_RPM
 
 
 def static_to_dict(model: Model, state: StaticState) -> dict:
     """The documented ``static.json`` content."""
     m = model.mesh
-    d = state.delta.reshape(-1, 6)
+    d = by_node(state.delta)
     nodes = {"md": m.md, "xyz": m.xyz}
     nodes.update({name: d[:, k] for k, name in enumerate(DOF)})
     nodes.update(
@@ -34,7 +35,7 @@ def static_to_dict(model: Model, state: StaticState) -> dict:
     )
     out = {
         "case": model.case.name,
-        "rpm": state.Omega * 60 / (2 * np.pi),
+        "rpm": state.Omega / RAD_PER_S_PER_RPM,
         "friction": state.friction,
         "nodes": {k: np.asarray(v).tolist() for k, v in nodes.items()},
         "elements": {
@@ -70,7 +71,7 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     ax.legend()
     files.append(_save(fig, out / "radial_displacement.png"))
 
-    d = state.delta.reshape(-1, 6)
+    d = by_node(state.delta)
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(md, d[:, 0], label="u (nodal x)")
     ax.plot(md, d[:, 1], label="v (nodal y)")

@@ -17,7 +17,8 @@ import scipy.sparse.linalg as spla
 from conftest import TUBE, rotation_about, tube_mesh
 from drillstring.model import elements as el
 from drillstring.model.assembly import (Dofs, assemble, assemble_model, dofs_from_held, element_rotations,
-                            geometric_stiffness, node_frames_to_global, restrict)
+                                        geometric_stiffness, restrict)
+from drillstring.model.pipeline import global_displacements
 
 L, RO, RI, RHO, E, NU = (TUBE[k] for k in ("length", "r_out", "r_in", "rho", "E", "nu"))
 G_SH = E / (2 * (1 + NU))
@@ -39,7 +40,7 @@ def _dofs(n_nodes, kinds, held):
 
 def _freqs(K, M, dofs, k):
     """Lowest k natural frequencies [Hz] of the restricted pencil (small meshes: dense)."""
-    lam = sla.eigh(restrict(K, dofs).toarray(), restrict(M, dofs).toarray(), eigvals_only=True,
+    lam = sla.eigh(restrict(K, dofs.free).toarray(), restrict(M, dofs.free).toarray(), eigvals_only=True,
                    subset_by_index=[0, k - 1])
     return np.sqrt(lam) / (2 * np.pi)
 
@@ -146,7 +147,7 @@ def test_cantilever_tip_load_is_exact(plane):
     f = np.zeros(mesh.n_dofs)
     f[6 * n + k] = P
     d = np.zeros(mesh.n_dofs)
-    d[dofs.free] = spla.spsolve(restrict(K, dofs).tocsc(), f[dofs.free])
+    d[dofs.free] = spla.spsolve(restrict(K, dofs.free).tocsc(), f[dofs.free])
     tip = P * L**3 / (3 * E * I) + P * L / (KAPPA * G_SH * S)
     assert d[6 * n + k] == pytest.approx(tip, rel=1e-10)
     slope = P * L**2 / (2 * E * I)
@@ -154,7 +155,7 @@ def test_cantilever_tip_load_is_exact(plane):
     assert d[6 * n + (4 if plane == "u" else 3)] == pytest.approx(slope if plane == "u" else -slope,
                                                                    rel=1e-10)
     # in global coordinates, the tip moves along the loaded nodal axis
-    g = node_frames_to_global(mesh, d)[-1]
+    g = global_displacements(mesh, d)[-1]
     assert np.allclose(g, tip * mesh.node_frames[-1][k], rtol=1e-10, atol=1e-12 * tip)
 
 
@@ -251,7 +252,7 @@ def _quadratic_eig(M, C, K):
 def _pinned_lateral(mesh, Omega, fluid=False):
     mat = assemble_model(mesh)
     dofs = _dofs(mesh.n_nodes, kinds=(0, 1, 3, 4), held=[(0, 0), (0, 1), (-1, 0), (-1, 1)])
-    r = lambda A: restrict(A, dofs).toarray()  # noqa: E731
+    r = lambda A: restrict(A, dofs.free).toarray()  # noqa: E731
     M, C, K = r(mat.M_a), Omega * r(mat.G), r(mat.K_a)
     if fluid:
         M, C, K = M + r(mat.M_fe) + r(mat.M_fi), C + Omega * r(mat.C_fe), K + Omega**2 * r(mat.K_fe)
@@ -328,7 +329,7 @@ def test_spectrum_does_not_depend_on_the_nodal_frames():
     spectra = []
     for mesh in (base, other):
         mat = assemble_model(mesh)
-        r = lambda A: restrict(A, _dofs(n + 1, range(6), held)).toarray()  # noqa: E731
+        r = lambda A: restrict(A, _dofs(n + 1, range(6), held).free).toarray()  # noqa: E731
         s, _ = _quadratic_eig(r(mat.M_a) + r(mat.M_fi) + r(mat.M_fe),
                               Omega * (r(mat.G) + r(mat.C_fe)), r(mat.K_a) + Omega**2 * r(mat.K_fe))
         spectra.append(s[:20])
@@ -397,7 +398,7 @@ def test_clamped_tube_buckles_at_greenhill_torque():
     KT = geometric_stiffness(mesh, np.zeros(n), np.ones(n))
     held = [(0, j) for j in (0, 1, 3, 4)] + [(-1, j) for j in (0, 1, 3, 4)]
     dofs = _dofs(mesh.n_nodes, kinds=(0, 1, 3, 4), held=held)
-    mu = sla.eigh(restrict(KT, dofs).toarray(), restrict(K, dofs).toarray(), eigvals_only=True)
+    mu = sla.eigh(restrict(KT, dofs.free).toarray(), restrict(K, dofs.free).toarray(), eigvals_only=True)
     assert 1.0 / mu.max() == pytest.approx(8.986818916 * E * I / Lg, rel=1e-4)
     assert -1.0 / mu.min() == pytest.approx(1.0 / mu.max(), rel=1e-10)  # either sense of torque
 
@@ -407,7 +408,7 @@ def test_dofs_from_held_and_restrict():
     assert d.fixed.tolist() == [0, 1, 2, 12, 17]
     assert np.union1d(d.free, d.fixed).tolist() == list(range(18))
     mat = assemble_model(tube_mesh(2))
-    A = restrict(mat.K_a, d)
+    A = restrict(mat.K_a, d.free)
     assert A.shape == (13, 13)
     assert np.allclose(A.toarray(), mat.K_a.toarray()[np.ix_(d.free, d.free)])
     with pytest.raises(ValueError, match=r"^bottom: got 'tz'; expected one of u, v, w"):

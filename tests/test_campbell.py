@@ -22,9 +22,10 @@ import pytest
 
 from conftest import tube_mesh
 from drillstring.model.assembly import assemble_model, dofs_from_held
-from drillstring.model.campbell import RPM, campbell, classify, critical_speeds, unstable_ranges
+from drillstring.model.campbell import campbell, classify, critical_speeds, unstable_ranges
 from drillstring.model.linearize import constructed, linear_model
 from drillstring.model.modes import full_order_eigs, modal_basis, qep_modes, reduce_model
+from drillstring.model.units import RAD_PER_S_PER_RPM
 
 RHO, E, NU, RO, RI, L = 7860.0, 2.1e11, 0.3, 0.06, 0.04, 11.0
 S = np.pi * (RO**2 - RI**2)
@@ -70,7 +71,7 @@ def rayleigh_rotating(n, Omega, s):
 def test_rotating_pinned_tube_matches_timoshenko_closed_form(tube_campbell, n):
     r = tube_campbell
     for k, rpm in enumerate(r.speeds_rpm):
-        Om = rpm * RPM
+        Om = rpm * RAD_PER_S_PER_RPM
         wb, wf = np.sort(2 * np.pi * r.f_hz[2 * n - 2:2 * n, k])  # the pair, backward below
         assert wb == pytest.approx(timoshenko_rotating(n, Om, -1), rel=1e-5)
         assert wf == pytest.approx(timoshenko_rotating(n, Om, +1), rel=1e-5)
@@ -84,7 +85,7 @@ def test_forward_backward_split_matches_rayleigh_beam_within_shear_correction(tu
     r = tube_campbell
     k = n * np.pi / L
     s_n = k * k * I / S * E / (KAPPA * G)
-    Om = r.speeds_rpm[-1] * RPM
+    Om = r.speeds_rpm[-1] * RAD_PER_S_PER_RPM
     pair = np.argsort(r.f_hz[2 * n - 2:2 * n, -1]) + 2 * n - 2  # backward, forward branch
     wb, wf = 2 * np.pi * r.f_hz[pair, -1]
     assert wf == pytest.approx(rayleigh_rotating(n, Om, +1), rel=s_n)

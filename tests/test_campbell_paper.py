@@ -8,16 +8,13 @@ import numpy as np
 import pytest
 
 from drillstring.model.campbell import campbell
-from drillstring.model.linearize import linearize
-from drillstring.model.pipeline import build_model, solve_model_static
+from drillstring.model.pipeline import case_linear_model
 
 SPEEDS = np.linspace(0.0, 3000.0, 31)  # the academic diagrams of Fig. 7 span 0-3000 rpm
 
 
 def _campbell(name, speeds=SPEEDS, n_modes=8):
-    model = build_model(name)
-    static = solve_model_static(model)
-    lm = linearize(model.case, model.mesh, model.matrices, model.dofs, static)
+    lm = case_linear_model(name).linear
     return lm, campbell(lm, speeds, n_modes)
 
 

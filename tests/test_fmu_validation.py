@@ -10,20 +10,21 @@ import scipy.sparse as sp
 
 from drillstring.fmu.export import export_fmu, package_fmu
 from drillstring.fmu.validation.full_order import equilibrium, full_order_system, integrate, node_selector, reduced_system
-from drillstring.fmu.reduce import case_linear_model, reduce_for_transient
+from drillstring.fmu.reduce import reduce_for_transient
 from drillstring.fmu.validation.reference import default_params
 from drillstring.fmu.validation.slave import open_slave, unzip
 from drillstring.model.campbell import campbell
+from drillstring.model.pipeline import build_model, case_linear_model
+from drillstring.model.units import RAD_PER_S_PER_RPM
 from conftest import spectral_peaks
-
-RPM = 2.0 * np.pi / 60.0
 
 
 # ---------------------------------------------------------------- reduced vs full order (item 2)
 @pytest.fixture(scope="module")
 def academic1(tmp_path_factory):
-    model, st, lm, prob = case_linear_model("academic-1")
-    kw = dict(static_problem=prob, K_a_full=sp.csr_matrix(model.matrices.K_a))
+    chain = case_linear_model("academic-1")
+    model, st, lm = chain.model, chain.static, chain.linear
+    kw = dict(static_problem=chain.problem, K_a_full=sp.csr_matrix(model.matrices.K_a))
     ts = full_order_system(model.case, lm, **kw)
     rm, profile = reduce_for_transient(model.case, lm, 24, **kw)
     d = tmp_path_factory.mktemp("a1")
@@ -47,7 +48,7 @@ def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(acad
     mid = int(np.flatnonzero(lm.mesh.can_contact)[0])
     j0 = lm.mesh.clearance[mid]
     T = rm.info["T"]
-    S = node_selector(ts, lm, [mid], (0, 1))
+    S = node_selector(ts, lm, [mid], ("u", "v"))
     d = st.delta.reshape(-1, 6)[mid, :2]
     normal = d / np.linalg.norm(d)
     shape = (S @ T)[:, 0]  # lateral (u, v) motion of the stop node in the kicked basis vector
@@ -115,7 +116,8 @@ def test_linear_limit_free_response_frequencies_equal_campbell(case, tmp_path):
     ``mu_scale = 0`` and bit friction off (Campbell does not linearise friction), ``k_bit = 0``
     (no bit-rock spring in Campbell), no contact damping (none in Campbell); the Rayleigh damping
     and the gyroscopic terms are in both."""
-    model, st, lm, prob = case_linear_model(case, contact_model="tangent", friction=False)
+    chain = case_linear_model(case, contact_model="tangent", friction=False)
+    model, lm, prob = chain.model, chain.linear, chain.problem
     rpm = model.case.loads.rpm
     f_c = np.sort(campbell(lm, [rpm - 1.0, rpm, rpm + 1.0], 16).f_hz[:, 1])
     rm, profile = reduce_for_transient(model.case, lm, 24, static_problem=prob,
@@ -233,12 +235,12 @@ def test_stick_slip_on_a_vertical_well_at_low_speed_only(vertical_fmu, rpm, stic
     Both runs start from the reduced equilibrium at their own speed (the export is at 100 rpm);
     at 60 rpm the steady rotation is unstable and stick-slip grows out of the start's residual."""
     s = open_slave(vertical_fmu)
-    s.init(omega_td_set=rpm * RPM, wob_set=4e4)
+    s.init(omega_td_set=rpm * RAD_PER_S_PER_RPM, wob_set=4e4)
     t, y = s.run(30.0, 1e-3, ("omega_bit", "ssi"), every=5)
     s.free()
     late = y[t > 15.0]
     mean = late[:, 0].mean()
-    assert abs(mean - rpm * RPM) < 0.05 * rpm * RPM  # the bit turns at the surface speed on average
+    assert abs(mean - rpm * RAD_PER_S_PER_RPM) < 0.05 * rpm * RAD_PER_S_PER_RPM  # the bit turns at the surface speed on average
     if stick:
         assert late[:, 0].min() < 0.05 * mean  # the bit stops ...
         assert np.mean(late[:, 0] < 0.05 * mean) > 0.05  # ... for a part of each cycle (measured 8 %)
@@ -266,7 +268,7 @@ def test_initial_equilibrium_far_from_the_export_speed_by_continuation(paper3d_f
     qs = []
     for rpm in (100.0, 250.0):
         s = open_slave(paper3d_fmu)
-        s.init(omega_td_set=rpm * RPM)
+        s.init(omega_td_set=rpm * RAD_PER_S_PER_RPM)
         q0 = s.get(*(f"q_{i + 1}" for i in range(n)))
         t, y = s.run(0.05, 1e-3, tuple(f"q_{i + 1}" for i in range(n)) + tuple(f"qd_{i + 1}" for i in range(n)))
         s.free()
@@ -292,7 +294,6 @@ def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(pap
     s.free()
     uv = prof["delta_static"][None, :, :2] + np.einsum("nkm,tm->tnk", prof["shapes"][:, :2, :], y)
     gap = np.linalg.norm(uv, axis=2) - prof["clearance"][None]
-    from drillstring.model.pipeline import build_model
 
     stops = np.flatnonzero(build_model("paper-3d").mesh.can_contact)
     non = np.setdiff1d(stops, prof["cand_nodes"])

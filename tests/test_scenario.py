@@ -8,8 +8,8 @@ import pytest
 
 from drillstring.cosim.scenario import (ScenarioError, list_scenarios, load_scenario, parse_scenario,
                             schedule, setpoints)
+from drillstring.model.units import RAD_PER_S_PER_RPM
 
-RPM = 2 * math.pi / 60
 BASE = {"name": "s", "duration": "10 s", "step": "1 ms"}
 
 
@@ -25,7 +25,7 @@ def test_ramp_and_step_schedule_exact_values():
     sc = parse_scenario({**BASE, "rpm": {"initial": "60 rpm", "changes": [
         {"at": "1 s", "to": "120 rpm", "ramp": "2 s"}, {"at": "5 s", "to": "30 rpm"}]}})
     t = np.array([0.0, 0.999, 1.0, 2.0, 3.0, 4.0, 4.999, 5.0, 9.0])
-    v = schedule(sc.rpm.initial, sc.rpm.changes, t) / RPM
+    v = schedule(sc.rpm.initial, sc.rpm.changes, t) / RAD_PER_S_PER_RPM
     np.testing.assert_allclose(v, [60, 60, 60, 90, 120, 120, 120, 30, 30], rtol=1e-12)
 
 
@@ -37,7 +37,7 @@ def test_off_bottom_then_on_bottom_ramp_and_pulse():
     t = np.array([0.0, 1.99, 2.0, 2.5, 3.0, 6.0, 6.49, 6.5])
     sp = setpoints(sc, t, rpm0=1.0, wob0=7.0)
     np.testing.assert_allclose(sp["wob_set"], [0, 0, 0, 20e3, 40e3, 40e3, 40e3, 40e3])
-    np.testing.assert_allclose(sp["omega_set"] - 1.0, [0, 0, 0, 0, 0, 6 * RPM, 6 * RPM, 0],
+    np.testing.assert_allclose(sp["omega_set"] - 1.0, [0, 0, 0, 0, 0, 6 * RAD_PER_S_PER_RPM, 6 * RAD_PER_S_PER_RPM, 0],
                                atol=1e-15)
 
 

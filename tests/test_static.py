@@ -17,10 +17,10 @@ import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
 from drillstring.model.case_load import case_from_dict
-from drillstring.model.contact import ContactLaw, normal_force_magnitude
+from drillstring.model.contact import ContactLaw, contact_law, normal_force_magnitude
 from drillstring.model.elements import section_properties
 from drillstring.model.loads import buoyed_weight_per_length
-from drillstring.model.pipeline import Model, build_model, contact_law, global_displacements, solve_model_static
+from drillstring.model.pipeline import Model, build_model, global_displacements, model_static_problem, solve_model_static
 from drillstring.model.static import ConvergenceError, StaticSettings, solve_static, static_problem
 
 L, RO, RI, RHO, E, NU, G_ACC = 11.0, 0.06, 0.04, 7860.0, 2.1e11, 0.3, 9.81
@@ -39,10 +39,13 @@ def with_changes(name: str, **sections) -> Model:
 
 
 def solve(model: Model, friction=True, Omega=None, **kw):
-    c = model.case
-    p = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
-                       g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob,
-                       Omega=c.loads.Omega if Omega is None else Omega, friction=friction)
+    """The pipeline's static problem and its solution; ``Omega`` [rad/s] replaces the case's speed."""
+    if Omega is None:
+        p = model_static_problem(model, friction)
+    else:
+        c = model.case
+        p = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
+                           g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob, Omega=Omega, friction=friction)
     return p, solve_static(p, StaticSettings(**kw))
 
 

@@ -35,6 +35,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from drillstring.model.assembly import dof_selector
+
 from ..reduce import transient_system
 from ..transient import TransientSystem
 from .reference import Params, bit_forces, wall_forces
@@ -66,14 +68,11 @@ def reduced_system(rm) -> TransientSystem:
     return TransientSystem(M=rm.m, C0=rm.c0, G=rm.g, K0=rm.k0, K2=rm.k2, P_c=rm.P_c.reshape(3 * rm.nc, rm.n), **kw)
 
 
-def node_selector(ts: TransientSystem, lm, nodes, comps) -> sp.csr_matrix:
-    """Sparse ``(len(nodes) len(comps), n_free)`` selector of dofs ``6 i + k`` (k in comps) on the free
-    dofs (zero rows for held dofs). For a reduced system multiply by its basis ``T``."""
-    pos = -np.ones(lm.mesh.n_dofs, int)
-    pos[np.asarray(lm.free)] = np.arange(len(lm.free))
-    pairs = [(r, pos[6 * i + k]) for r, (i, k) in enumerate((i, k) for i in nodes for k in comps) if pos[6 * i + k] >= 0]
-    r, c = (np.array(a, int) for a in zip(*pairs)) if pairs else (np.zeros(0, int), np.zeros(0, int))
-    return sp.csr_matrix((np.ones(r.size), (r, c)), shape=(len(nodes) * len(comps), len(lm.free)))
+def node_selector(ts: TransientSystem, lm, nodes, names) -> sp.csr_matrix:
+    """Sparse ``(len(nodes) len(names), n_free)`` selector of the dofs ``names`` (``model.mesh.DOF``)
+    at ``nodes`` on the free dofs (zero rows for held dofs; ``model.assembly.dof_selector``). For a
+    reduced system multiply by its basis ``T``."""
+    return dof_selector(lm.mesh.n_dofs, lm.free, nodes, names)
 
 
 @dataclass(frozen=True, eq=False)
