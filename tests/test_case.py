@@ -109,15 +109,24 @@ def test_section_friction_defaults_come_from_contact():
     assert case_from_dict(data).contact.mu_d == pytest.approx(0.3)
 
 
+def _replace_once(text: str, old: str, new: str) -> str:
+    """``text`` with its one occurrence of ``old`` replaced (fails if ``old`` is not there once)."""
+    assert text.count(old) == 1, f"{old!r} occurs {text.count(old)} times in the example"
+    return text.replace(old, new)
+
+
 def test_units_in_the_case_file_are_converted(tmp_path):
     text = (EXAMPLES_DIR / "academic-1.toml").read_text()
-    text = text.replace("inner_diameter = 0.14 ", 'inner_diameter = "140 mm" ')
-    text = text.replace("rpm = 250.0", 'rpm = "26.179938779914945 rad/s"')
+    plain = load_case("academic-1")
+    assert plain.well.sections[0].inner_diameter == 0.14 and plain.loads.rpm == 250.0
+    text = _replace_once(text, "inner_diameter = 0.14 ", 'inner_diameter = "5.5 in" ')
+    text = _replace_once(text, "rpm = 250.0", 'rpm = "30 rad/s"')
     path = tmp_path / "c.toml"
     path.write_text(text)
     case = load_case(path)
-    assert case.well.sections[0].inner_diameter == pytest.approx(0.14)
-    assert case.loads.rpm == pytest.approx(250.0)
+    # new values, not the example's: 5.5 in = 0.1397 m (exact inch), 30 rad/s = 900/pi rev/min
+    assert case.well.sections[0].inner_diameter == pytest.approx(5.5 * 0.0254, rel=1e-12)
+    assert case.loads.rpm == pytest.approx(30.0 * 60.0 / (2.0 * math.pi), rel=1e-12)
 
 
 def test_survey_file_is_read_relative_to_the_case_file(tmp_path):
