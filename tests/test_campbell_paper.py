@@ -108,17 +108,28 @@ def test_a_larger_fluid_friction_coefficient_strengthens_the_fluid_effects(acade
     assert onset(r3b) < onset(r3)
 
 
-def test_fluid_makes_the_tube_unstable_at_high_speed_only(academic):
+def test_fluid_makes_the_forward_branches_of_the_two_lowest_pairs_unstable_from_about_2000_rpm(academic):
     """§4: "With the fluid, the unstable speeds of rotation exist from Omega = 2000 rpm"; without
-    fluid (case 2) there are none. Accepted onset: 1000-3000 rpm ("at high speed")."""
+    fluid (case 2) there are none.
+
+    Named: the unstable branches are exactly the forward-whirl branches of the two lowest pairs
+    at rest (8.49 and 8.86 Hz; the higher pairs near 27.5 and 28.6 Hz stay stable), pure (F),
+    unstable from their onset to the end of the range (3000 rpm: "exist from"). Band for the onset:
+    2000 rpm +- 20 % (1600-2400 rpm): the paper gives a round value read on its 0-3000 rpm
+    diagram, and the modal fluid damping c_eta it adds is our reading of §3.2 (docs/campbell.md;
+    we find 1713 and 1672 rpm for f_f = 0.02 and 0.05)."""
     assert academic["academic-2"][1].unstable_ranges == ()
     for name in ("academic-3", "academic-3b"):
         r = academic[name][1]
-        assert r.unstable_ranges, name
-        onset = min(u.from_rpm for u in r.unstable_ranges)
-        assert 1000.0 < onset < 3000.0, (name, onset)
+        pairs = np.argsort(r.f_hz[:, 0])[:4]  # the two lowest pairs at rest
+        k = int(np.flatnonzero(SPEEDS == 500.0)[0])  # below 1300 rpm, where backward branches reach f = 0
+        forward = {int(b) for b in pairs if r.whirl[b, k] == "forward"}
+        assert len(forward) == 2, (name, r.whirl[pairs, k])
+        assert {u.branch for u in r.unstable_ranges} == forward and len(r.unstable_ranges) == 2, name
         for u in r.unstable_ranges:
-            assert set(r.type[u.branch]) == {"F"}
+            assert 1600.0 < u.from_rpm < 2400.0, (name, u)
+            assert u.to_rpm == SPEEDS[-1], (name, u)
+            assert set(r.type[u.branch]) == {"F"} and set(r.whirl[u.branch, SPEEDS > u.from_rpm]) == {"forward"}
 
 
 @pytest.fixture(scope="module")
@@ -136,19 +147,46 @@ def test_paper_3d_has_low_frequencies_and_F_T_L_modes(paper3d):
     np.testing.assert_allclose(r.S.sum(axis=2), 2.0, atol=1e-9)
 
 
-def test_paper_3d_has_a_flexural_longitudinal_coupled_mode(paper3d):
-    """§5, Table 4: modes C1/C2 near 0.524 Hz with S_F ~ S_L ~ 1 (strong F-L coupling in the
-    curved well). Accepted: some mode below 2 Hz with S_F and S_L both in 0.5-1.5 at some speed."""
+def test_paper_3d_has_the_flexural_longitudinal_coupled_mode_C1_at_100_rpm(paper3d):
+    """§5, Table 4: mode C1 at 100 rpm, 0.524 Hz, S_F = 0.995, S_T = 0.000, S_L = 1.005 (strong F-L
+    coupling in the curved well).
+
+    Named: at 100 rpm, the branch closest to 0.524 Hz among those without torsion (S_T < 0.01;
+    the T mode at 0.524 Hz is excluded by it) lies within 10 % of 0.524 Hz and has both S_F and
+    S_L in 0.5-1.5, i.e. each carries at least a quarter of the total 2. Bands: paper-3d is a
+    documented surrogate of the paper's well and BHA (docs/campbell.md), whose L and T modes at
+    rest (0.524, 0.527 Hz) match the paper's near-0.52 Hz family; the coupling split it moves the
+    coupled mode off that frequency (ours 0.498 Hz, S_F = 0.55, S_L = 1.45), hence 10 % and a
+    share rather than equality of S_F and S_L."""
     lm, r = paper3d
-    coupled = (r.S[:, :, 0] > 0.5) & (r.S[:, :, 0] < 1.5) & (r.S[:, :, 2] > 0.5) & (r.S[:, :, 2] < 1.5) & (r.f_hz < 2.0)
-    assert coupled.any()
+    k = int(np.flatnonzero(r.speeds_rpm == 100.0)[0])
+    S = r.S[:, k]
+    no_torsion = np.flatnonzero(S[:, 1] < 0.01)
+    b = no_torsion[np.argmin(np.abs(r.f_hz[no_torsion, k] - 0.524))]
+    assert abs(r.f_hz[b, k] / 0.524 - 1.0) < 0.10, r.f_hz[b, k]
+    assert 0.5 < S[b, 0] < 1.5 and 0.5 < S[b, 2] < 1.5, S[b]
 
 
-def test_paper_3d_critical_speeds_in_the_tens_of_rpm(paper3d):
-    """§5: critical speeds of order 1 at about 32, 34, 63, 63.5, 83.5 rpm: some below 100 rpm."""
+def test_paper_3d_critical_speeds_match_the_papers_32_34_63_63p5_83p5_rpm(paper3d):
+    """§5: critical speeds of order 1 "about 32 rpm, 34 rpm, 63 rpm, 63.5 rpm, 83.5 rpm etc.".
+
+    Named: (1) the lowest is the crossing of the speed-independent T mode near 0.524 Hz with
+    f = rpm/60, so it equals 60 f_T(0) to the T mode's drift with speed (1e-3) and lies within 5 %
+    of the paper's 32 rpm; none is below 30 rpm. (2) Each of the paper's five speeds is matched by
+    a distinct one of ours within 10 % (one-to-one, nearest first; ours 31.4, 31.5, 61.5, 66.1,
+    81.8 rpm). Bands: the paper reads its speeds off Fig. 15 ("about"); paper-3d is a surrogate
+    whose basis frequencies differ from the paper's by up to about 10 % (docs/campbell.md)."""
     lm, r = paper3d
-    rpm = [c.rpm for c in r.critical_speeds if c.order == 1]
-    assert any(10.0 < x < 100.0 for x in rpm)
+    crit = sorted((c for c in r.critical_speeds if c.order == 1), key=lambda c: c.rpm)
+    first = crit[0]
+    assert first.type == "T" and 30.0 < first.rpm and abs(first.rpm / 32.0 - 1.0) < 0.05, first
+    f_T0 = r.f_hz[first.branch, 0]
+    assert abs(first.rpm / (60.0 * f_T0) - 1.0) < 1e-3, (first, f_T0)
+    ours = [c.rpm for c in crit]
+    for paper in (32.0, 34.0, 63.0, 63.5, 83.5):
+        j = int(np.argmin(np.abs(np.array(ours) - paper)))
+        assert abs(ours[j] / paper - 1.0) < 0.10, (paper, ours)
+        ours.pop(j)
 
 
 def test_paper_3d_flexural_modes_become_unstable_at_higher_speed(paper3d):
