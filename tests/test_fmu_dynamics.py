@@ -80,22 +80,52 @@ def test_energy_drift_in_the_conservative_limit_is_set_by_the_tolerance(lumped):
 
 def test_linear_limit_free_response_frequencies_equal_eigenfrequencies(lumped):
     """Small motion, contacts closed (node 2 pressed on the wall), no friction, no damping: the
-    spectrum of the free response shows the eigenfrequencies of the linearised reduced model at
-    the operating speed (gyroscopic and fluid terms included)."""
+    spectrum of the free response after a kick of basis mode 1 shows the eigenfrequencies of the
+    linearised reduced model at the operating speed (gyroscopic and fluid terms included), each
+    with the amplitude the linear modal solution predicts.
+
+    Prediction: ``x(t) = V exp(Lambda t) V^-1 x0`` with ``x0 = (0, kick_qd e_1)``; a signal with
+    linear output row ``c`` carries the eigenfrequency ``f_i`` with amplitude ``2 |c v_i (V^-1 x0)_i|``
+    (rows: q_1; omega_bit = Omega + P_bit[theta_z] qd; bit_lateral = n_s . P_bit[u, v] q about the
+    bit's static offset of unit normal n_s). Checks per signal: (1) the strongest peak is the
+    predicted strongest component (for q_1: the kicked mode) to 2e-5 Hz (measured 4e-6 Hz: no
+    stronger neighbour leaks into it); (2) completeness: every component predicted above 2 % of
+    the strongest is found (peaks above 1 % of the strongest), within 1e-3 Hz = 1/25 of the
+    0.025 Hz bin of the 40 s record (parabolic interpolation on the Hann spectrum, biased by the
+    leakage of stronger components; measured <= 2.6e-4 Hz); (3) every peak found is a predicted
+    component above 0.5 %, within the same 1e-3 Hz (no chance match with another frequency)."""
     rm, d = lumped[5]
     s = open_slave(d)
     changes = dict(mu_scale=0.0, mu_bs=0.0, mu_bd=0.0, damping_scale=0.0, contact_damping_scale=0.0)
-    s.init(kick_mode=1, kick_qd=1e-3, rtol=1e-8, **changes)
+    kick = 1e-3
+    s.init(kick_mode=1, kick_qd=kick, rtol=1e-8, **changes)
     q0 = s.get(*[f"q_{i + 1}" for i in range(rm.n)])
     t, y = s.run(40.0, 2e-3, ("bit_lateral", "omega_bit", "q_1"), every=1)
     s.free()
     A = linear_jacobian(rm, default_params(rm, **changes), q0, rm.Omega0)
-    lam = np.linalg.eigvals(A)
-    f_eig = np.sort(np.abs(lam.imag[lam.imag > 1e-6])) / (2 * np.pi)
-    for sig in (y[:, 0], y[:, 1], y[:, 2]):
-        for f in spectral_peaks(t, sig, 1):
-            # FFT of a 40 s record (0.025 Hz bins, Hann, parabolic interpolation): < 1 % error
-            assert np.min(np.abs(f_eig - f) / f) < 0.01
+    lam, V = np.linalg.eig(A)
+    n = rm.n
+    x0 = np.zeros(2 * n)
+    x0[n] = kick
+    modal = np.linalg.solve(V, x0)
+    up = lam.imag > 1e-6
+    f_eig = lam.imag[up] / (2 * np.pi)
+    assert np.abs(lam.real).max() < 1e-6 * np.abs(lam.imag).max()  # undamped: peaks ~ amplitudes
+    r_s = np.asarray(rm.bit_static[:2], float)
+    assert np.linalg.norm(r_s) > 0  # the bit sits off-centre: bit_lateral is linear in q to first order
+    zeros = np.zeros(n)
+    rows = {"bit_lateral": np.r_[(r_s / np.linalg.norm(r_s)) @ rm.P_bit[:2], zeros],
+            "omega_bit": np.r_[zeros, rm.P_bit[3]],
+            "q_1": np.r_[np.eye(n)[0], zeros]}
+    for j, (name, c) in enumerate(rows.items()):
+        amp = 2 * np.abs((c @ V[:, up]) * modal[up])
+        rel = amp / amp.max()
+        found = spectral_peaks(t, y[:, j], 20, floor=0.01)
+        assert abs(found[0] - f_eig[np.argmax(amp)]) < 2e-5, (name, found[0], f_eig[np.argmax(amp)])
+        for f in f_eig[rel > 0.02]:
+            assert np.min(np.abs(found - f)) < 1e-3, (name, f, found)
+        for f in found:
+            assert np.min(np.abs(f_eig[rel > 0.005] - f)) < 1e-3, (name, f, f_eig[rel > 0.005])
 
 
 @pytest.mark.parametrize("speed, stick", [(5.0, True), (20.0, False)])
