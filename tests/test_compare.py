@@ -12,6 +12,7 @@ import pytest
 
 from drillstring.cosim.compare import compare
 from drillstring.cosim.mcap_log import McapLog
+from drillstring.cosim.mcap_read import read_log
 from drillstring.cosim.run import write_campbell
 from drillstring.cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, load_campbell,
                            match_peaks, welch)
@@ -105,26 +106,38 @@ def test_compare_writes_json_and_png_with_matched_peaks(tmp_path):
 
 
 def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
-    """Issue 5 item 4 on the real FMU: academic-2 at its static speed, small WOB/rpm pulses."""
+    """Issue 5 item 4 on the real FMU: academic-2 at its static speed, kick of mode 1 and small
+    WOB/rpm pulses (the scenario's 1 rpm for 20 ms at 0.5 s, and 1 kN for 20 ms at 1 s, both seen
+    in the logged set-points): the lateral spectra's peaks are Campbell (F) branches."""
     from drillstring.report import campbell_report as report
     from drillstring.fmu import export
 
     fmu = export.export_fmu("academic-2", tmp_path / "a2.fmu", 2)
     from drillstring.cosim.run import run_cosim
-    from drillstring.cosim.scenario import load_scenario
+    from drillstring.cosim.scenario import Pulse, load_scenario
+    from drillstring.model.units import RAD_PER_S_PER_RPM
     from fmpy import read_model_description
     md = read_model_description(str(fmu), validate=False)
     omega0 = float([v for v in md.modelVariables if v.name == "omega_td_set"][0].start)
-    rpm0 = omega0 * 60 / (2 * math.pi)
+    rpm0 = omega0 / RAD_PER_S_PER_RPM
     report.run_campbell("academic-2", tmp_path / "camp", speeds_rpm=np.linspace(
         max(rpm0 - 20, 0), rpm0 + 20, 9), plots=False)
     campbell = load_campbell(tmp_path / "camp")
-    # the built-in impulse scenario (kick of mode 1 + rpm pulse), free response over 10 s
-    sc = load_scenario("constant-speed-impulse").model_copy(update={"duration": 10.0,
-                                                                    "pulses": ()})
+    # the built-in impulse scenario (kick of mode 1 + rpm pulse) with a WOB pulse added, 10 s
+    sc = load_scenario("constant-speed-impulse")
+    assert [(p.input, p.at, p.width, p.amplitude) for p in sc.pulses] == [
+        ("rpm", 0.5, pytest.approx(0.02), pytest.approx(RAD_PER_S_PER_RPM))]
+    wob_pulse = Pulse.model_validate({"input": "wob", "at": "1 s", "width": "20 ms", "amplitude": "1 kN"})
+    sc = sc.model_copy(update={"duration": 10.0, "pulses": sc.pulses + (wob_pulse,)})
     res = run_cosim(fmu, sc, tmp_path / "run.mcap", progress=False, campbell=campbell,
                     compare_from=0.0)
     assert not res.failed
+    log = read_log(tmp_path / "run.mcap")
+    for topic, name, pulse in (("/surface", "omega_set", sc.pulses[0]), ("/hook", "wob_set", wob_pulse)):
+        t, x = np.asarray(log.series[topic]["sim_time"]), np.asarray(log.series[topic][name])
+        on = (t >= pulse.at + 1e-9) & (t < pulse.at + pulse.width - 1e-9)
+        base = x[(t > pulse.at - 0.1) & (t < pulse.at)]
+        assert on.any() and np.allclose(x[on] - base.mean(), pulse.amplitude, rtol=1e-9), (topic, name)
     out = compare(tmp_path / "run.mcap", tmp_path / "camp", tmp_path / "cmp")
     tops = {}
     for p in out["peaks"]:
