@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
-from importlib import resources
 
 import numpy as np
 import pytest
 import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
-from drillstring.model.case_load import case_from_dict
+from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict
 from drillstring.model.contact import ContactLaw, contact_law, normal_force_magnitude
 from drillstring.model.elements import section_properties
 from drillstring.model.loads import buoyed_weight_per_length
@@ -27,7 +26,7 @@ L, RO, RI, RHO, E, NU, G_ACC = 11.0, 0.06, 0.04, 7860.0, 2.1e11, 0.3, 9.81
 
 
 def example_dict(name: str) -> dict:
-    return tomllib.loads(resources.files("model").joinpath(f"examples/{name}.toml").read_text())
+    return tomllib.loads((EXAMPLES_DIR / f"{name}.toml").read_text())
 
 
 def with_changes(name: str, **sections) -> Model:
@@ -47,6 +46,22 @@ def solve(model: Model, friction=True, Omega=None, **kw):
         p = static_problem(model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(c),
                            g=c.loads.gravity, wob=c.loads.wob, tob=c.loads.tob, Omega=Omega, friction=friction)
     return p, solve_static(p, StaticSettings(**kw))
+
+
+def closed_form_weight_per_length(d: dict) -> list[tuple[float, float]]:
+    """``(length [m], buoyed weight per length [N/m])`` of each component of a raw case dict, bit
+    first, from the case-file numbers alone: ``g (rho pi (OD^2 - ID^2)/4 + rho_f pi ID^2/4 [inside]
+    - rho_f pi OD^2/4 [annulus])`` (Archimedes: the annulus fluid displaced by the outer area, the
+    inner fluid carried)."""
+    g, rho = d["loads"]["gravity"], d["material"]["rho"]
+    fl = d.get("fluid", {})
+    rho_in = fl.get("density", 0.0) if fl.get("inside", True) else 0.0
+    rho_out = fl.get("density", 0.0) if fl.get("annulus", True) else 0.0
+    out = []
+    for c in d["string"]:
+        a_out, a_in = np.pi * c["outer_diameter"] ** 2 / 4, np.pi * c["inner_diameter"] ** 2 / 4
+        out.append((c["length"] * c.get("count", 1), g * (rho * (a_out - a_in) + rho_in * a_in - rho_out * a_out)))
+    return out
 
 
 def vertical_sag(model: Model, state) -> np.ndarray:
@@ -74,7 +89,7 @@ def test_stops_hold_the_tube_at_the_clearance(name):
     s = solve_model_static(m)
     j0 = m.mesh.clearance
     # the stiff stop lets a node through by N/k_c at most (N < total weight 5.3 kN -> 5.3 um)
-    weight = float(np.sum(buoyed_weight_per_length(m.mesh) * m.mesh.length) * G_ACC)
+    weight = sum(length * w for length, w in closed_form_weight_per_length(example_dict(name)))
     assert np.max(s.radial_displacement - j0) <= weight / m.case.contact.k_c
     assert np.max(s.radial_displacement) > 0.99 * j0[0]
 
@@ -141,7 +156,8 @@ def test_vertical_force_balance_supports_plus_stops_carry_the_buoyed_weight():
         m = build_model(name)
         p, s = solve(m, friction=False)
         R = p.K @ s.delta - p.F_s  # = contact forces at stop dofs + support reactions
-        weight = float(np.sum(buoyed_weight_per_length(m.mesh) * m.mesh.length) * G_ACC)
+        weight = sum(length * w for length, w in closed_form_weight_per_length(example_dict(name)))
+        assert weight > 0
         fz = global_displacements(m.mesh, R)[:, 2]  # same rotation as displacements (translation triad)
         # 1_Z^T K delta = 0 (rigid translation): stops + supports balance the weight exactly
         assert fz.sum() == pytest.approx(-weight, rel=1e-9), name
@@ -169,7 +185,7 @@ def test_torsional_equilibrium_surface_torque_is_tob_plus_friction_torques():
     assert s.torque[0] == pytest.approx(s.surface_torque, rel=1e-6)  # first element carries it all
 
 
-def vertical_case(wob: float, fluid: bool) -> Model:
+def vertical_case_dict(wob: float, fluid: bool) -> dict:
     d = {
         "name": "hanging", "well": {
             "survey": {"md": [0.0, 500.0], "inc": [0.0, 0.0], "azi": [0.0, 0.0], "angle_unit": "deg"},
@@ -185,18 +201,33 @@ def vertical_case(wob: float, fluid: bool) -> Model:
     }
     if fluid:
         d["fluid"] = {"density": 1200.0, "inside": True, "annulus": True}
-    return build_model(case_from_dict(d))
+    return d
 
 
 @pytest.mark.parametrize("wob,fluid", [(0.0, False), (30e3, True)])
 def test_hanging_vertical_string_axial_force_is_buoyed_weight_below_minus_wob(wob, fluid):
-    m = vertical_case(wob, fluid)
+    d = vertical_case_dict(wob, fluid)
+    m = build_model(case_from_dict(d))
     s = solve_model_static(m)
-    w = buoyed_weight_per_length(m.mesh) * G_ACC * m.mesh.length  # per element [N]
-    below_mid = np.cumsum(w[::-1])[::-1] - 0.5 * w  # weight below each element midpoint
+    # the exact axial force at MD z: the buoyed weight of the string below z (closed form from the
+    # case-file numbers, components bit first) minus WOB
+    parts = closed_form_weight_per_length(d)
+    bit_md = sum(length for length, _ in parts)
+    total = sum(length * w for length, w in parts)
+
+    def below(z):
+        out, bottom = 0.0, bit_md
+        for length, w in parts:
+            top = bottom - length
+            out += w * np.clip(bottom - np.maximum(z, top), 0.0, length)
+            bottom = top
+        return out
+
+    z_mid = 0.5 * (m.mesh.md[:-1] + m.mesh.md[1:])
     # linear elements: the element force equals the exact (linear) force at the midpoint
-    assert s.axial_force == pytest.approx(below_mid - wob, rel=1e-9, abs=1e-6 * w.sum())
-    assert s.hook_load == pytest.approx(w.sum() - wob, rel=1e-9)
+    assert m.mesh.md[-1] == pytest.approx(bit_md, rel=1e-12)
+    assert s.axial_force == pytest.approx(below(z_mid) - wob, rel=1e-9, abs=1e-9 * total)
+    assert s.hook_load == pytest.approx(total - wob, rel=1e-9)
 
 
 def test_newton_that_cannot_converge_raises_with_the_residual():
