@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 from drillstring.fmu.export import package_fmu
 from drillstring.fmu.validation.lumped import lumped_string
 from drillstring.fmu.reduced import read_resources, to_bytes
-from drillstring.fmu.validation.slave import open_slave, unzip
+from drillstring.fmu.validation.slave import InstantiationError, open_slave, unzip
 
 HOST_SRC = Path(__file__).resolve().parents[1] / "fmu" / "c" / "host" / "host.c"
 FMI2_INC = Path(__file__).resolve().parents[1] / "fmu" / "c" / "fmi2"
@@ -131,10 +131,15 @@ def test_wrong_state_calls_are_refused(fmus):
     s.fmu.freeInstance()
 
 
-@pytest.mark.parametrize("damage", ["missing", "truncated", "corrupt", "magic"])
-def test_bad_resources_fail_instantiation_without_crash(fmus, tmp_path, damage):
+@pytest.mark.parametrize("damage, reason", [("missing", "cannot open resource file"), ("truncated", "truncated"),
+                                            ("corrupt", "checksum mismatch (corrupt)"), ("magic", "bad magic")])
+@pytest.mark.parametrize("version", [2, 3])
+def test_bad_resources_fail_instantiation_without_crash(fmus, tmp_path, damage, reason, version):
+    """A damaged resources/drillstring.bin: the FMU returns no instance (InstantiationError, not a
+    crash), while the same copy undamaged instantiates; FMI 3 (whose log is captured) says why."""
     d = tmp_path / "fmu"
-    shutil.copytree(fmus[1][2][1], d)
+    shutil.copytree(fmus[1][version][1], d)
+    open_slave(d).fmu.freeInstance()  # control: the copy itself is good
     res = d / "resources" / "drillstring.bin"
     data = res.read_bytes()
     if damage == "missing":
@@ -145,8 +150,11 @@ def test_bad_resources_fail_instantiation_without_crash(fmus, tmp_path, damage):
         res.write_bytes(data[:100] + bytes([data[100] ^ 0xFF]) + data[101:])
     else:
         res.write_bytes(b"NOTDSFMU" + data[8:])
-    with pytest.raises(Exception, match="instantiate"):
-        open_slave(d)
+    messages = []
+    with pytest.raises(InstantiationError):
+        open_slave(d, messages=messages)
+    if version == 3:
+        assert any(reason in m for m in messages), messages
 
 
 def _build_host(tmp_path) -> Path:

@@ -11,6 +11,11 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 
+class InstantiationError(RuntimeError):
+    """The FMU refused to instantiate (fmpy's ``instantiate`` got a null instance; the FMU's log,
+    when captured, says why)."""
+
+
 @dataclass
 class Slave:
     """An instantiated FMU with its value references by name."""
@@ -82,18 +87,33 @@ def unzip(fmu_path: str | Path, directory: str | Path) -> Path:
     return directory
 
 
-def open_slave(unzipped: str | Path, instance_name: str = "ds", logger=None) -> Slave:
-    """Instantiate the FMU unzipped in ``unzipped`` (FMI 2 or 3 read from its model description)."""
+def open_slave(unzipped: str | Path, instance_name: str = "ds", logger=None, messages: list | None = None) -> Slave:
+    """Instantiate the FMU unzipped in ``unzipped`` (FMI 2 or 3 read from its model description).
+
+    ``messages``: for an FMI 3 FMU, a list that receives the FMU's log messages (str) instead of
+    fmpy printing them. Raises :class:`InstantiationError` when the FMU does not instantiate.
+    """
     unzipped = str(unzipped)
     md = read_model_description(unzipped)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     types = {v.name: ("Integer" if v.type in ("Integer", "Int32") else "Real") for v in md.modelVariables}
+    kw = dict(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName=instance_name)
     if md.fmiVersion.startswith("2"):
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                        instanceName=instance_name)
-        fmu.instantiate(callbacks=None) if logger is None else fmu.instantiate()
-        return Slave(fmu, 2, vr, types)
-    fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName=instance_name)
-    fmu.instantiate()
-    return Slave(fmu, 3, vr, types)
+        fmu, version = FMU2Slave(**kw), 2
+        instantiate = (lambda: fmu.instantiate(callbacks=None)) if logger is None else fmu.instantiate
+    else:
+        fmu, version = FMU3Slave(**kw), 3
+        if messages is None:
+            instantiate = fmu.instantiate
+        else:
+            def instantiate():
+                fmu.instantiate(logMessage=lambda env, status, category, message: messages.append(
+                    message.decode("utf-8", "replace") if message else ""))
+    try:
+        instantiate()
+    except Exception as err:  # fmpy raises a bare Exception when the instance pointer is null
+        if fmu.component:
+            raise
+        raise InstantiationError(f"{unzipped}: FMI {version} instantiate failed ({err})") from err
+    return Slave(fmu, version, vr, types)
