@@ -319,12 +319,15 @@ def test_ctrl_c_stops_cleanly_with_a_complete_log(toy_fmu, tmp_path):
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     p = subprocess.Popen([sys.executable, "-c", RUNNER, str(toy_fmu), str(out)],
                          stdout=subprocess.PIPE, text=True, env=env)
-    for _ in range(300):  # wait for the run to be under way (first chunk flushed)
-        if out.exists() and out.stat().st_size > 20000:
-            break
-        time.sleep(0.05)
+    # wait, however long it takes on a loaded machine, until the run is under way: its first
+    # chunks are flushed (so the SIGINT handler is installed and steps are being logged); fail
+    # only if the runner exits first
+    while not (out.exists() and out.stat().st_size > 20000):
+        if p.poll() is not None:
+            pytest.fail(f"runner exited with {p.returncode} before the run was under way: {p.stdout.read()}")
+        time.sleep(0.01)  # polling interval, not a deadline
     p.send_signal(signal.SIGINT)
-    stdout, _ = p.communicate(timeout=60)
+    stdout, _ = p.communicate()  # the run stops at its next step (at worst it ends at 600 s sim)
     assert p.returncode == 0 and "interrupted True" in stdout
     steps = int(stdout.split()[1])
     assert 0 < steps < 600000
