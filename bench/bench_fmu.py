@@ -16,10 +16,11 @@ opening and closing and impacts up to ~2 MN develops.
    b. over the whole run, as an ensemble of ``ENSEMBLE`` runs with rtol = 1e-4 (1 + k 1e-4): the
       whirl is chaotic and the cost of a run depends on its trajectory (±20 %), so the mean, min and
       max cost per doStep and the counters per ms of the whirl phase (whole run minus steady phase)
-      are printed; with ``DS_DEBUG=1`` the core prints its counters (internal steps, force
+      are printed, with the target verdict (real-time factor >= 100) for the whole run and the whirl phase; with ``DS_DEBUG=1`` the core prints its counters (internal steps, force
       evaluations, Newton iterations, rejected steps, LU factorisations, tangent updates);
 3. the same reduced equations integrated by scipy (fmu/validation/reference.py, solve_ivp Radau at the FMU's
-   rtol) over ``WINDOW`` s of the whirl phase, from the FMU's state;
+   rtol, no Jacobian supplied: scipy builds it by finite differences, 2n + 1 rhs calls each, which the
+   ratios' labels say) over ``WINDOW`` s of the steady and of the whirl phase, from the FMU's state;
 4. accuracy of the FMU's integrator against a tight scipy reference (DOP853, rtol 1e-10) of the
    same equations over the same window, from the same state.
 
@@ -125,9 +126,13 @@ def main() -> None:
     ens = [c_host(exe, d, sim, f"rtol={1e-4 * (1 + k * 1e-4)!r}") for k in range(ENSEMBLE)]
     e_us = np.array([e[0] for e in ens]) * 1e6
     e_ss = (e_us * n_all - q_step * 1e6 * n_q) / (n_all - n_q)
+    verdict = lambda rtf: "met" if rtf >= 100 else "NOT met"  # noqa: E731
     print(f"         whole {sim:g} s run, ensemble of {ENSEMBLE} (rtol 1e-4 perturbed in the 4th digit): {e_us.mean():.1f} us "
-          f"per doStep (min {e_us.min():.1f}, max {e_us.max():.1f}), real-time factor {1e3 / e_us.mean():.0f}; whirl phase "
-          f"{e_ss.mean():.1f} us ({1e3 / e_ss.mean():.0f}x, min {1e3 / e_ss.max():.0f}x, max {1e3 / e_ss.min():.0f}x)")
+          f"per doStep (min {e_us.min():.1f}, max {e_us.max():.1f}), real-time factor {1e3 / e_us.mean():.0f} "
+          f"[target >= 100: {verdict(1e3 / e_us.mean())} on the mean, {verdict(1e3 / e_us.max())} by the slowest run "
+          f"({1e3 / e_us.max():.0f}x)]; whirl phase "
+          f"{e_ss.mean():.1f} us ({1e3 / e_ss.mean():.0f}x, min {1e3 / e_ss.max():.0f}x, max {1e3 / e_ss.min():.0f}x) "
+          f"[target >= 100: {verdict(1e3 / e_ss.mean())} on the mean]")
     e_ac = {k: np.mean([(e[1][k] - qcnt.get(k, 0.0)) for e in ens]) / (n_all - n_q) for k in ens[0][1]}
     print(f"         per 1 ms of whirl: {e_ac['steps']:.2f} internal steps, {e_ac['force_evals']:.2f} "
           f"force evaluations, {e_ac['lu']:.3f} LU, {e_ac['tangent_updates']:.2f} rank-3 tangent updates, "
@@ -149,8 +154,10 @@ def main() -> None:
     tc = time.perf_counter()
     rad = solve_ivp(f, (t_q, t_q + WINDOW), y0, method="Radau", rtol=rtol, atol=rtol * 1e-4)
     sp_q = (time.perf_counter() - tc) / (WINDOW / H)
-    print(f"scipy  : {sp_q * 1e6:9.1f} us per 1 ms of the steady phase (Radau, rtol {rtol:g}, {WINDOW:g} s from "
-          f"t = {t_q:g} s, status {rad.status}); scipy / C host = {sp_q / q_step:.0f}x, fmpy / C host = {py_q / q_step:.1f}x")
+    print(f"scipy  : {sp_q * 1e6:9.1f} us per 1 ms of the steady phase (Radau, rtol {rtol:g}, no Jacobian supplied: "
+          f"scipy's finite differences, {rad.njev} Jacobians costing {rad.njev * (2 * rm.n + 1)} rhs calls besides "
+          f"the {rad.nfev} counted; {WINDOW:g} s from t = {t_q:g} s, status {rad.status}); scipy (FD Jacobian) / C host = "
+          f"{sp_q / q_step:.0f}x, fmpy / C host = {py_q / q_step:.1f}x")
 
     # 3./4. from the FMU's state at T_WIN: FMU, scipy Radau at the same rtol, scipy DOP853 reference
     s = open_slave(d)
@@ -168,10 +175,11 @@ def main() -> None:
     td = time.perf_counter()
     ref = solve_ivp(f, (T_WIN, T_WIN + WINDOW), y0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval)
     sp_step = (td - tc) / (WINDOW / H)
-    print(f"scipy  : {sp_step * 1e6:9.1f} us per 1 ms of simulated time (Radau, rtol {rtol:g}, {WINDOW:g} s of "
-          f"whirl from t = {T_WIN:g} s, status {rad.status}), real-time factor {H / sp_step:7.3f}")
-    print(f"ratios : scipy / C host (whirl phase) = {sp_step / a_step:.0f}x, fmpy / C host (whole run) = "
-          f"{py_step / c_step:.1f}x")
+    print(f"scipy  : {sp_step * 1e6:9.1f} us per 1 ms of simulated time (Radau, rtol {rtol:g}, no Jacobian supplied: "
+          f"finite differences, {rad.njev} Jacobians; {WINDOW:g} s of whirl from t = {T_WIN:g} s, status {rad.status}), "
+          f"real-time factor {H / sp_step:7.3f}")
+    print(f"ratios : scipy Radau with finite-difference Jacobian / C host (whirl phase) = {sp_step / a_step:.0f}x, "
+          f"fmpy / C host (whole run) = {py_step / c_step:.1f}x")
     if ref.status == 0:
         P_t = rm.P_bit[3]
         w_ref = ref.y[-1] + P_t @ ref.y[rm.n: 2 * rm.n]
