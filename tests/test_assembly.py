@@ -18,7 +18,7 @@ from conftest import TUBE, rotation_about, tube_mesh
 from drillstring.model import elements as el
 from drillstring.model.assembly import (Dofs, assemble, assemble_model, dofs_from_held, element_rotations,
                                         geometric_stiffness, restrict)
-from drillstring.model.pipeline import global_displacements
+from drillstring.model.pipeline import build_model, global_displacements
 
 L, RO, RI, RHO, E, NU = (TUBE[k] for k in ("length", "r_out", "r_in", "rho", "E", "nu"))
 G_SH = E / (2 * (1 + NU))
@@ -166,10 +166,30 @@ def _pinned_bending(n):
     return _freqs(mat.K_a, mat.M_a, dofs, 3)
 
 
-def test_euler_bernoulli_reference_values_of_notes():
-    k = np.arange(1, 4) * np.pi / L
-    f = k**2 * np.sqrt(E * I / (RHO * S)) / (2 * np.pi)
-    assert np.allclose(f, [2.419, 9.678, 21.774], atol=1.5e-3)  # notes give 3 decimals
+def test_the_notes_euler_bernoulli_values_are_the_academic_tube_and_its_fe_frequencies():
+    """notes §7: the 11 m tube's pinned-pinned Euler-Bernoulli frequencies are 2.419, 9.678,
+    21.774 Hz (given to 3 decimals: rounding 5e-4 Hz).
+
+    (1) The academic-1 case as the project loads and meshes it (its length, radii, rho, E and the
+    section S, I of ``model.elements``) gives these values by ``f_n = (n pi/L)^2 sqrt(EI/(rho S))/(2 pi)``
+    to the notes' rounding. (2) The project's assembled 100-element Timoshenko tube gives them
+    lowered by the exact ratio f_T/f_EB of the notes' Timoshenko equation (shear and rotary
+    inertia: -0.03 % to -0.27 %), to the same rounding plus the FE error (below 2e-6 relative at
+    100 elements, test_pinned_tube_timoshenko_frequencies_converge_at_rate_4_then_2)."""
+    notes = np.array([2.419, 9.678, 21.774])
+    n = np.arange(1, 4)
+    mesh = build_model("academic-1").mesh
+    sec = el.section_properties(mesh.r_out, mesh.r_in, mesh.nu)
+    assert np.ptp(sec.I) == 0 and np.ptp(mesh.E) == 0 and np.ptp(mesh.rho) == 0  # a uniform tube
+    k = n * np.pi / (mesh.md[-1] - mesh.md[0])
+    f_case = k**2 * np.sqrt(mesh.E[0] * sec.I[0] / (mesh.rho[0] * sec.S[0])) / (2 * np.pi)
+    assert np.all(np.abs(f_case - notes) <= 5e-4), f_case - notes
+    k = n * np.pi / L
+    eb = k**2 * np.sqrt(E * I / (RHO * S)) / (2 * np.pi)
+    ratio = np.array([_timoshenko_pinned(i) for i in n]) / (2 * np.pi) / eb
+    assert np.all((ratio < 1) & (ratio > 0.997)), ratio
+    f_fe = _pinned_bending(100)
+    assert np.all(np.abs(f_fe - notes * ratio) <= 5e-4 * ratio + 2e-6 * f_fe), f_fe - notes * ratio
 
 
 def _bending_error_bound(modes, n_el):
