@@ -16,8 +16,9 @@ import scipy.sparse.linalg as spla
 
 from conftest import TUBE, rotation_about, tube_mesh
 from drillstring.model import elements as el
-from drillstring.model.assembly import (Dofs, assemble, assemble_model, dofs_from_held, element_rotations,
-                                        geometric_stiffness, restrict)
+from drillstring.model.assembly import (Dofs, assemble, assemble_model, dof_selector, dofs_from_held,
+                                        element_rotations, free_index, geometric_stiffness, restrict)
+from drillstring.model.mesh import DOF, N_DOF_NODE, by_node, dof, dofs
 from drillstring.model.pipeline import build_model, global_displacements
 
 L, RO, RI, RHO, E, NU = (TUBE[k] for k in ("length", "r_out", "r_in", "rho", "E", "nu"))
@@ -29,12 +30,11 @@ Q_INCLINED = rotation_about((0.3, -0.5, 0.8), 1.1)  # frames not aligned with gl
 
 def _dofs(n_nodes, kinds, held):
     """Free = dofs of the given kinds (indices into DOF) minus ``held`` ((node, kind) pairs)."""
-    n = 6 * n_nodes
-    keep = np.zeros(n, dtype=bool)
+    keep = np.zeros(N_DOF_NODE * n_nodes, dtype=bool)
     for k in kinds:
-        keep[k::6] = True
+        keep[dof(np.arange(n_nodes), DOF[k])] = True
     for node, k in held:
-        keep[6 * (node % n_nodes) + k] = False
+        keep[dof(node % n_nodes, DOF[k])] = False
     return Dofs(free=np.flatnonzero(keep), fixed=np.flatnonzero(~keep))
 
 
@@ -145,14 +145,14 @@ def test_cantilever_tip_load_is_exact(plane):
     dofs = dofs_from_held(mesh.n_nodes, top=("u", "v", "w", "theta_x", "theta_y", "theta_z"))
     k = {"u": 0, "v": 1}[plane]
     f = np.zeros(mesh.n_dofs)
-    f[6 * n + k] = P
+    f[dof(n, plane)] = P
     d = np.zeros(mesh.n_dofs)
     d[dofs.free] = spla.spsolve(restrict(K, dofs.free).tocsc(), f[dofs.free])
     tip = P * L**3 / (3 * E * I) + P * L / (KAPPA * G_SH * S)
-    assert d[6 * n + k] == pytest.approx(tip, rel=1e-10)
+    assert d[dof(n, plane)] == pytest.approx(tip, rel=1e-10)
     slope = P * L**2 / (2 * E * I)
     # u' = theta_y, v' = -theta_x
-    assert d[6 * n + (4 if plane == "u" else 3)] == pytest.approx(slope if plane == "u" else -slope,
+    assert d[dof(n, "theta_y" if plane == "u" else "theta_x")] == pytest.approx(slope if plane == "u" else -slope,
                                                                    rel=1e-10)
     # in global coordinates, the tip moves along the loaded nodal axis
     g = global_displacements(mesh, d)[-1]
@@ -421,6 +421,21 @@ def test_clamped_tube_buckles_at_greenhill_torque():
     mu = sla.eigh(restrict(KT, dofs.free).toarray(), restrict(K, dofs.free).toarray(), eigvals_only=True)
     assert 1.0 / mu.max() == pytest.approx(8.986818916 * E * I / Lg, rel=1e-4)
     assert -1.0 / mu.min() == pytest.approx(1.0 / mu.max(), rel=1e-10)  # either sense of torque
+
+
+def test_dof_helpers_index_node_times_six_plus_the_dof_position():
+    assert DOF == ("u", "v", "w", "theta_x", "theta_y", "theta_z") and N_DOF_NODE == 6
+    assert dof(3, "w") == 20 and isinstance(dof(3, "w"), int)
+    np.testing.assert_array_equal(dof(np.array([0, 2]), "theta_z"), [5, 17])
+    np.testing.assert_array_equal(dofs([0, 2], ("u", "theta_z")), [[0, 5], [12, 17]])
+    x = np.arange(18.0)
+    assert by_node(x)[2, 4] == x[16] and by_node(x).base is x  # a view, node-major
+    with pytest.raises(ValueError, match="dof name: got 'tz'"):
+        dof(0, "tz")
+    pos = free_index(18, np.array([1, 4, 7]))
+    assert pos[[1, 4, 7]].tolist() == [0, 1, 2] and np.count_nonzero(pos < 0) == 15
+    S = dof_selector(18, np.array([1, 4, 7]), [0, 1], ("v", "w")).toarray()  # rows (0,v) (0,w) (1,v) (1,w)
+    np.testing.assert_array_equal(S, [[1, 0, 0], [0, 0, 0], [0, 0, 1], [0, 0, 0]])
 
 
 def test_dofs_from_held_and_restrict():

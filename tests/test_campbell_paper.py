@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from drillstring.model.campbell import campbell
+from drillstring.model.mesh import by_node
 from drillstring.model.pipeline import case_linear_model
 
 SPEEDS = np.linspace(0.0, 3000.0, 31)  # the academic diagrams of Fig. 7 span 0-3000 rpm
@@ -67,8 +68,9 @@ def test_case_2_loses_the_centre_node_pairs_and_gains_nearly_degenerate_pairs(ac
     for b in order[[0, 2]]:
         X = np.zeros(mesh.n_dofs, complex)
         X[lm.free] = r.basis.Phi @ r.Q[b, 0]
-        lat = np.abs(X[0::6]) + np.abs(X[1::6])
-        U = X[0::6] if np.abs(X[0::6]).max() >= np.abs(X[1::6]).max() else X[1::6]
+        Xu, Xv = by_node(X)[:, 0], by_node(X)[:, 1]
+        lat = np.abs(Xu) + np.abs(Xv)
+        U = Xu if np.abs(Xu).max() >= np.abs(Xv).max() else Xv
         U = U / U[np.argmax(np.abs(U))]
         parity.append(np.sign(np.real(U[10] * np.conj(U[-11]))))
         assert lat[mesh.n_nodes // 2] < 0.05 * lat.max()  # held at the centre

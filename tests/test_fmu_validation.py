@@ -14,6 +14,7 @@ from drillstring.fmu.reduce import reduce_for_transient
 from drillstring.fmu.validation.reference import default_params
 from drillstring.fmu.validation.slave import open_slave, unzip
 from drillstring.model.campbell import campbell
+from drillstring.model.mesh import by_node
 from drillstring.model.pipeline import build_model, case_linear_model
 from drillstring.model.units import RAD_PER_S_PER_RPM
 from conftest import spectral_peaks
@@ -49,7 +50,7 @@ def test_reduced_transient_matches_full_order_when_contact_opens_and_closes(acad
     j0 = lm.mesh.clearance[mid]
     T = rm.info["T"]
     S = node_selector(ts, lm, [mid], ("u", "v"))
-    d = st.delta.reshape(-1, 6)[mid, :2]
+    d = by_node(st.delta)[mid, :2]
     normal = d / np.linalg.norm(d)
     shape = (S @ T)[:, 0]  # lateral (u, v) motion of the stop node in the kicked basis vector
     # precondition: the kick is radial (the basis orientation inside the degenerate u/v pair of the

@@ -8,6 +8,7 @@ from conftest import tube_mesh
 from drillstring.model.assembly import assemble_model, dofs_from_held
 from drillstring.model.contact import ContactLaw, K_c
 from drillstring.model.linearize import contact_stiffness, fluid_mean, lateral_l2, linear_model
+from drillstring.model.mesh import by_node
 from drillstring.model.modes import modal_basis, modal_fluid_damping, qep_modes, reduce, reduce_model
 
 RHO_F, R_FI, R_FE, F_F, L = 1200.0, 0.06, 0.07, 0.05, 11.0
@@ -33,8 +34,8 @@ def test_one_node_fluid_model_of_the_notes_is_reproduced_by_the_assembled_matric
     n = mesh.n_dofs
     lm = linear_model(mesh, assemble_model(mesh), np.arange(n))
     P = np.zeros((n, 2))
-    P[0::6, 0] = 1.0
-    P[1::6, 1] = 1.0
+    by_node(P)[:, 0, 0] = 1.0  # u = 1 at every node
+    by_node(P)[:, 1, 1] = 1.0  # v = 1
     m_a = RHO_F * np.pi * R_FI**2 * (R_FI**2 + R_FE**2) / (R_FE**2 - R_FI**2) * L
     gam = F_F * (R_FE + R_FI) / (2 * (R_FE - R_FI))
     Mf = P.T @ ((lm.M - lm.M_a) @ P)
@@ -89,7 +90,7 @@ def test_lateral_l2_integrates_a_sine_squared_over_the_annulus():
     mesh = _wet_tube(50)
     D = lateral_l2(mesh)
     x = np.zeros(mesh.n_dofs)
-    x[0::6] = np.sin(np.pi * mesh.md / L)
+    by_node(x)[:, 0] = np.sin(np.pi * mesh.md / L)
     assert x @ (D @ x) == pytest.approx(L / 2, rel=1e-3)
     fm = fluid_mean(mesh, 1e-6)
     assert fm.R_fi == pytest.approx(R_FI) and fm.R_fe == pytest.approx(R_FE) and fm.rho_f == pytest.approx(RHO_F)
@@ -106,7 +107,8 @@ def test_modal_fluid_damping_follows_the_paper_formula_for_the_first_mode():
     fm = lm.fluid_mean
     phi = np.zeros(mesh.n_dofs)
     phi[free] = basis.Phi[:, 0]
-    l2 = float(np.sum(0.5 * (phi[0:-6:6] ** 2 + phi[6::6] ** 2 + phi[1:-6:6] ** 2 + phi[7::6] ** 2) * np.diff(mesh.md)))
+    U, V = by_node(phi)[:, 0], by_node(phi)[:, 1]
+    l2 = float(np.sum(0.5 * (U[:-1] ** 2 + U[1:] ** 2 + V[:-1] ** 2 + V[1:] ** 2) * np.diff(mesh.md)))
     expected = fm.m_a * np.sqrt(2 * eta * basis.omega[0]) / (R_FE - R_FI) * l2
     assert c_eta[0] == pytest.approx(expected, rel=1e-9)
     m, c, k = reduce(lm, basis, 0.0)

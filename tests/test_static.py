@@ -19,6 +19,7 @@ from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict
 from drillstring.model.contact import ContactLaw, contact_law, normal_force_magnitude
 from drillstring.model.elements import section_properties
 from drillstring.model.loads import buoyed_weight_per_length
+from drillstring.model.mesh import dof
 from drillstring.model.pipeline import Model, build_model, global_displacements, model_static_problem, solve_model_static
 from drillstring.model.static import ConvergenceError, StaticSettings, solve_static, static_problem
 
@@ -115,7 +116,7 @@ def test_one_stop_equilibrium_matches_a_condensed_two_dof_solution():
     K = p.K[free][:, free].tocsc()
     lu = spla.splu(K)
     pos = {d: i for i, d in enumerate(free)}
-    iu, iv, it = pos[6 * 50], pos[6 * 50 + 1], pos[6 * 50 + 5]
+    iu, iv, it = (pos[dof(50, name)] for name in ("u", "v", "theta_z"))
     x_free = lu.solve(p.F_s[free])
     cols = [lu.solve(np.eye(len(free))[:, k]) for k in (iu, iv, it)]
     C = np.array([[c[iu], c[iv]] for c in cols[:2]]).T  # 2x2 flexibility (u,v) <- (Fu,Fv)
