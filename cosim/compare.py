@@ -27,10 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from drillstring.cosim.mcap_read import RunLog, read_log
+from drillstring.model.units import RAD_PER_S_PER_RPM
 from drillstring.cosim.spectra import CampbellData, CompareError, Spectrum, analyse, load_campbell, spectrogram
-
-RPM = 60.0 / (2.0 * math.pi)  # rpm per rad/s
-
 
 def signals_from_log(log: RunLog) -> dict:
     """Signals to analyse: ``name -> (t [s], x, unit)`` from a decoded log."""
@@ -61,7 +59,7 @@ def signals_rpm(t, omega, t_start: float = 0.0) -> float:
     if not np.any(sel):
         raise CompareError(f"from: got {t_start:g} s; expected a time before the end of the run "
                            f"({t[-1] if len(t) else 0:g} s)")
-    return float(np.median(omega[sel]) * RPM)
+    return float(np.median(omega[sel]) / RAD_PER_S_PER_RPM)
 
 
 def comparison_dict(spectra: list[Spectrum], rpm: float, campbell: CampbellData | None,
@@ -160,7 +158,7 @@ def write_comparison(out_dir, run: str, signals: dict, surface_t, surface_omega,
     out.mkdir(parents=True, exist_ok=True)
     result = comparison_dict(analysis.spectra, analysis.rpm, campbell, run)
     plot_overlay(out / "compare.png", signals, analysis.spectra, campbell,
-                 (np.asarray(surface_t), np.asarray(surface_omega) * RPM), analysis.t_start, analysis.fmax)
+                 (np.asarray(surface_t), np.asarray(surface_omega) / RAD_PER_S_PER_RPM), analysis.t_start, analysis.fmax)
     (out / "compare.json").write_text(json.dumps(result, indent=1))
     return result
 

@@ -16,8 +16,10 @@ import scipy.sparse.linalg as spla
 
 from conftest import TUBE, rotation_about, tube_mesh
 from drillstring.model import elements as el
-from drillstring.model.assembly import (Dofs, assemble, assemble_model, dofs_from_held, element_rotations,
-                            geometric_stiffness, node_frames_to_global, restrict)
+from drillstring.model.assembly import (Dofs, assemble, assemble_model, dof_selector, dofs_from_held,
+                                        element_rotations, free_index, geometric_stiffness, restrict)
+from drillstring.model.mesh import DOF, N_DOF_NODE, by_node, dof, dofs
+from drillstring.model.pipeline import build_model, global_displacements
 
 L, RO, RI, RHO, E, NU = (TUBE[k] for k in ("length", "r_out", "r_in", "rho", "E", "nu"))
 G_SH = E / (2 * (1 + NU))
@@ -28,18 +30,17 @@ Q_INCLINED = rotation_about((0.3, -0.5, 0.8), 1.1)  # frames not aligned with gl
 
 def _dofs(n_nodes, kinds, held):
     """Free = dofs of the given kinds (indices into DOF) minus ``held`` ((node, kind) pairs)."""
-    n = 6 * n_nodes
-    keep = np.zeros(n, dtype=bool)
+    keep = np.zeros(N_DOF_NODE * n_nodes, dtype=bool)
     for k in kinds:
-        keep[k::6] = True
+        keep[dof(np.arange(n_nodes), DOF[k])] = True
     for node, k in held:
-        keep[6 * (node % n_nodes) + k] = False
+        keep[dof(node % n_nodes, DOF[k])] = False
     return Dofs(free=np.flatnonzero(keep), fixed=np.flatnonzero(~keep))
 
 
 def _freqs(K, M, dofs, k):
     """Lowest k natural frequencies [Hz] of the restricted pencil (small meshes: dense)."""
-    lam = sla.eigh(restrict(K, dofs).toarray(), restrict(M, dofs).toarray(), eigvals_only=True,
+    lam = sla.eigh(restrict(K, dofs.free).toarray(), restrict(M, dofs.free).toarray(), eigvals_only=True,
                    subset_by_index=[0, k - 1])
     return np.sqrt(lam) / (2 * np.pi)
 
@@ -144,17 +145,17 @@ def test_cantilever_tip_load_is_exact(plane):
     dofs = dofs_from_held(mesh.n_nodes, top=("u", "v", "w", "theta_x", "theta_y", "theta_z"))
     k = {"u": 0, "v": 1}[plane]
     f = np.zeros(mesh.n_dofs)
-    f[6 * n + k] = P
+    f[dof(n, plane)] = P
     d = np.zeros(mesh.n_dofs)
-    d[dofs.free] = spla.spsolve(restrict(K, dofs).tocsc(), f[dofs.free])
+    d[dofs.free] = spla.spsolve(restrict(K, dofs.free).tocsc(), f[dofs.free])
     tip = P * L**3 / (3 * E * I) + P * L / (KAPPA * G_SH * S)
-    assert d[6 * n + k] == pytest.approx(tip, rel=1e-10)
+    assert d[dof(n, plane)] == pytest.approx(tip, rel=1e-10)
     slope = P * L**2 / (2 * E * I)
     # u' = theta_y, v' = -theta_x
-    assert d[6 * n + (4 if plane == "u" else 3)] == pytest.approx(slope if plane == "u" else -slope,
+    assert d[dof(n, "theta_y" if plane == "u" else "theta_x")] == pytest.approx(slope if plane == "u" else -slope,
                                                                    rel=1e-10)
     # in global coordinates, the tip moves along the loaded nodal axis
-    g = node_frames_to_global(mesh, d)[-1]
+    g = global_displacements(mesh, d)[-1]
     assert np.allclose(g, tip * mesh.node_frames[-1][k], rtol=1e-10, atol=1e-12 * tip)
 
 
@@ -165,10 +166,30 @@ def _pinned_bending(n):
     return _freqs(mat.K_a, mat.M_a, dofs, 3)
 
 
-def test_euler_bernoulli_reference_values_of_notes():
-    k = np.arange(1, 4) * np.pi / L
-    f = k**2 * np.sqrt(E * I / (RHO * S)) / (2 * np.pi)
-    assert np.allclose(f, [2.419, 9.678, 21.774], atol=1.5e-3)  # notes give 3 decimals
+def test_the_notes_euler_bernoulli_values_are_the_academic_tube_and_its_fe_frequencies():
+    """notes §7: the 11 m tube's pinned-pinned Euler-Bernoulli frequencies are 2.419, 9.678,
+    21.774 Hz (given to 3 decimals: rounding 5e-4 Hz).
+
+    (1) The academic-1 case as the project loads and meshes it (its length, radii, rho, E and the
+    section S, I of ``model.elements``) gives these values by ``f_n = (n pi/L)^2 sqrt(EI/(rho S))/(2 pi)``
+    to the notes' rounding. (2) The project's assembled 100-element Timoshenko tube gives them
+    lowered by the exact ratio f_T/f_EB of the notes' Timoshenko equation (shear and rotary
+    inertia: -0.03 % to -0.27 %), to the same rounding plus the FE error (below 2e-6 relative at
+    100 elements, test_pinned_tube_timoshenko_frequencies_converge_at_rate_4_then_2)."""
+    notes = np.array([2.419, 9.678, 21.774])
+    n = np.arange(1, 4)
+    mesh = build_model("academic-1").mesh
+    sec = el.section_properties(mesh.r_out, mesh.r_in, mesh.nu)
+    assert np.ptp(sec.I) == 0 and np.ptp(mesh.E) == 0 and np.ptp(mesh.rho) == 0  # a uniform tube
+    k = n * np.pi / (mesh.md[-1] - mesh.md[0])
+    f_case = k**2 * np.sqrt(mesh.E[0] * sec.I[0] / (mesh.rho[0] * sec.S[0])) / (2 * np.pi)
+    assert np.all(np.abs(f_case - notes) <= 5e-4), f_case - notes
+    k = n * np.pi / L
+    eb = k**2 * np.sqrt(E * I / (RHO * S)) / (2 * np.pi)
+    ratio = np.array([_timoshenko_pinned(i) for i in n]) / (2 * np.pi) / eb
+    assert np.all((ratio < 1) & (ratio > 0.997)), ratio
+    f_fe = _pinned_bending(100)
+    assert np.all(np.abs(f_fe - notes * ratio) <= 5e-4 * ratio + 2e-6 * f_fe), f_fe - notes * ratio
 
 
 def _bending_error_bound(modes, n_el):
@@ -251,7 +272,7 @@ def _quadratic_eig(M, C, K):
 def _pinned_lateral(mesh, Omega, fluid=False):
     mat = assemble_model(mesh)
     dofs = _dofs(mesh.n_nodes, kinds=(0, 1, 3, 4), held=[(0, 0), (0, 1), (-1, 0), (-1, 1)])
-    r = lambda A: restrict(A, dofs).toarray()  # noqa: E731
+    r = lambda A: restrict(A, dofs.free).toarray()  # noqa: E731
     M, C, K = r(mat.M_a), Omega * r(mat.G), r(mat.K_a)
     if fluid:
         M, C, K = M + r(mat.M_fe) + r(mat.M_fi), C + Omega * r(mat.C_fe), K + Omega**2 * r(mat.K_fe)
@@ -328,7 +349,7 @@ def test_spectrum_does_not_depend_on_the_nodal_frames():
     spectra = []
     for mesh in (base, other):
         mat = assemble_model(mesh)
-        r = lambda A: restrict(A, _dofs(n + 1, range(6), held)).toarray()  # noqa: E731
+        r = lambda A: restrict(A, _dofs(n + 1, range(6), held).free).toarray()  # noqa: E731
         s, _ = _quadratic_eig(r(mat.M_a) + r(mat.M_fi) + r(mat.M_fe),
                               Omega * (r(mat.G) + r(mat.C_fe)), r(mat.K_a) + Omega**2 * r(mat.K_fe))
         spectra.append(s[:20])
@@ -397,9 +418,24 @@ def test_clamped_tube_buckles_at_greenhill_torque():
     KT = geometric_stiffness(mesh, np.zeros(n), np.ones(n))
     held = [(0, j) for j in (0, 1, 3, 4)] + [(-1, j) for j in (0, 1, 3, 4)]
     dofs = _dofs(mesh.n_nodes, kinds=(0, 1, 3, 4), held=held)
-    mu = sla.eigh(restrict(KT, dofs).toarray(), restrict(K, dofs).toarray(), eigvals_only=True)
+    mu = sla.eigh(restrict(KT, dofs.free).toarray(), restrict(K, dofs.free).toarray(), eigvals_only=True)
     assert 1.0 / mu.max() == pytest.approx(8.986818916 * E * I / Lg, rel=1e-4)
     assert -1.0 / mu.min() == pytest.approx(1.0 / mu.max(), rel=1e-10)  # either sense of torque
+
+
+def test_dof_helpers_index_node_times_six_plus_the_dof_position():
+    assert DOF == ("u", "v", "w", "theta_x", "theta_y", "theta_z") and N_DOF_NODE == 6
+    assert dof(3, "w") == 20 and isinstance(dof(3, "w"), int)
+    np.testing.assert_array_equal(dof(np.array([0, 2]), "theta_z"), [5, 17])
+    np.testing.assert_array_equal(dofs([0, 2], ("u", "theta_z")), [[0, 5], [12, 17]])
+    x = np.arange(18.0)
+    assert by_node(x)[2, 4] == x[16] and by_node(x).base is x  # a view, node-major
+    with pytest.raises(ValueError, match="dof name: got 'tz'"):
+        dof(0, "tz")
+    pos = free_index(18, np.array([1, 4, 7]))
+    assert pos[[1, 4, 7]].tolist() == [0, 1, 2] and np.count_nonzero(pos < 0) == 15
+    S = dof_selector(18, np.array([1, 4, 7]), [0, 1], ("v", "w")).toarray()  # rows (0,v) (0,w) (1,v) (1,w)
+    np.testing.assert_array_equal(S, [[1, 0, 0], [0, 0, 0], [0, 0, 1], [0, 0, 0]])
 
 
 def test_dofs_from_held_and_restrict():
@@ -407,7 +443,7 @@ def test_dofs_from_held_and_restrict():
     assert d.fixed.tolist() == [0, 1, 2, 12, 17]
     assert np.union1d(d.free, d.fixed).tolist() == list(range(18))
     mat = assemble_model(tube_mesh(2))
-    A = restrict(mat.K_a, d)
+    A = restrict(mat.K_a, d.free)
     assert A.shape == (13, 13)
     assert np.allclose(A.toarray(), mat.K_a.toarray()[np.ix_(d.free, d.free)])
     with pytest.raises(ValueError, match=r"^bottom: got 'tz'; expected one of u, v, w"):
