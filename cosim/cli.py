@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
 # sub-command name -> module providing add_parser(subparsers)
 COMMANDS = {
@@ -49,11 +50,23 @@ def _unavailable(exc: Exception) -> int:
     return 2
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line ``drillstring: warning: <text>`` (e.g. a survey cross-check)."""
+    text = str(message).replace("\n", " ")
+    print(f"drillstring: warning: {text}", file=file or sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _run(args) -> int:
     from model.units import CaseError
     from model.static import ConvergenceError
 
-    args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except (CaseError, ValueError, FileNotFoundError) as exc:

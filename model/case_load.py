@@ -1,20 +1,22 @@
 """Case files: TOML (or a built-in example) -> :class:`model.case.Case`, with one-line errors.
 
 :func:`load_case` reads a file or an example name, :func:`case_from_dict` validates a parsed
-table (a survey may come from a CSV file next to the case). Any bad input raises
+table (a survey may come from a CSV or WITSML file next to the case, :mod:`model.survey_file`). Any bad input raises
 :class:`CaseError` with the one-line message ``"<field path>: got <value>; expected <what>"``,
 built from pydantic's validation errors.
 """
 from __future__ import annotations
 
-import csv
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from model.case import _MISSING, Case
+from model.case import _MISSING, Case, Survey
+from model.survey import trajectory_from_stations
+from model.survey_file import cross_check, read_survey_file
 from model.units import CaseError, Text
 
 EXAMPLES_DIR = Path(__file__).with_name("examples")
@@ -89,37 +91,30 @@ def _case_error(err: ValidationError) -> CaseError:
     return CaseError(path, value, expected, more)
 
 
-def _read_survey_csv(path: Path) -> dict:
-    """Columns ``md``, ``inc``, ``azi``, units in brackets in the header: ``md[m],inc[deg],azi[deg]``."""
-    field = "well.survey_file"
+class SurveyCheckWarning(UserWarning):
+    """Columns of a survey file (TVD, N/S, E/W, DLS) that disagree with its stations."""
+
+
+def _survey_from_file(name: str, base_dir: str | Path | None) -> dict:
+    """``well.survey`` table from the file ``name`` (CSV or WITSML), its errors located in the file.
+
+    The stations are validated here (so that an error names the line or element) and the
+    file's TVD/N/S/E/W/DLS columns are cross-checked against the minimum-curvature trajectory;
+    each disagreement is a :class:`SurveyCheckWarning`.
+    """
+    sf = read_survey_file(Path(base_dir or ".") / name, name)
+    table = sf.survey_table()
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise CaseError(field, str(path), f"a readable CSV file ({err.strerror})") from None
-    rows = [r for r in csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))]
-    if not rows:
-        raise CaseError(field, str(path), "a CSV file with a header md,inc,azi")
-    cols: dict[str, tuple[int, str | None]] = {}
-    for j, head in enumerate(rows[0]):
-        name, _, unit = head.strip().partition("[")
-        cols[name.strip().lower()] = (j, unit.rstrip("]").strip() or None)
-    if set(cols) != {"md", "inc", "azi"}:
-        raise CaseError(field + " header", ",".join(rows[0]), "columns md, inc, azi (e.g. md[m],inc[deg],azi[deg])")
-    out: dict[str, Any] = {"md_unit": cols["md"][1] or "m"}
-    if cols["inc"][1] is None or cols["inc"][1] != cols["azi"][1]:
-        raise CaseError(field + " header", ",".join(rows[0]),
-                        "one angle unit on inc and azi, e.g. inc[deg],azi[deg]")
-    out["angle_unit"] = cols["inc"][1]
-    for name, (j, _) in cols.items():
-        values = []
-        for k, row in enumerate(rows[1:], start=2):
-            try:
-                values.append(float(row[j]))
-            except (ValueError, IndexError):
-                raise CaseError(f"{field} line {k} column {name}", row[j] if j < len(row) else "",
-                                "a number") from None
-        out[name] = values
-    return out
+        Survey.model_validate(table)
+    except ValidationError as err:
+        raise sf.locate(_case_error(err)) from None
+    try:
+        traj = trajectory_from_stations(sf.md, sf.inc, sf.azi)
+    except CaseError as err:
+        raise sf.locate(err) from None
+    for line in cross_check(sf, traj.xyz, traj.dogleg):
+        warnings.warn(line, SurveyCheckWarning, stacklevel=3)
+    return table
 
 
 def case_from_dict(data: dict, base_dir: str | Path | None = None) -> Case:
@@ -143,9 +138,8 @@ def case_from_dict(data: dict, base_dir: str | Path | None = None) -> Case:
         if "survey" in well:
             raise CaseError("well.survey_file", well["survey_file"], "either well.survey or well.survey_file, not both")
         if not isinstance(well["survey_file"], str):
-            raise CaseError("well.survey_file", well["survey_file"], "a CSV file path (string)")
-        path = Path(base_dir or ".") / well["survey_file"]
-        data["well"] = {**well, "survey": _read_survey_csv(path)}
+            raise CaseError("well.survey_file", well["survey_file"], "a survey file path (string)")
+        data["well"] = {**well, "survey": _survey_from_file(well["survey_file"], base_dir)}
     try:
         return Case.model_validate(data)
     except ValidationError as err:

@@ -241,9 +241,9 @@ def test_bad_survey_csv_names_the_line_and_column(tmp_path):
     del data["well"]["survey"]
     data["well"]["survey_file"] = "s.csv"
     msg = _error(data, tmp_path)
-    assert msg.startswith("well.survey_file line 3 column inc: got 'ninety'; expected a number")
+    assert msg.startswith("well.survey_file 's.csv' line 3 column inc: got 'ninety'; expected a number")
     (tmp_path / "s.csv").write_text("md,inc,azi\n0,90,0\n11,90,0\n")
-    assert "inc[deg],azi[deg]" in _error(data, tmp_path)
+    assert "expected the angle unit in the header (e.g. inc[deg])" in _error(data, tmp_path)
 
 
 def test_unknown_case_name_or_bad_toml():
