@@ -19,16 +19,34 @@ from model.units import CaseError, Text, to_si, to_si_array
 
 #: Relative tolerance on lengths when comparing the string with the well [-].
 LENGTH_RTOL = 1e-9
+#: Largest mesh a case may ask for [elements]: 20 km of string at 0.1 m (paper-3d has 1813).
+#: Beyond it the mesh arrays alone (and the sparse matrices, ~1 kB per element) exceed memory.
+MAX_ELEMENTS = 200_000
 
 
 def _si(dimension: str) -> BeforeValidator:
     return BeforeValidator(lambda v: to_si(v, dimension))
 
 
+#: Shortest piece of string between two nodes (a component body, a tool joint, a body part
+#: beside a blade) and finest mesh [m]. A shorter beam element is no beam: its bending
+#: stiffness E I / L^3 exceeds that of a 1 m neighbour by more than 1e9 and the solve loses
+#: every digit (a 1e-9 m tool joint made the Newton solve stall; 1e-300 m gave inf).
+MIN_PIECE = 1.0e-3
+#: Thinnest wall (outer minus inner diameter) [m]: a 1 mm wall (0.5 mm each side).
+MIN_WALL = 1.0e-3
+#: Deepest well (survey MD, section bottom) [m]: several times the longest wells drilled (~15 km).
+MAX_DEPTH = 1.0e5
+#: Widest hole section [m].
+MAX_HOLE = 10.0
+
 Length = Annotated[float, _si("length")]
 PosLength = Annotated[float, _si("length"), Field(gt=0)]
+PieceLength = Annotated[float, _si("length"), Field(ge=MIN_PIECE)]
 NonNegLength = Annotated[float, _si("length"), Field(ge=0)]
 NonNeg = Annotated[float, _si("dimensionless"), Field(ge=0)]
+#: Coulomb friction coefficient: measured drillstring values are 0.1-0.5; above 2 is no friction law.
+Friction = Annotated[float, _si("dimensionless"), Field(ge=0, le=2.0)]
 
 
 class _Missing:
@@ -90,10 +108,16 @@ class Survey(_Model):
                                 f"{n} values, one per md station")
         if md[0] != 0.0:
             raise CaseError("md[0]", md[0], "0 m (the survey starts at the surface, MD 0)")
+        if md[-1] > MAX_DEPTH:
+            raise CaseError(f"md[{n - 1}]", md[-1], f"<= {MAX_DEPTH:g} m (the deepest well accepted)")
         bad = np.flatnonzero(np.diff(md) <= 0.0)
         if bad.size:
             k = int(bad[0]) + 1
             raise CaseError(f"md[{k}]", md[k], f"> md[{k - 1}] = {md[k - 1]:.6g} m (MD strictly increasing)")
+        bad = np.flatnonzero(np.abs(np.asarray(self.azi)) > 2.0 * math.pi)
+        if bad.size:
+            k = int(bad[0])
+            raise CaseError(f"azi[{k}]", Text(f"{math.degrees(self.azi[k]):.6g} deg"), "an azimuth in [-360, 360] deg")
         bad = np.flatnonzero((inc < 0.0) | (inc > math.pi))
         if bad.size:
             k = int(bad[0])
@@ -106,10 +130,10 @@ class Section(_Model):
 
     kind: Literal["casing", "open_hole"]
     name: str = ""
-    bottom_md: PosLength
-    inner_diameter: PosLength
-    mu_s: NonNeg | None = None  # default: contact.mu_s
-    mu_d: NonNeg | None = None  # default: mu_s * contact.mu_d / contact.mu_s
+    bottom_md: Annotated[float, _si("length"), Field(gt=0, le=MAX_DEPTH)]
+    inner_diameter: Annotated[float, _si("length"), Field(gt=0, le=MAX_HOLE)]
+    mu_s: Friction | None = None  # default: contact.mu_s
+    mu_d: Friction | None = None  # default: mu_s * contact.mu_d / contact.mu_s
 
     @model_validator(mode="after")
     def _check(self) -> "Section":
@@ -139,16 +163,20 @@ class Well(_Model):
 
 
 # --------------------------------------------------------------------------- string
+def _check_wall(m) -> None:
+    if m.inner_diameter > m.outer_diameter - MIN_WALL:
+        raise CaseError("inner_diameter", m.inner_diameter,
+                        f"< outer_diameter = {m.outer_diameter:.6g} m, by at least {MIN_WALL * 1e3:g} mm (the wall)")
+
+
 class ToolJoint(_Model):
-    length: PosLength
+    length: PieceLength
     outer_diameter: PosLength
     inner_diameter: NonNegLength
 
     @model_validator(mode="after")
     def _check(self) -> "ToolJoint":
-        if self.inner_diameter >= self.outer_diameter:
-            raise CaseError("inner_diameter", self.inner_diameter,
-                            f"< outer_diameter = {self.outer_diameter:.6g} m")
+        _check_wall(self)
         return self
 
 
@@ -161,20 +189,18 @@ class Component(_Model):
 
     kind: Literal["bit", "collar", "stabilizer", "pipe", "heavy_weight", "sub"]
     name: str = ""
-    length: PosLength
+    length: PieceLength
     outer_diameter: PosLength
     inner_diameter: NonNegLength
     blade_diameter: PosLength | None = None
     blade_position: NonNegLength | None = None  # from the lower end; default: stabilizer mid, bit face
     tool_joint: ToolJoint | None = None
-    count: int = Field(default=1, ge=1)
-    max_element_length: PosLength | None = None  # overrides mesh.max_element_length
+    count: int = Field(default=1, ge=1, le=1_000_000)
+    max_element_length: PieceLength | None = None  # overrides mesh.max_element_length
 
     @model_validator(mode="after")
     def _check(self) -> "Component":
-        if self.inner_diameter >= self.outer_diameter:
-            raise CaseError("inner_diameter", self.inner_diameter,
-                            f"< outer_diameter = {self.outer_diameter:.6g} m")
+        _check_wall(self)
         if self.blade_diameter is None and self.blade_position is not None:
             raise CaseError("blade_position", self.blade_position, "no blade_position without a blade_diameter")
         if self.blade_diameter is not None:
@@ -186,6 +212,10 @@ class Component(_Model):
                                 f">= outer_diameter = {self.outer_diameter:.6g} m")
             if self.blade_position is not None and self.blade_position > self.length:
                 raise CaseError("blade_position", self.blade_position, f"<= length = {self.length:.6g} m")
+            off = self.blade_offset
+            if 0.0 < off < MIN_PIECE or 0.0 < self.length - off < MIN_PIECE:
+                raise CaseError("blade_position", off, f"0, {self.length:.6g} m (an end) or at least "
+                                f"{MIN_PIECE * 1e3:g} mm from both ends (the shortest piece of string)")
         return self
 
     @property
@@ -218,15 +248,16 @@ class Component(_Model):
 
 # --------------------------------------------------------------------------- physics
 class Material(_Model):
-    rho: Annotated[float, _si("density"), Field(gt=0)]
-    E: Annotated[float, _si("modulus"), Field(gt=0)]
+    # the range of structural materials: foams to tungsten, polymers to diamond
+    rho: Annotated[float, _si("density"), Field(ge=100.0, le=3.0e4)]
+    E: Annotated[float, _si("modulus"), Field(ge=1.0e8, le=2.0e12)]
     nu: Annotated[float, _si("dimensionless"), Field(gt=-1.0, lt=0.5)]
 
 
 class Fluid(_Model):
-    density: Annotated[float, _si("density"), Field(ge=0)]
-    kinematic_viscosity: Annotated[float, _si("kinematic_viscosity"), Field(ge=0)] = 0.0
-    friction_coefficient: NonNeg = 0.0
+    density: Annotated[float, _si("density"), Field(ge=0, le=5000.0)]  # heaviest muds ~2.6 sg
+    kinematic_viscosity: Annotated[float, _si("kinematic_viscosity"), Field(ge=0, le=1.0)] = 0.0
+    friction_coefficient: Annotated[float, _si("dimensionless"), Field(ge=0, le=1.0)] = 0.0
     inside: bool = True
     annulus: bool = True
 
@@ -240,13 +271,15 @@ def _stops(v: Any) -> Any:
 
 
 class Contact(_Model):
-    k_c: Annotated[float, _si("stiffness"), Field(gt=0)] = 1.0e9
-    lambda_k: Annotated[float, _si("inverse_length"), Field(gt=0)] = 7.0e9
-    c_c: Annotated[float, _si("damping"), Field(ge=0)] = 1.0e5
-    lambda_c: Annotated[float, _si("inverse_length"), Field(gt=0)] = 7.0e9
-    mu_s: NonNeg = 0.2
-    mu_d: NonNeg | None = None  # default 0.75 mu_s
-    v_r: Annotated[float, _si("velocity"), Field(gt=0)] = 0.01
+    # ranges: the solver's stop-stiffness continuation starts near 1e2 N/m and the regularisation
+    # lengths 1/lambda stay between a picometre and a metre
+    k_c: Annotated[float, _si("stiffness"), Field(ge=1.0e3, le=1.0e13)] = 1.0e9
+    lambda_k: Annotated[float, _si("inverse_length"), Field(ge=1.0, le=1.0e12)] = 7.0e9
+    c_c: Annotated[float, _si("damping"), Field(ge=0, le=1.0e10)] = 1.0e5
+    lambda_c: Annotated[float, _si("inverse_length"), Field(ge=1.0, le=1.0e12)] = 7.0e9
+    mu_s: Friction = 0.2
+    mu_d: Friction | None = None  # default 0.75 mu_s
+    v_r: Annotated[float, _si("velocity"), Field(ge=1.0e-6, le=10.0)] = 0.01
     stops: Annotated[Literal["all"] | tuple[float, ...], BeforeValidator(_stops)] = "all"
 
     @model_validator(mode="wrap")
@@ -265,8 +298,8 @@ class Contact(_Model):
 
 
 class Damping(_Model):
-    c_M: Annotated[float, _si("inverse_time"), Field(ge=0)] = 0.0
-    c_K: Annotated[float, _si("time"), Field(ge=0)] = 0.0
+    c_M: Annotated[float, _si("inverse_time"), Field(ge=0, le=1.0e3)] = 0.0
+    c_K: Annotated[float, _si("time"), Field(ge=0, le=1.0)] = 0.0
 
 
 def _rpm(v: Any) -> Any:
@@ -276,10 +309,11 @@ def _rpm(v: Any) -> Any:
 
 
 class Loads(_Model):
-    gravity: Annotated[float, _si("acceleration"), Field(ge=0)] = 9.81
-    wob: Annotated[float, _si("force"), Field(ge=0)] = 0.0
-    tob: Annotated[float, _si("torque"), Field(ge=0)] = 0.0
-    rpm: Annotated[float, BeforeValidator(_rpm)] = 0.0  # rev/min (the key names the unit)
+    # ranges: 10 g; 1e7 N (1000 t, ten times the largest rig's hook load); 1e6 N m; 1e4 rpm
+    gravity: Annotated[float, _si("acceleration"), Field(ge=0, le=100.0)] = 9.81
+    wob: Annotated[float, _si("force"), Field(ge=0, le=1.0e7)] = 0.0
+    tob: Annotated[float, _si("torque"), Field(ge=0, le=1.0e6)] = 0.0
+    rpm: Annotated[float, BeforeValidator(_rpm), Field(ge=-1.0e4, le=1.0e4)] = 0.0  # rev/min (the key names the unit)
 
     @property
     def Omega(self) -> float:
@@ -304,7 +338,7 @@ class Boundary(_Model):
 
 
 class MeshControls(_Model):
-    max_element_length: PosLength = 1.0
+    max_element_length: PieceLength = 1.0
 
 
 # --------------------------------------------------------------------------- case
@@ -348,6 +382,11 @@ class Case(_Model):
         if L > self.well.sections[-1].bottom_md + tol:
             raise CaseError("string", Text(f"total length {L:.6g} m"),
                             f"<= well depth {self.well.sections[-1].bottom_md:.6g} m (last well.sections bottom_md)")
+        n_el = self.element_count_bound
+        if n_el > MAX_ELEMENTS:
+            raise CaseError("mesh.max_element_length", self.mesh.max_element_length,
+                            f"a mesh of at most {MAX_ELEMENTS} elements; this string of {L:.6g} m "
+                            f"would have about {n_el:.3g} (string[k].max_element_length may refine parts)")
         spans = component_spans(self)
         tops = (0.0,) + tuple(s.bottom_md for s in self.well.sections[:-1])
         for i, (comp, (a, b)) in enumerate(zip(self.string, spans)):
@@ -367,6 +406,18 @@ class Case(_Model):
                 if not (-tol <= s <= L + tol):
                     raise CaseError(f"contact.stops[{k}]", s, f"an MD on the string, in [0, {L:.6g}] m")
         return self
+
+    @property
+    def element_count_bound(self) -> float:
+        """Upper bound of the number of elements of the mesh (``model.mesh.build_mesh``) [-]."""
+        n = 0.0
+        for c in self.string:
+            h = c.max_element_length or self.mesh.max_element_length
+            per_joint = math.ceil(min(c.length / h, 1e300)) + (1 if c.blade_diameter is not None else 0)
+            if c.tool_joint is not None:
+                per_joint += math.ceil(min(c.tool_joint.length / h, 1e300))
+            n += c.count * float(per_joint)
+        return n
 
     @property
     def string_length(self) -> float:

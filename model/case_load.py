@@ -79,7 +79,7 @@ def _case_error(err: ValidationError) -> CaseError:
     elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[typ]
         bound = next(iter(ctx.values()))
-        expected = f"a value {op} {bound}"
+        expected = f"a value {op} {bound:g}" if isinstance(bound, float) else f"a value {op} {bound}"
     elif typ == "literal_error":
         expected = f"one of {ctx.get('expected')}"
     elif typ == "too_short":

@@ -306,9 +306,10 @@ def read_survey_file(path: str | Path, name: str | None = None) -> SurveyFile:
     label = f"well.survey_file {str(name if name is not None else path)!r}"
     try:
         data = path.read_bytes()
-    except OSError as err:
+    except (OSError, ValueError) as err:  # ValueError: a NUL in the path
+        reason = getattr(err, "strerror", None) or str(err)
         raise CaseError("well.survey_file", str(name if name is not None else path),
-                        f"a readable survey file (CSV or WITSML XML): {err.strerror}") from None
+                        f"a readable survey file (CSV or WITSML XML): {reason}") from None
     head = data.lstrip(b"\xef\xbb\xbf \t\r\n")[:1]
     if path.suffix.lower() in (".xml", ".witsml") or head == b"<":
         return _read_witsml(data, label)

@@ -157,11 +157,16 @@ def to_si(value: Any, dimension: str, field: str = "") -> float:
             raise CaseError(field, value, f"{_expected(dimension)}; unknown unit: {err}") from None
         except Exception:
             raise CaseError(field, value, _expected(dimension)) from None
-        if not isinstance(q, pint.Quantity):
-            number = float(q)
-        elif q.dimensionless and dimension != "dimensionless" and not re.search("[A-Za-z]", value):
-            number = float(q.magnitude)  # a number written as a string: SI
-        else:
+        try:
+            if not isinstance(q, pint.Quantity):
+                number = float(q)
+            elif q.dimensionless and dimension != "dimensionless" and not re.search("[A-Za-z]", value):
+                number = float(q.magnitude)  # a number written as a string: SI
+            else:
+                number = None
+        except (OverflowError, TypeError, ValueError):  # e.g. a 400-digit integer
+            raise CaseError(field, value, _expected(dimension)) from None
+        if number is None:
             try:
                 number = float(q.to(si_unit).magnitude)
             except pint.errors.DimensionalityError:
@@ -170,7 +175,10 @@ def to_si(value: Any, dimension: str, field: str = "") -> float:
             except Exception:
                 raise CaseError(field, value, _expected(dimension)) from None
     else:
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond the float range (TOML allows 10**400)
+            raise CaseError(field, value, _expected(dimension)) from None
     if not math.isfinite(number):
         raise CaseError(field, value, _expected(dimension))
     return number
