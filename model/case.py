@@ -401,6 +401,12 @@ class Case(_Model):
                         raise CaseError(f"string[{i}].{key}", d,
                                         f"< {sec.inner_diameter:.6g} m, the inner_diameter of {where} "
                                         f"(MD {tops[k]:.6g}-{sec.bottom_md:.6g} m) where the component sits")
+        held = set(self.boundary.top) | set(self.boundary.bottom)
+        for dof, motion in (("w", "axial"), ("theta_z", "torsional")):
+            if dof not in held:
+                raise CaseError("boundary", Text(f"top {list(self.boundary.top)}, bottom {list(self.boundary.bottom)}"),
+                                f"{dof!r} held at the top or the bottom (nothing else holds the {motion} rigid "
+                                f"motion of the string: its stiffness matrix is singular)")
         if self.contact.stops != "all":
             for k, s in enumerate(self.contact.stops):
                 if not (-tol <= s <= L + tol):

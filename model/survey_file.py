@@ -13,6 +13,9 @@ stations and returns one warning line per column that disagrees beyond the toler
 Positions are compared relative to the first station (``x_file - x_file[0]``), so a TVD
 referenced to another datum or grid coordinates with an offset are not flagged.
 
+The XML is read by :mod:`xml.etree.ElementTree`: it resolves no external entities, and the
+expat (>= 2.4.1) of Python 3.11 refuses entity-expansion bombs, so defusedxml is not needed.
+
 Format, chosen by content and extension: XML when the extension is ``.xml`` or ``.witsml`` or
 the text starts with ``<``; otherwise CSV (comma, semicolon or tab separated). Every bad input
 raises :class:`model.units.CaseError` naming the file, the line or element, the value and

@@ -17,7 +17,7 @@ never with an exception (a traceback), a NumPy warning (a non-finite computation
 stderr line than a survey cross-check warning.
 
 Why 120 examples: each runs in ~0.02-0.5 s (a load, or a solve of <= ~100 elements), so the test
-takes well under a minute in CI; 120 covers every mutation kind (17) several times over with
+takes well under a minute in CI; 120 covers every mutation kind (18) several times over with
 each survey form, and it found each bug fixed with it (see the issue note) within its first 60
 examples. ``derandomize=True`` and no example database make it the same run on every fresh clone.
 """
@@ -179,8 +179,15 @@ def _get(d, path):
 
 
 def mutate_case(draw, case):
+    try:
+        return _mutate_case(draw, case)
+    except (TypeError, KeyError, IndexError, AttributeError):  # an earlier mutation changed the structure
+        return "skipped"
+
+
+def _mutate_case(draw, case):
     kind = draw(st.sampled_from(["leaf", "leaf", "leaf", "drop", "extra", "swap_stations", "md0", "inc_range",
-                                 "too_wide", "too_long", "tiny_mesh", "stops", "numbers_as_strings"]))
+                                 "too_wide", "too_long", "tiny_mesh", "stops", "numbers_as_strings", "boundary"]))
     paths = sorted(_leaves(case), key=str)
     if kind == "leaf":
         path = draw(st.sampled_from(paths))
@@ -222,6 +229,9 @@ def mutate_case(draw, case):
         case.setdefault("mesh", {})["max_element_length"] = draw(st.sampled_from([1e-6, 1e-300, "1 um", 5e-324]))
     elif kind == "stops":
         case.setdefault("contact", {})["stops"] = draw(st.sampled_from([[0.0], [1e9], [float("nan")], ["x"], [[1]], "all"]))
+    elif kind == "boundary":
+        dofs = st.lists(st.sampled_from(["u", "v", "w", "theta_x", "theta_y", "theta_z"]), max_size=6, unique=True)
+        case["boundary"] = {"top": draw(dofs), "bottom": draw(dofs)}
     elif kind == "numbers_as_strings":
         path = draw(st.sampled_from([p for p in paths if isinstance(_get(case, p), float)] or paths))
         _get(case, path[:-1])[path[-1]] = str(_get(case, path))

@@ -258,6 +258,12 @@ BAD_XML = [
      "well.survey_file 't.xml' trajectoryStation[1] (uid 's') incl: got -3; expected an inclination in [0, 180] deg"),
     (_xml(_station(0)) + _xml(_station(0)).replace('<?xml version="1.0"?>', ""),
      "well.survey_file 't.xml' line 1 column"),
+    # hostile XML: an entity-expansion bomb and an external entity are refused by the parser
+    ('<?xml version="1.0"?><!DOCTYPE t [<!ENTITY a "aaaaaaaaaa">' + "".join(
+        f'<!ENTITY {b} "{("&" + a + ";") * 10}">' for a, b in zip("abcdefg", "bcdefgh")) + "]><t>&h;</t>",
+     "well.survey_file 't.xml' line 1 column"),
+    ('<?xml version="1.0"?><!DOCTYPE t [<!ENTITY x SYSTEM "file:///etc/passwd">]><t>&x;</t>',
+     "well.survey_file 't.xml' line 1 column 79: got malformed XML; expected a well-formed WITSML 1.4.1.1 trajectory file (undefined entity"),
 ]
 
 
