@@ -17,9 +17,11 @@ never with an exception (a traceback), a NumPy warning (a non-finite computation
 stderr line than a survey cross-check warning.
 
 Why 120 examples: each runs in ~0.02-0.5 s (a load, or a solve of <= ~100 elements), so the test
-takes well under a minute in CI; 120 covers every mutation kind (18) several times over with
-each survey form, and it found each bug fixed with it (see the issue note) within its first 60
-examples. ``derandomize=True`` and no example database make it the same run on every fresh clone.
+takes well under a minute in CI; 120 draw every mutation kind (18) several times over with each
+survey form. Longer searches (``DRILLSTRING_FUZZ_EXAMPLES=2500``, ~10 min) were run when the
+test was written; the crashes they and probes with the same bad values found are pinned below,
+one case each (``test_each_crash_found_ends_with_its_one_line_error``), so CI need not find them
+again. ``derandomize=True`` and no example database make it the same run on every fresh clone.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 
@@ -340,3 +343,89 @@ def test_any_case_or_survey_file_ends_with_a_result_or_one_line_error(inp):
             if rc == 2:
                 assert CASE_ERROR.match(errors[0]), errors[0]
             assert not result.exists()
+
+
+# --------------------------------------------------------------------------- the crashes found
+BASE = {
+    "name": "found", "well": {
+        "survey": {"md": [0.0, 50.0, 100.0], "inc": [0.0, 20.0, 40.0], "azi": [0.0, 30.0, 60.0], "angle_unit": "deg"},
+        "sections": [{"kind": "open_hole", "bottom_md": 100.0, "inner_diameter": 0.2}]},
+    "string": [{"kind": "bit", "length": 0.3, "outer_diameter": 0.15, "inner_diameter": 0.05, "blade_diameter": 0.198},
+               {"kind": "collar", "length": 9.0, "outer_diameter": 0.15, "inner_diameter": 0.05},
+               {"kind": "pipe", "length": 30.0, "outer_diameter": 0.12, "inner_diameter": 0.1, "count": 2,
+                "tool_joint": {"length": 0.4, "outer_diameter": 0.16, "inner_diameter": 0.08}}],
+    "material": {"rho": 7850.0, "E": 2.07e11, "nu": 0.3}, "loads": {"wob": 1e4, "rpm": 100.0},
+    "fluid": {"density": 1200.0}, "contact": {"mu_s": 0.2}, "mesh": {"max_element_length": 5.0},
+}
+FOUND = [  # (path, value, what it did before the fix, start of the one-line error now)
+    (("fluid", "density"), "9" * 400, "OverflowError", "fluid.density: got '999"),
+    (("fluid", "density"), 10 ** 400, "OverflowError", "fluid.density: got 1000"),
+    (("string", 2, "count"), 10 ** 400, "OverflowError", "string[2].count: got 1000"),
+    (("mesh", "max_element_length"), 1e-6, "7e7 elements allocated: process killed (out of memory)",
+     "mesh.max_element_length: got 1e-06; expected a value >= 0.001"),
+    (("string", 2, "tool_joint", "length"), 1e-300, "RuntimeWarning: divide by zero", "string[2].tool_joint.length: got 1e-300"),
+    (("string", 1, "length"), 1e-300, "RuntimeWarning: invalid value", "string[1].length: got 1e-300"),
+    (("string", 0, "blade_position"), 1e-300, "RuntimeWarning: invalid value", "string[0].blade_position: got 1e-300"),
+    (("string", 1, "outer_diameter"), 0.0500000001, "exit 1: Newton stalls on a 1e-10 m wall",
+     "string[1].inner_diameter: got 0.05"),
+    (("material", "E"), 1e300, "RuntimeWarning: overflow", "material.E: got 1e+300"),
+    (("material", "E"), 1e-300, "RuntimeError: Factor is exactly singular", "material.E: got 1e-300"),
+    (("material", "rho"), 1e300, "RuntimeWarning: overflow", "material.rho: got 1e+300"),
+    (("loads", "wob"), 1e300, "RuntimeWarning: overflow", "loads.wob: got 1e+300"),
+    (("loads", "gravity"), 1e300, "RuntimeWarning: overflow", "loads.gravity: got 1e+300"),
+    (("loads", "tob"), 1e300, "RuntimeWarning: overflow", "loads.tob: got 1e+300"),
+    (("fluid", "density"), 1e300, "RuntimeWarning: overflow", "fluid.density: got 1e+300"),
+    (("boundary",), {"top": [], "bottom": []}, "RuntimeError: Factor is exactly singular (straight well)",
+     "boundary: got top [], bottom []; expected 'w' held"),
+    (("boundary",), {"top": ["theta_z"]}, "RuntimeError: Factor is exactly singular", "boundary: got top ['theta_z']"),
+    (("well", "survey_file"), "a\x00b.csv", "ValueError: embedded null byte (not a CaseError line)",
+     r"well.survey_file: got 'a\x00b.csv'; expected a readable survey file"),
+]
+
+
+def _run_cli(case: dict):
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        (tmp / "case.toml").write_text(to_toml(case))
+        err = io.StringIO()
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+                rc = main(["static", str(tmp / "case.toml"), "--out", str(tmp / "out"), "--no-plots"])
+        return rc, err.getvalue().splitlines(), (tmp / "out" / "static.json").exists()
+
+
+@pytest.mark.parametrize("path, value, before, message", FOUND, ids=[f"{'.'.join(map(str, f[0]))}-{k}" for k, f in enumerate(FOUND)])
+def test_each_crash_found_ends_with_its_one_line_error(path, value, before, message):
+    case = json.loads(json.dumps(BASE))
+    if path == ("boundary",) or path == ("well", "survey_file"):
+        case["well"]["survey"]["inc"] = [0.0, 0.0, 0.0]  # straight: no curvature couples the rigid motions
+    if path == ("well", "survey_file"):
+        del case["well"]["survey"]
+    d = case
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+    rc, lines, wrote = _run_cli(case)
+    assert rc == 2 and len(lines) == 1 and not wrote, (before, lines)
+    assert lines[0].startswith("drillstring: error: " + message), lines[0]
+    assert CASE_ERROR.match(lines[0])
+
+
+def test_a_mesh_beyond_max_elements_is_refused_before_it_is_built():
+    from model.case import MAX_ELEMENTS
+    from model.case_load import case_from_dict
+    from model.units import CaseError
+
+    case = json.loads(json.dumps(BASE))
+    case["well"]["survey"]["md"] = [0.0, 500.0, 1000.0]
+    case["well"]["sections"][0]["bottom_md"] = 1000.0
+    case["string"][2]["count"] = 30  # 939.6 m of string at 1 mm: ~9.4e5 elements
+    case["mesh"]["max_element_length"] = 1e-3
+    try:
+        case_from_dict(case)
+    except CaseError as err:
+        msg = str(err)
+    assert msg.startswith(f"mesh.max_element_length: got 0.001; expected a mesh of at most {MAX_ELEMENTS} elements")
+    case["mesh"]["max_element_length"] = 5e-3  # ~1.9e5 elements: accepted
+    assert case_from_dict(case).element_count_bound <= MAX_ELEMENTS
