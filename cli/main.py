@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from importlib.metadata import PackageNotFoundError, version
 
 from drillstring.cli import campbell, compare, examples, export_fmu, run, static, view
-from drillstring.model.errors import CaseError, ConvergenceError
+from drillstring.model.errors import CaseError, ConvergenceError, SurveyCheckWarning
 
 COMMANDS = (examples, static, campbell, export_fmu, run, view, compare)
 
@@ -33,8 +34,21 @@ def package_version() -> str:
         return "unknown"
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line ``drillstring: warning: <text>`` (e.g. a survey cross-check)."""
+    text = str(message).replace("\n", " ")
+    print(f"drillstring: warning: {text}", file=file or sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", SurveyCheckWarning)  # input checks are shown, never errors
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _run(args) -> int:
     try:
         return int(args.func(args) or 0)
     except (CaseError, ValueError, FileNotFoundError) as exc:

@@ -60,3 +60,8 @@ def _fmt(value: Any) -> str:
 class ConvergenceError(RuntimeError):
     """A solver did not converge; the message gives the iteration count and residual, or the
     physical reason the state does not exist."""
+
+
+class SurveyCheckWarning(UserWarning):
+    """Columns of a survey file (TVD, N/S, E/W, DLS) that disagree with its stations; the
+    command line prints it as one line ``drillstring: warning: <text>``."""
