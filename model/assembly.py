@@ -21,12 +21,44 @@ from model import elements as el
 from model.mesh import DOF, N_DOF_NODE, Mesh
 
 
-def element_rotations(mesh: Mesh) -> np.ndarray:
-    """Nodal-to-element rotations ``T_e`` ``(n_el, 12, 12)``: element dofs = ``T_e`` @ nodal dofs."""
+#: Readings of the nodal rotation dofs at a bend (docs/outputs.md, "Torque along the bend").
+ROTATION_READINGS = ("bend", "paper")
+
+
+def rotation_triads(mesh: Mesh, reading: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+    """Nodal-to-element maps ``(Q_a, Q_b)`` ``(n_el, 3, 3)`` of the ROTATION (and moment) triads.
+
+    ``"paper"``: a nodal rotation is a global vector, so it is rotated like a translation,
+    ``Q = R = frames[e] @ node_frames.T``; at a bend of angle beta the twist ``theta_z`` of one
+    element is seen by the next as ``theta_z cos(beta)`` plus a bending rotation
+    ``theta_z sin(beta)``, and the torque partly turns into bending moment (paper §5, Fig. 14).
+    ``"bend"``: the rotation vector is carried through the bend by the same minimal rotation
+    (parallel transport) that builds the frames, so its nodal components ARE its components in
+    the next element frame, ``Q = I``: the twist about the string axis stays twist and the torque
+    follows the bend, ``dT/ds = -m_t`` (the Kirchhoff-rod result for an isotropic section). The
+    translations are always global vectors (``R``), so the axial force still turns at a bend.
+    """
+    if reading not in ROTATION_READINGS:
+        raise ValueError(f"rotation reading: got {reading!r}; expected one of {', '.join(ROTATION_READINGS)}")
+    if reading == "bend":
+        eye = np.broadcast_to(np.eye(3), (mesh.n_el, 3, 3))
+        return eye, eye
     Ra = mesh.frames @ np.transpose(mesh.node_frames[:-1], (0, 2, 1))
     Rb = mesh.frames @ np.transpose(mesh.node_frames[1:], (0, 2, 1))
+    return Ra, Rb
+
+
+def element_rotations(mesh: Mesh, reading: str = "paper") -> np.ndarray:
+    """Nodal-to-element rotations ``T_e`` ``(n_el, 12, 12)``: element dofs = ``T_e`` @ nodal dofs.
+
+    ``T_e = blockdiag(R_a, Q_a, R_b, Q_b)``: translations by the frame rotations ``R``, rotations
+    by :func:`rotation_triads` of ``reading`` (``"paper"``: ``Q = R``).
+    """
+    Ra = mesh.frames @ np.transpose(mesh.node_frames[:-1], (0, 2, 1))
+    Rb = mesh.frames @ np.transpose(mesh.node_frames[1:], (0, 2, 1))
+    Qa, Qb = rotation_triads(mesh, reading)
     T = np.zeros((mesh.n_el, 12, 12))
-    for k, R in enumerate((Ra, Ra, Rb, Rb)):
+    for k, R in enumerate((Ra, Qa, Rb, Qb)):
         T[:, 3 * k:3 * k + 3, 3 * k:3 * k + 3] = R
     return T
 
@@ -66,7 +98,7 @@ def _assemble(T: np.ndarray, blocks: np.ndarray) -> sp.csr_matrix:
     return sp.bsr_matrix((data, indices.copy(), indptr.copy()), shape=(n, n)).tocsr()
 
 
-def assemble(mesh: Mesh, blocks: np.ndarray) -> sp.csr_matrix:
+def assemble(mesh: Mesh, blocks: np.ndarray, reading: str = "paper") -> sp.csr_matrix:
     """Assemble element blocks (element frames) into a global CSR matrix in nodal frames.
 
     ``A = sum_e P_e^T T_e^T A_e T_e P_e`` (``P_e`` picks the dofs ``6e .. 6e+11``), summed for
@@ -80,6 +112,8 @@ def assemble(mesh: Mesh, blocks: np.ndarray) -> sp.csr_matrix:
         Provides ``frames``, ``node_frames`` and the sizes.
     blocks : (n_el, 12, 12) array
         Element matrices in the element frames (any of ``model.elements``).
+    reading : "paper" or "bend"
+        How nodal rotations enter the element (:func:`rotation_triads`).
 
     Returns
     -------
@@ -93,7 +127,7 @@ def assemble(mesh: Mesh, blocks: np.ndarray) -> sp.csr_matrix:
     blocks = np.asarray(blocks, dtype=float)
     if blocks.shape != (mesh.n_el, 12, 12):
         raise ValueError(f"blocks: got shape {blocks.shape}; expected {(mesh.n_el, 12, 12)}")
-    return _assemble(element_rotations(mesh), blocks)
+    return _assemble(element_rotations(mesh, reading), blocks)
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,13 +195,14 @@ def assemble_model(mesh: Mesh) -> Matrices:
     )
 
 
-def geometric_stiffness(mesh: Mesh, axial_force, torque) -> sp.csr_matrix:
+def geometric_stiffness(mesh: Mesh, axial_force, torque, reading: str = "paper") -> sp.csr_matrix:
     """``K_GF + K_GT`` from element axial forces (tension positive) [N] and torques [N m].
 
     Parameters
     ----------
     mesh : Mesh
     axial_force, torque : (n_el,) arrays
+    reading : "paper" or "bend", how nodal rotations enter the element (:func:`rotation_triads`)
 
     Raises
     ------
@@ -179,7 +214,12 @@ def geometric_stiffness(mesh: Mesh, axial_force, torque) -> sp.csr_matrix:
     for name, a in (("axial_force", F), ("torque", T)):
         if a.shape != (mesh.n_el,):
             raise ValueError(f"{name}: got shape {a.shape}; expected ({mesh.n_el},)")
-    return assemble(mesh, el.geometric_axial(mesh.length, F) + el.geometric_torque(mesh.length, T))
+    return assemble(mesh, el.geometric_axial(mesh.length, F) + el.geometric_torque(mesh.length, T), reading)
+
+
+def elastic_stiffness(mesh: Mesh, reading: str = "paper") -> sp.csr_matrix:
+    """``K_a`` assembled with the rotation ``reading`` (``"paper"``: ``Matrices.K_a``)."""
+    return _assemble(element_rotations(mesh, reading), el.stiffness(mesh.length, mesh.r_out, mesh.r_in, mesh.E, mesh.nu))
 
 
 @dataclass(frozen=True, eq=False)

@@ -307,6 +307,20 @@ class MeshControls(_Model):
     max_element_length: PosLength = 1.0
 
 
+class StaticOptions(_Model):
+    """Readings of the static model (docs/case-format.md ``[static]``, docs/outputs.md).
+
+    ``torque``: ``"bend"`` (default) the nodal rotations are carried through each bend by
+    parallel transport, so the twist and the torque follow the bend; ``"paper"`` they are global
+    vectors (the paper's FE reading: the torque partly turns into bending at a bend).
+    ``stiffening``: the axial force of the state stiffens (tension) or softens (compression)
+    the string laterally (``K_GF`` in the static equations); false gives the paper's eq. 5.
+    """
+
+    torque: Literal["bend", "paper"] = "bend"
+    stiffening: bool = True
+
+
 # --------------------------------------------------------------------------- case
 class Case(_Model):
     """A validated case, all values SI (``loads.rpm`` in rev/min, ``loads.Omega`` in rad/s)."""
@@ -322,6 +336,7 @@ class Case(_Model):
     loads: Loads = Loads()
     boundary: Boundary = Boundary()
     mesh: MeshControls = MeshControls()
+    static: StaticOptions = StaticOptions()
 
     @model_validator(mode="wrap")
     @classmethod

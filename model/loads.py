@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .assembly import rotation_triads
 from .mesh import Mesh
 
 
@@ -24,12 +25,13 @@ def buoyed_weight_per_length(mesh: Mesh) -> np.ndarray:
     return mesh.rho * S + mesh.rho_f_in * np.pi * mesh.r_in**2 - mesh.rho_f_out * np.pi * mesh.r_out**2
 
 
-def gravity_load(mesh: Mesh, g: float) -> np.ndarray:
+def gravity_load(mesh: Mesh, g: float, reading: str = "paper") -> np.ndarray:
     """Consistent nodal loads of the buoyed self-weight, gravity ``g`` along global +Z [N, N m].
 
     Per element in its frame, with ``q`` the load per length: axial ``q_z l/2`` at each node;
     lateral ``q_x l/2`` and moments ``theta_y: +q_x l^2/12, -q_x l^2/12`` (``u' = theta_y``);
-    ``q_y l/2`` and ``theta_x: -q_y l^2/12, +q_y l^2/12`` (``v' = -theta_x``).
+    ``q_y l/2`` and ``theta_x: -q_y l^2/12, +q_y l^2/12`` (``v' = -theta_x``). The moments go to
+    the nodal frames by the rotation triads of ``reading`` (``model.assembly.rotation_triads``).
     """
     l = mesh.length
     q = buoyed_weight_per_length(mesh)[:, None] * (mesh.frames @ np.array([0.0, 0.0, g]))  # (n_el, 3)
@@ -39,17 +41,18 @@ def gravity_load(mesh: Mesh, g: float) -> np.ndarray:
     m = l**2 / 12
     f[:, 0, 4], f[:, 1, 4] = q[:, 0] * m, -q[:, 0] * m
     f[:, 0, 3], f[:, 1, 3] = -q[:, 1] * m, q[:, 1] * m
-    return _assemble_element_vectors(mesh, f)
+    return _assemble_element_vectors(mesh, f, reading)
 
 
-def _assemble_element_vectors(mesh: Mesh, f: np.ndarray) -> np.ndarray:
+def _assemble_element_vectors(mesh: Mesh, f: np.ndarray, reading: str = "paper") -> np.ndarray:
     """Rotate element-frame nodal vectors ``f (n_el, 2, 6)`` to nodal frames and sum them."""
     R_a, R_b = element_to_nodal_rotations(mesh)
+    Q_a, Q_b = rotation_triads(mesh, reading)
     out = np.zeros((mesh.n_nodes, 6))
-    for node, R in ((0, R_a), (1, R_b)):
-        # nodal = R^T @ element (R orthonormal), for the force and the moment triads
+    for node, R, Q in ((0, R_a, Q_a), (1, R_b, Q_b)):
+        # nodal = R^T @ element (R orthonormal) for the forces, Q^T for the moments
         fn = np.concatenate(
-            [np.einsum("eji,ej->ei", R, f[:, node, 0:3]), np.einsum("eji,ej->ei", R, f[:, node, 3:6])], axis=1
+            [np.einsum("eji,ej->ei", R, f[:, node, 0:3]), np.einsum("eji,ej->ei", Q, f[:, node, 3:6])], axis=1
         )
         np.add.at(out, np.arange(mesh.n_el) + node, fn)
     return out.ravel()

@@ -14,7 +14,7 @@ from .case import Case
 from .case_load import load_case
 from .contact import ContactLaw
 from .mesh import Mesh, build_mesh
-from .static import StaticSettings, StaticState, solve_static, static_problem
+from .static import StaticProblem, StaticSettings, StaticState, solve_static, static_problem
 from .survey import Trajectory, build_trajectory
 
 
@@ -50,15 +50,21 @@ def rotary_speed(case: Case) -> float:
     return float(case.loads.rpm) * 2.0 * np.pi / 60.0
 
 
-def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings()) -> StaticState:
-    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False)."""
+def model_static_problem(model: Model, friction: bool = True, reading: str | None = None) -> StaticProblem:
+    """The static problem of a model with the case's ``[static]`` readings (``reading``
+    overrides ``static.torque``: ``"bend"`` or ``"paper"``)."""
     case = model.case
-    problem = static_problem(
+    return static_problem(
         model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(case),
         g=case.loads.gravity, wob=case.loads.wob, tob=case.loads.tob, Omega=rotary_speed(case),
-        friction=friction,
+        friction=friction, reading=reading or case.static.torque, stiffening=case.static.stiffening,
     )
-    return solve_static(problem, settings)
+
+
+def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings(),
+                       reading: str | None = None) -> StaticState:
+    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False)."""
+    return solve_static(model_static_problem(model, friction, reading), settings)
 
 
 def global_displacements(mesh: Mesh, delta: np.ndarray) -> np.ndarray:

@@ -1,7 +1,18 @@
 """Static and quasi-static equilibrium of the string in the well (paper §3.1, eqs. 5-8).
 
-Solves ``K_a delta = F_s + F_cs(delta)`` on the free dofs by Newton-Raphson with the exact nodal
-contact Jacobian and a backtracking line search on the residual norm.
+Solves ``(K_a + K_GF(F_a)) delta = F_s + F_cs(delta)`` on the free dofs by Newton-Raphson with
+the exact nodal contact Jacobian and a backtracking line search on the residual norm. ``F_a`` is
+the element axial force of the solution itself (stress stiffening, on by default; the paper's
+eq. 5 has ``K_a`` alone, ``StaticProblem.stiffening = False``), found by a fixed point on
+``F_a`` around the Newton solves.
+
+Why the stress stiffening: without it the lateral stiffness of a string in tension is its
+bending stiffness alone. A vertical stretch of length ``L`` then has a lowest lateral
+stiffness ``~ E I (pi/L)^4 L`` (1e-5 N/m for 1000 m of 5 in pipe), the lateral loads it feels
+(1e-3 N from the bend below) move it across the hole, every node of it touches the wall and the
+Newton iterations stall on this nearly singular system (the corpus wells with a vertical
+section > ~1 km did not converge). The tension ``F_a`` of such a stretch adds ``F_a / l`` per
+node (1e5 N/m): the taut string stays centred, as it does in a real well.
 """
 from __future__ import annotations
 
@@ -11,7 +22,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from threadpoolctl import threadpool_limits
+
+from .assembly import assemble, elastic_stiffness, rotation_triads
 from .contact import ContactLaw, static_contact
+from .elements import geometric_axial
 from .loads import bit_loads, element_to_nodal_rotations, gravity_load
 from .mesh import Mesh
 
@@ -27,7 +42,9 @@ class StaticSettings:
     eps0 : tolerance on ``|d delta| / |delta|`` (paper §3.1); rtol : on the residual relative to
     the load scale; max_iter : iterations of the final stage; k_start, k_factor : first stop
     stiffness (fraction of k_c) and the factor between continuation stages; stage_rtol,
-    stage_iter : looser tolerance and iteration cap of intermediate stages.
+    stage_iter : looser tolerance and iteration cap of intermediate stages; axial_rtol :
+    tolerance of the axial-force fixed point (stress stiffening), ``max |F_a(delta) - F_a| <=
+    axial_rtol * max |F_a|``; axial_iter : its largest number of final-stage re-solves.
     """
 
     eps0: float = 1e-9
@@ -37,6 +54,8 @@ class StaticSettings:
     k_factor: float = 30.0
     stage_rtol: float = 1e-6
     stage_iter: int = 30
+    axial_rtol: float = 1e-6
+    axial_iter: int = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,6 +113,8 @@ class StaticProblem:
     nodes: np.ndarray  # indices of the nodes with a stop
     sense: float  # sign of Omega when friction is on, else 0
     Omega: float
+    reading: str = "paper"  # rotation reading of K, F_s and the reported torque (assembly.rotation_triads)
+    stiffening: bool = False  # add K_GF of the state's own axial force
 
 
 def contact_forces(p: StaticProblem, delta: np.ndarray):
@@ -132,7 +153,14 @@ def solve_static(
         when a stage does not converge even with the smallest stiffness increment, or the final
         stage misses the tolerances in ``max_iter`` iterations.
     """
-    p = problem
+    with threadpool_limits(limits=1):  # small banded solves: BLAS threads only cost time on 2 cores
+        return _solve_static(problem, settings, delta0)
+
+
+def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
+    p0 = problem
+    F_a = axial_force_estimate(p0) if p0.stiffening else None
+    p = _with_axial(p0, F_a)
     free = p.free
     delta = np.zeros(p.mesh.n_dofs)
     if delta0 is None:
@@ -140,6 +168,7 @@ def solve_static(
     else:
         delta[free] = delta0[free]
     history: list = []
+    axial_passes = 0
     k_nom = p.law.k_c
     log_k = np.log10(min(settings.k_start, 1.0))
     log_step = np.log10(settings.k_factor)
@@ -155,6 +184,14 @@ def solve_static(
         )
         if ok:
             delta, log_k = d_new, log_target
+            if p0.stiffening:  # fixed point on the axial force: K_GF of this state's own F_a
+                F_new = _element_end_values(p, delta)[0]
+                moved = np.max(np.abs(F_new - F_a)) > settings.axial_rtol * max(np.max(np.abs(F_a)), 1.0)
+                F_a = F_new
+                p = _with_axial(p0, F_a)
+                if final and moved and axial_passes < settings.axial_iter:
+                    axial_passes += 1
+                    continue
             if final:
                 return _state(p, delta, R, c, len(history), history)
             log_step = min(log_step * 1.5, np.log10(settings.k_factor))
@@ -203,6 +240,41 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
     return False, delta, c, R, max_iter
 
 
+def axial_force_estimate(p: StaticProblem) -> np.ndarray:
+    """Element axial force [N] (tension positive) from the loads alone (no contact forces): the
+    element carries the sum of the external forces on the string below it projected on its axis,
+    ``F_a^e = z_e . sum_{k > e} f_k`` (``f_k`` the global force of ``F_s`` at node ``k``; the
+    soft-string value, the start of the axial fixed point)."""
+    m = p.mesh
+    f = np.einsum("nji,nj->ni", m.node_frames, p.F_s.reshape(-1, 6)[:, 0:3])  # global nodal forces
+    below = np.cumsum(f[::-1], axis=0)[::-1][1:]  # (n_el, 3): sum over nodes e+1 .. n-1
+    return np.einsum("ei,ei->e", m.frames[:, 2, :], below)
+
+
+def _with_axial(p: StaticProblem, F_a) -> StaticProblem:
+    """The problem whose stiffness is ``K_a + K_GF(F_a)`` (``p`` itself when ``F_a`` is None)."""
+    if F_a is None:
+        return p
+    return replace(p, K=(p.K + assemble(p.mesh, geometric_axial(p.mesh.length, F_a), p.reading)).tocsr(),
+                   stiffening=False)
+
+
+def _element_end_values(p: StaticProblem, delta) -> tuple[np.ndarray, np.ndarray]:
+    """Element axial force ``E S/l (w2 - w1)`` and torque ``G I_p/l (theta_z1 - theta_z2)`` from
+    the element-frame end values (rotations by the problem's rotation reading)."""
+    m = p.mesh
+    u = delta.reshape(-1, 6)
+    R_a, R_b = element_to_nodal_rotations(m)
+    Q_a, Q_b = rotation_triads(m, p.reading)
+    w1 = np.einsum("ej,ej->e", R_a[:, 2, :], u[:-1, 0:3])
+    w2 = np.einsum("ej,ej->e", R_b[:, 2, :], u[1:, 0:3])
+    t1 = np.einsum("ej,ej->e", Q_a[:, 2, :], u[:-1, 3:6])
+    t2 = np.einsum("ej,ej->e", Q_b[:, 2, :], u[1:, 3:6])
+    S = np.pi * (m.r_out**2 - m.r_in**2)
+    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
+    return m.E * S / m.length * (w2 - w1), m.G * Ip / m.length * (t1 - t2)
+
+
 def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     m = p.mesh
     n = p.nodes
@@ -212,14 +284,7 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     T[n] = c.T
     u = delta.reshape(-1, 6)
     r = np.hypot(u[:, 0], u[:, 1])
-    # element axial force and torque from element-frame end values
-    R_a, R_b = element_to_nodal_rotations(m)
-    d1 = np.einsum("eij,ej->ei", R_a, u[:-1, 0:3]), np.einsum("eij,ej->ei", R_a, u[:-1, 3:6])
-    d2 = np.einsum("eij,ej->ei", R_b, u[1:, 0:3]), np.einsum("eij,ej->ei", R_b, u[1:, 3:6])
-    S = np.pi * (m.r_out**2 - m.r_in**2)
-    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
-    axial = m.E * S / m.length * (d2[0][:, 2] - d1[0][:, 2])
-    torque = m.G * Ip / m.length * (d1[1][:, 2] - d2[1][:, 2])
+    axial, torque = _element_end_values(p, delta)
     support = np.zeros(m.n_dofs)
     support[p.fixed] = R[p.fixed]  # K delta - F_s - F_c = force of the supports on the string
     return StaticState(
@@ -242,12 +307,21 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     )
 
 
-def static_problem(mesh: Mesh, K_a: sp.spmatrix, free, fixed, law: ContactLaw, g: float, wob: float,
-                   tob: float, Omega: float, friction: bool = True) -> StaticProblem:
-    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``."""
+def static_problem(mesh: Mesh, K_a: sp.spmatrix | None, free, fixed, law: ContactLaw, g: float, wob: float,
+                   tob: float, Omega: float, friction: bool = True, reading: str = "paper",
+                   stiffening: bool = False) -> StaticProblem:
+    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``.
+
+    ``reading``: how nodal rotations enter the elements and the loads (``"paper"`` or
+    ``"bend"``, ``model.assembly.rotation_triads``); ``K_a`` is the elastic stiffness in the
+    paper reading (``Matrices.K_a``), or None to assemble it; in the ``"bend"`` reading it is
+    always assembled. ``stiffening``: add ``K_GF`` of the state's axial force (module docstring).
+    """
     sense = float(np.sign(Omega)) if friction else 0.0
-    F_s = gravity_load(mesh, g) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
+    F_s = gravity_load(mesh, g, reading) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
+    K = elastic_stiffness(mesh, reading) if (K_a is None or reading != "paper") else sp.csr_matrix(K_a)
     return StaticProblem(
-        mesh=mesh, K=sp.csr_matrix(K_a), F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
-        nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega),
+        mesh=mesh, K=K, F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
+        nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega), reading=reading,
+        stiffening=bool(stiffening),
     )
