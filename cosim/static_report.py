@@ -4,7 +4,8 @@
 nodes: md [m], xyz [m] (global X north, Y east, Z down), u, v, w [m] and theta_x, theta_y,
 theta_z [rad] (nodal frames), radial_displacement [m], clearance [m], in_contact [bool],
 normal_force [N], friction_force [N], friction_torque [N m];
-elements: md_start, md_end [m], axial_force [N] (tension positive), torque [N m];
+elements: md_start, md_end [m], axial_force [N] (tension positive), torque [N m],
+compression, buckling_load_sinusoidal, buckling_load_helical, buckling_margin [N];
 reactions: hook_load [N], surface_torque [N m];
 solver: converged, iterations, residual, history.
 """
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from model.buckling import buckling_loads
 from model.case_load import list_examples, load_case
 from model.mesh import DOF
 from model.pipeline import Model, build_model, solve_model_static
@@ -26,6 +28,7 @@ def static_to_dict(model: Model, state: StaticState) -> dict:
     """The documented ``static.json`` content."""
     m = model.mesh
     d = state.delta.reshape(-1, 6)
+    b = buckling_loads(m, model.case.loads.gravity, state.axial_force)
     nodes = {"md": m.md, "xyz": m.xyz}
     nodes.update({name: d[:, k] for k, name in enumerate(DOF)})
     nodes.update(
@@ -40,7 +43,11 @@ def static_to_dict(model: Model, state: StaticState) -> dict:
         "elements": {
             "md_start": m.md[:-1].tolist(), "md_end": m.md[1:].tolist(),
             "axial_force": state.axial_force.tolist(), "torque": state.torque.tolist(),
+            "compression": b.compression.tolist(), "buckling_load_sinusoidal": b.sinusoidal.tolist(),
+            "buckling_load_helical": b.helical.tolist(), "buckling_margin": b.margin.tolist(),
         },
+        "torque_reading": model.case.static.torque,
+        "stress_stiffening": model.case.static.stiffening,
         "reactions": {"hook_load": state.hook_load, "surface_torque": state.surface_torque},
         "solver": {
             "converged": state.converged, "iterations": state.iterations, "residual": state.residual,
@@ -50,8 +57,10 @@ def static_to_dict(model: Model, state: StaticState) -> dict:
     return out
 
 
-def plot_static(model: Model, state: StaticState, static0: StaticState | None, out: Path) -> list[Path]:
-    """PNG plots like the paper's Figs. 6 and 11-14."""
+def plot_static(model: Model, state: StaticState, static0: StaticState | None, out: Path,
+                other: StaticState | None = None) -> list[Path]:
+    """PNG plots like the paper's Figs. 6 and 11-14, the buckling margin, and (``other``: the
+    state in the other torque reading) the element torque of both readings."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -95,6 +104,30 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     ax.set(xlabel="MD [m]", title="element axial force and torque")
     ax.legend()
     files.append(_save(fig, out / "axial_force_torque.png"))
+
+    b = buckling_loads(m, model.case.loads.gravity, state.axial_force)
+    fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    axs[0].plot(mid, b.compression / 1e3, "-", label="compression (lower element end)")
+    axs[0].plot(mid, b.sinusoidal / 1e3, "--", label="sinusoidal critical (Dawson-Paslay / vertical)")
+    axs[0].plot(mid, b.helical / 1e3, ":", label="helical critical")
+    axs[0].set(ylabel="force [kN]", yscale="symlog", title="buckling: compression against the critical loads")
+    axs[0].legend(fontsize=8)
+    axs[1].plot(mid, b.margin / 1e3, "-")
+    axs[1].axhline(0, color="r", lw=0.8)
+    axs[1].set(xlabel="MD [m]", ylabel="sinusoidal margin [kN]", yscale="symlog")
+    files.append(_save(fig, out / "buckling_margin.png"))
+
+    if other is not None:
+        reading = model.case.static.torque
+        alt = "paper" if reading == "bend" else "bend"
+        fig, ax = plt.subplots(figsize=(9, 4))
+        ax.plot(mid, state.torque, "-", label=f"{reading!r} reading: surface {state.surface_torque:.5g} N m")
+        ax.plot(mid, other.torque, "--", label=f"{alt!r} reading: surface {other.surface_torque:.5g} N m")
+        balance = float(model.case.loads.tob - np.sum(state.friction_torque))
+        ax.axhline(balance, color="0.6", lw=0.8, ls=":", label=f"TOB + sum of friction torques {balance:.5g} N m")
+        ax.set(xlabel="MD [m]", ylabel="element torque [N m]", title=f"{model.case.name}: torque along the string")
+        ax.legend(fontsize=8)
+        files.append(_save(fig, out / "torque_readings.png"))
     return files
 
 
@@ -107,8 +140,13 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def run_static(case: str, out_dir: str | Path, plots: bool = True) -> dict:
-    """Build and solve ``case``, write ``static.json`` and the PNGs into ``out_dir``."""
+def run_static(case: str, out_dir: str | Path, plots: bool = True, both_readings: bool = False) -> dict:
+    """Build and solve ``case``, write ``static.json`` and the PNGs into ``out_dir``.
+
+    ``both_readings``: also solve in the other torque reading and plot both torques
+    (``torque_readings.png``). Nothing is written when the solve fails or the state is unstable
+    (``model.buckling``): the error propagates.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -119,12 +157,15 @@ def run_static(case: str, out_dir: str | Path, plots: bool = True) -> dict:
     (out / "static.json").write_text(json.dumps(data))
     if plots:
         static0 = solve_model_static(model, friction=False) if state.friction else None
-        plot_static(model, state, static0, out)
+        other = None
+        if both_readings:
+            other = solve_model_static(model, reading="paper" if model.case.static.torque == "bend" else "bend")
+        plot_static(model, state, static0, out, other)
     return data
 
 
 def _static_cmd(args) -> int:
-    data = run_static(args.case, args.out, plots=not args.no_plots)
+    data = run_static(args.case, args.out, plots=not args.no_plots, both_readings=args.torque_readings)
     s = data["solver"]
     n_contact = int(np.sum(data["nodes"]["in_contact"]))
     print(
@@ -140,6 +181,8 @@ def add_static_parser(sub) -> None:
     p.add_argument("case", help="case TOML file or built-in example name (see `drillstring examples`)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--torque-readings", action="store_true",
+                   help="also solve in the other torque reading ('bend'/'paper') and plot both torques")
     p.set_defaults(func=_static_cmd)
 
 

@@ -10,11 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import Dofs, Matrices, assemble_model, dofs_from_held
+from .buckling import BucklingError, check_stable, diagnose_failure
 from .case import Case
 from .case_load import load_case
 from .contact import ContactLaw
 from .mesh import Mesh, build_mesh
-from .static import StaticProblem, StaticSettings, StaticState, solve_static, static_problem
+from .static import (ConvergenceError, StaticProblem, StaticSettings, StaticState, axial_force_estimate, solve_static,
+                     static_problem)
 from .survey import Trajectory, build_trajectory
 
 
@@ -62,9 +64,34 @@ def model_static_problem(model: Model, friction: bool = True, reading: str | Non
 
 
 def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings(),
-                       reading: str | None = None) -> StaticState:
-    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False)."""
-    return solve_static(model_static_problem(model, friction, reading), settings)
+                       reading: str | None = None, check: bool = True) -> StaticState:
+    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False).
+
+    With ``check`` the found state must be stable (``model.buckling.check_stable``), and a
+    solve that fails where the closed-form buckling loads are exceeded says so.
+
+    Raises
+    ------
+    BucklingError (a ConvergenceError)
+        the state is unstable, or the solve failed where the closed forms predict buckling.
+    ConvergenceError
+        the Newton solve failed otherwise.
+    """
+    problem = model_static_problem(model, friction, reading)
+    g = model.case.loads.gravity
+    try:
+        state = solve_static(problem, settings)
+    except BucklingError:
+        raise
+    except ConvergenceError as exc:
+        axial = exc.axial_force if exc.axial_force is not None else axial_force_estimate(problem)
+        msg = diagnose_failure(problem, axial, g, str(exc)) if check else None
+        if msg is None:
+            raise
+        raise BucklingError(msg) from None
+    if check:
+        check_stable(problem, state, g)
+    return state
 
 
 def global_displacements(mesh: Mesh, delta: np.ndarray) -> np.ndarray:

@@ -32,7 +32,12 @@ from .mesh import Mesh
 
 
 class ConvergenceError(RuntimeError):
-    """The Newton solve did not converge; the message gives the iteration count and residual."""
+    """The Newton solve did not converge; the message gives the iteration count and residual.
+
+    ``axial_force`` (n_el,) [N]: element axial forces of the last iterate when raised by
+    :func:`solve_static` (None otherwise), for the buckling diagnosis (``model.buckling``)."""
+
+    axial_force = None
 
 
 @dataclass(frozen=True)
@@ -44,18 +49,24 @@ class StaticSettings:
     stiffness (fraction of k_c) and the factor between continuation stages; stage_rtol,
     stage_iter : looser tolerance and iteration cap of intermediate stages; axial_rtol :
     tolerance of the axial-force fixed point (stress stiffening), ``max |F_a(delta) - F_a| <=
-    axial_rtol * max |F_a|``; axial_iter : its largest number of final-stage re-solves.
+    axial_rtol * max |F_a|``; axial_iter : its largest number of final-stage re-solves;
+    start_springs : start from ``(K + k_start k_c P)^-1 F_s`` (``P`` the lateral dofs of the stop
+    nodes: a centred start of the first stage) instead of ``K^-1 F_s``, which in a long
+    unsupported (compressed or untensioned) stretch is metres off the axis. Defaults measured on
+    the 27-well corpus (tests/corpus.py) and the examples: with springs and ``k_start = 1e-6``
+    the 2 km-vertical wells take 22-42 Newton iterations instead of 62-100, the others 14-28.
     """
 
     eps0: float = 1e-9
     rtol: float = 1e-8
     max_iter: int = 60
-    k_start: float = 1e-7
+    k_start: float = 1e-6
     k_factor: float = 30.0
     stage_rtol: float = 1e-6
     stage_iter: int = 30
     axial_rtol: float = 1e-6
     axial_iter: int = 6
+    start_springs: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,7 +148,8 @@ def solve_static(
 ) -> StaticState:
     """Newton-Raphson on ``R(delta) = K delta - F_s - F_cs(delta) = 0`` (free dofs).
 
-    Start ``delta0 = K^-1 F_s`` (paper §3.1) unless given. Each Newton step
+    Start ``delta0 = (K + k_start k_c P)^-1 F_s`` (``settings.start_springs``; the paper's §3.1
+    ``K^-1 F_s`` without) unless given. Each Newton step
     ``d delta = -(K - dF_cs/d delta)^-1 R`` uses the exact nodal Jacobian and a backtracking
     (halving) line search on ``|R|``. Robustness for real wells comes from continuation in the
     stop stiffness: a node sliding along the wall by ``s`` in a linear step lands ``s^2/(2r)``
@@ -164,7 +176,7 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
     free = p.free
     delta = np.zeros(p.mesh.n_dofs)
     if delta0 is None:
-        delta[free] = spla.spsolve(p.K[free][:, free].tocsc(), p.F_s[free])
+        delta[free] = spla.spsolve(_start_matrix(p, settings)[free][:, free].tocsc(), p.F_s[free])
     else:
         delta[free] = delta0[free]
     history: list = []
@@ -198,27 +210,50 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
             continue
         if log_step < 0.25 or (final and log_k == 0.0):
             last = history[-1]
-            raise ConvergenceError(
+            err = ConvergenceError(
                 f"static solve did not converge after {len(history)} Newton iterations "
                 f"(stop stiffness {law.k_c:.3g} N/m of {k_nom:.3g}): relative residual {last[0]:.3e} "
                 f"(tolerance {settings.rtol:.1e}), relative step {last[1]:.3e} (tolerance {settings.eps0:.1e})"
             )
+            err.axial_force = _element_end_values(p, d_new)[0]  # of the last iterate, for a diagnosis
+            raise err
         log_step *= 0.5
 
 
+#: Round-off floor of the residual: ``|R| <= ROUNDOFF eps |(|K| |delta| + |F_s| + |F_cs|)|`` counts as
+#: zero. Measured on the pinned tube (academic-2) refined from 100 to 6400 elements, the residual
+#: at which Newton stalls is 0.23-0.25 of ``eps |(|K| |delta| + ...)|`` at every mesh size.
+ROUNDOFF = 2.0
+
+
 def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
-    """Newton iterations at one stop stiffness. Returns (converged, delta, contact, R, iterations)."""
+    """Newton iterations at one stop stiffness. Returns (converged, delta, contact, R, iterations).
+
+    Converged when the relative step is below ``eps0`` and the residual below ``rtol`` times the
+    load scale OR below the round-off floor of its own evaluation, ``ROUNDOFF eps
+    |(|K| |delta| + |F_s| + |F_cs|)_free|``: ``K delta`` sums terms of size ``E I / l^3 |delta|``
+    that cancel down to the loads, so the floor relative to the loads grows like ``N^2`` to
+    ``N^3`` with the number of elements (a fine pinned tube of 6400 elements stalls at 7.5e-9 of
+    the load scale, next to the 1e-8 tolerance; 25 600 elements could not meet it).
+    """
     free = p.free
     K = p.K
+    K_ff = K[free][:, free].tocsc()
+    abs_K = abs(K)
+    eps = np.finfo(float).eps
 
     def residual(d):
         F, J, c = contact_forces(p, d)
         return K @ d - p.F_s - F, J, c
 
+    def floor(d, R):  # round-off level of R = K d - F_s - F_cs (F_cs = K d - F_s - R)
+        Kd = K @ d
+        return ROUNDOFF * eps * np.linalg.norm((abs_K @ np.abs(d) + np.abs(p.F_s) + np.abs(Kd - p.F_s - R))[free])
+
     R, J, c = residual(delta)
     f_scale = np.linalg.norm(p.F_s) + 1.0
     for it in range(1, max_iter + 1):
-        A = (K - J)[free][:, free].tocsc()
+        A = (K_ff - J[free][:, free]).tocsc()
         step = np.zeros_like(delta)
         step[free] = -spla.splu(A, permc_spec="NATURAL").solve(R[free])  # banded along the string
         r0 = np.linalg.norm(R[free])
@@ -233,11 +268,22 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
         res = float(np.linalg.norm(R[free]) / (f_scale + np.abs(c.f).sum()))
         rel_step = float(alpha * np.linalg.norm(step) / max(np.linalg.norm(delta), 1e-300))
         history.append((res, rel_step, alpha, int(np.count_nonzero(c.r > p.mesh.clearance[p.nodes])), stage))
-        if rel_step < eps0 and res < rtol:
+        if rel_step < eps0 and (res < rtol or np.linalg.norm(R[free]) <= floor(delta, R)):
             return True, delta, c, R, it
         if not np.isfinite(res):
             break
     return False, delta, c, R, max_iter
+
+
+def _start_matrix(p: StaticProblem, settings: StaticSettings) -> sp.csr_matrix:
+    """``K`` plus, when ``settings.start_springs``, a lateral spring of the first continuation
+    stiffness ``k_start k_c`` at every stop node (a centred, well-posed linear start)."""
+    if not settings.start_springs:
+        return p.K
+    k = p.law.k_c * min(settings.k_start, 1.0)
+    d = np.zeros(p.mesh.n_dofs)
+    d[6 * p.nodes] = d[6 * p.nodes + 1] = k
+    return (p.K + sp.diags(d)).tocsr()
 
 
 def axial_force_estimate(p: StaticProblem) -> np.ndarray:
