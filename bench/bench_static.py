@@ -1,7 +1,8 @@
 """Benchmark of the foundation chain on ``paper-3d``: mesh, assembly, quasi-static solve.
 
-Prints dofs, contact-node count, Newton iterations and seconds per stage (best of ``--repeat``).
-Target (issue 2): under 1 s in total on a 2-core machine.
+Prints dofs, contact-node count, Newton iterations and the seconds of each stage of the best
+whole run (the run with the smallest total, out of ``--repeat``; not a sum of per-stage bests).
+Target (issue 2): under 1 s in total on a 2-core machine. BLAS is pinned to one thread.
 
     python bench/bench_static.py [--case paper-3d] [--repeat 3]
 """
@@ -10,6 +11,10 @@ from __future__ import annotations
 import argparse
 import os
 import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import numpy as np
 
@@ -45,15 +50,15 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     runs = [run_once(args.case) for _ in range(args.repeat)]
-    best = {k: min(r["times"][k] for r in runs) for k in runs[0]["times"]}
-    r = runs[-1]
-    print(f"case {args.case} on {os.cpu_count()} cores")
+    r = min(runs, key=lambda run: sum(run["times"].values()))
+    best = r["times"]
+    print(f"case {args.case} on {os.cpu_count()} cores; uptime: {os.popen('uptime').read().strip()}")
     print(f"  nodes {r['mesh'].n_nodes}, elements {r['mesh'].n_el}, dofs {r['mesh'].n_dofs} ({r['dofs'].free.size} free)")
     print(f"  contact nodes {int(np.count_nonzero(r['state'].in_contact))}, Newton iterations {r['state'].iterations}, "
           f"residual {r['state'].residual:.2e}")
     for k, v in best.items():
         print(f"  {k:<20s} {v:8.3f} s")
-    print(f"  {'total':<20s} {sum(best.values()):8.3f} s  (target < 1 s)")
+    print(f"  {'total':<20s} {sum(best.values()):8.3f} s  (best whole run of {len(runs)}; target < 1 s)")
 
 
 if __name__ == "__main__":

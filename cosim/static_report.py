@@ -151,7 +151,7 @@ def run_static(case: str, out_dir: str | Path, plots: bool = True, both_readings
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     model = build_model(load_case(case))
-    state = solve_model_static(model, friction=True)
+    state = solve_model_static(model, friction=True, check=True)
     data = static_to_dict(model, state)
     data["solver"]["seconds"] = time.perf_counter() - t0
     (out / "static.json").write_text(json.dumps(data))

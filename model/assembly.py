@@ -48,6 +48,13 @@ def rotation_triads(mesh: Mesh, reading: str = "paper") -> tuple[np.ndarray, np.
     return Ra, Rb
 
 
+@lru_cache(maxsize=4)
+def _element_rotations_cached(mesh: Mesh, reading: str) -> np.ndarray:
+    T = element_rotations(mesh, reading)
+    T.flags.writeable = False
+    return T
+
+
 def element_rotations(mesh: Mesh, reading: str = "paper") -> np.ndarray:
     """Nodal-to-element rotations ``T_e`` ``(n_el, 12, 12)``: element dofs = ``T_e`` @ nodal dofs.
 
@@ -127,7 +134,7 @@ def assemble(mesh: Mesh, blocks: np.ndarray, reading: str = "paper") -> sp.csr_m
     blocks = np.asarray(blocks, dtype=float)
     if blocks.shape != (mesh.n_el, 12, 12):
         raise ValueError(f"blocks: got shape {blocks.shape}; expected {(mesh.n_el, 12, 12)}")
-    return _assemble(element_rotations(mesh, reading), blocks)
+    return _assemble(_element_rotations_cached(mesh, reading), blocks)
 
 
 @dataclass(frozen=True, eq=False)

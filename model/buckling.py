@@ -133,22 +133,40 @@ def tangent_stiffness(problem, state) -> sp.csr_matrix:
     return sp.csr_matrix(K)[free][:, free].tocsc()
 
 
-def stability(problem, state, n_modes: int = 3) -> Stability:
-    """Number of negative eigenvalues of :func:`tangent_stiffness` and the lowest mode's MD span."""
+def _negative_pivots(K: sp.csc_matrix, sigma: float) -> tuple[int, object]:
+    """Number of negative pivots of the no-pivoting LU (``L D L^T``) of ``K - sigma I`` and the LU."""
+    A = (K - sigma * sp.identity(K.shape[0], format="csc")).tocsc() if sigma else K
+    lu = spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    return int(np.count_nonzero(lu.U.diagonal() < 0.0)), lu
+
+
+def stability(problem, state) -> Stability:
+    """Number of negative eigenvalues of :func:`tangent_stiffness`, the lowest one and its MD span.
+
+    Inertia of ``K_t`` from one no-pivoting LU; when negative, the shift ``sigma = -1, -10, ...``
+    N/m is lowered until ``K_t - sigma I`` has none (so every eigenvalue is above sigma), and
+    ARPACK's shift-invert about that sigma returns the nearest eigenvalue, the lowest. A lowest
+    eigenvalue found >= 0 (a spurious negative pivot of the unpivoted LU) counts as stable.
+    """
     K_t = tangent_stiffness(problem, state)
     K_t = (0.5 * (K_t + K_t.T)).tocsc()
-    lu = spla.splu(K_t, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-    n_neg = int(np.count_nonzero(lu.U.diagonal() < 0.0))
+    n_neg, _ = _negative_pivots(K_t, 0.0)
     if n_neg == 0:
         return Stability(0, float("nan"), np.full(2, np.nan))
-    k = min(n_neg + 2, n_modes + n_neg, K_t.shape[0] - 2)
-    vals, vecs = spla.eigsh(K_t, k=k, sigma=0.0, which="LM", OPinv=_inverse(lu))
-    i = int(np.argmin(vals))
+    sigma = -1.0
+    while True:
+        below, lu = _negative_pivots(K_t, sigma)
+        if below == 0 or sigma < -1e15:
+            break
+        sigma *= 10.0
+    vals, vecs = spla.eigsh(K_t, k=1, sigma=sigma, which="LM", OPinv=_inverse(lu))
+    if vals[0] >= 0.0:
+        return Stability(0, float("nan"), np.full(2, np.nan))
     mode = np.zeros(problem.mesh.n_dofs)
-    mode[problem.free] = vecs[:, i]
+    mode[problem.free] = vecs[:, 0]
     amp = np.hypot(mode[0::6], mode[1::6])
     md = problem.mesh.md[amp >= 0.1 * amp.max()]
-    return Stability(n_neg, float(vals[i]), np.array([md.min(), md.max()]))
+    return Stability(n_neg, float(vals[0]), np.array([md.min(), md.max()]))
 
 
 def _inverse(lu) -> spla.LinearOperator:

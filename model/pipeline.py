@@ -64,11 +64,13 @@ def model_static_problem(model: Model, friction: bool = True, reading: str | Non
 
 
 def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings(),
-                       reading: str | None = None, check: bool = True) -> StaticState:
+                       reading: str | None = None, check: bool = False) -> StaticState:
     """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False).
 
-    With ``check`` the found state must be stable (``model.buckling.check_stable``), and a
-    solve that fails where the closed-form buckling loads are exceeded says so.
+    With ``check`` (``drillstring static``) the found state must be stable
+    (``model.buckling.check_stable``), and a solve that fails where the closed-form buckling
+    loads are exceeded says so. Without it (the library default: the Campbell and FMU chains
+    linearise with their own permanent-contact stiffness) a ConvergenceError is raised as is.
 
     Raises
     ------

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -255,7 +256,7 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
     for it in range(1, max_iter + 1):
         A = (K_ff - J[free][:, free]).tocsc()
         step = np.zeros_like(delta)
-        step[free] = -spla.splu(A, permc_spec="NATURAL").solve(R[free])  # banded along the string
+        step[free] = -_band_solve(A, R[free])
         r0 = np.linalg.norm(R[free])
         alpha = 1.0
         while True:
@@ -273,6 +274,23 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
         if not np.isfinite(res):
             break
     return False, delta, c, R, max_iter
+
+
+def _band_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+    """Solve ``A x = b`` for a matrix banded along the string (6x6 node blocks, half-bandwidth
+    11 in the natural dof order) by LAPACK's banded LU with partial pivoting (dgbtrf/dgbtrs);
+    SuperLU in natural order when the band LU reports a zero pivot."""
+    C = A.tocoo()
+    off = C.row - C.col
+    kl, ku = int(max(off.max(), 0)), int(max(-off.min(), 0))
+    ab = np.zeros((2 * kl + ku + 1, A.shape[0]))
+    ab[kl + ku + off, C.col] = C.data
+    lub, piv, info = sla.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
+    if info == 0:
+        x, info = sla.lapack.dgbtrs(lub, kl, ku, b, piv)
+        if info == 0:
+            return x
+    return spla.splu(A.tocsc(), permc_spec="NATURAL").solve(b)
 
 
 def _start_matrix(p: StaticProblem, settings: StaticSettings) -> sp.csr_matrix:

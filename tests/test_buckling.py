@@ -43,13 +43,13 @@ def test_airy_constant_is_the_first_zero_of_the_airy_derivative():
 
 
 def test_vertical_string_just_below_the_heavy_string_load_is_stable():
-    s = solve_model_static(build_model(case_from_dict(vertical(0.97 * W_CRIT))))
+    s = solve_model_static(build_model(case_from_dict(vertical(0.97 * W_CRIT))), check=True)
     assert s.converged
 
 
 def test_vertical_string_above_the_heavy_string_load_is_reported_buckled_at_the_bottom():
     with pytest.raises(BucklingError, match="sinusoidal buckling") as exc:
-        solve_model_static(build_model(case_from_dict(vertical(1.03 * W_CRIT))))
+        solve_model_static(build_model(case_from_dict(vertical(1.03 * W_CRIT))), check=True)
     msg = str(exc.value)
     assert "\n" not in msg and "vertical heavy-string critical" in msg
     lo, hi = (float(x) for x in msg.split(" at MD ")[1].split(" m")[0].split("-"))
@@ -76,7 +76,7 @@ def j_well() -> dict:
 def test_surface_torque_is_tob_plus_wall_friction_torques_within_1_percent(name):
     case = "paper-3d" if name == "paper-3d" else case_from_dict(j_well())
     m = build_model(case)
-    s = solve_model_static(m)
+    s = solve_model_static(m, check=True)
     balance = m.case.loads.tob + np.sum(np.abs(s.friction_torque[s.in_contact]))
     assert s.surface_torque == pytest.approx(balance, rel=0.01)
     assert s.torque[0] == pytest.approx(s.surface_torque, rel=1e-6)

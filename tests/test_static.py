@@ -65,6 +65,25 @@ def test_pinned_tube_gravity_sag_equals_beam_theory_without_stops():
     assert mid == pytest.approx(bending + shear, rel=1e-8)
 
 
+def test_fine_pinned_tube_converges_at_the_residual_round_off_floor_and_matches_beam_theory():
+    """3200 elements: the residual of K delta - F_s cannot go below ~eps |K| |delta| (4e-7 of the
+    load scale here, above the 1e-8 tolerance); the solve must accept that floor (model/static.py)
+    and the nodally exact element still gives the beam-theory sag. Bound: the backward error 4e-7
+    times a small amplification (measured 2.2e-7)."""
+    d = example_dict("academic-1")
+    d["mesh"]["max_element_length"] = L / 3200
+    d["contact"]["stops"] = "all"
+    m = build_model(case_from_dict(d))
+    m = dataclasses.replace(m, mesh=dataclasses.replace(m.mesh, can_contact=np.zeros(m.mesh.n_nodes, bool)))
+    _, s = solve(m, friction=False)
+    assert s.residual > 1e-8  # the floor is above the load tolerance: only the floor test accepts it
+    sec = section_properties(np.array([RO]), np.array([RI]), np.array([NU]))
+    S, I, kappa = sec.S[0], sec.I[0], sec.kappa[0]
+    q = RHO * S * G_ACC
+    exact = 5 * q * L**4 / (384 * E * I) + q * L**2 / (8 * kappa * E / (2 * (1 + NU)) * S)
+    assert vertical_sag(m, s)[m.mesh.n_nodes // 2] == pytest.approx(exact, rel=1e-5)
+
+
 @pytest.mark.parametrize("name", ["academic-1", "academic-2", "academic-3"])
 def test_stops_hold_the_tube_at_the_clearance(name):
     m = build_model(name)
@@ -184,6 +203,10 @@ def vertical_case(wob: float, fluid: bool) -> Model:
 @pytest.mark.parametrize("wob,fluid", [(0.0, False), (30e3, True)])
 def test_hanging_vertical_string_axial_force_is_buoyed_weight_below_minus_wob(wob, fluid):
     m = vertical_case(wob, fluid)
+    # at 30 kN the straight state is an equilibrium but an unstable one: the 50 m of collars,
+    # compressed over their lower 29 m, tilt about the pinned bit against the weak restoring
+    # force of the pipe tension above (P-delta work 2.0e5 theta^2 against 1.8e5 theta^2 J);
+    # model.buckling reports it (check=True). The axial balance holds for it all the same.
     s = solve_model_static(m)
     w = buoyed_weight_per_length(m.mesh) * G_ACC * m.mesh.length  # per element [N]
     below_mid = np.cumsum(w[::-1])[::-1] - 0.5 * w  # weight below each element midpoint

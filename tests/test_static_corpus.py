@@ -35,7 +35,7 @@ def test_corpus_has_at_least_25_wells_with_long_vertical_sections_and_all_three_
 @pytest.mark.parametrize("spec", SPECS, ids=[s.name for s in SPECS])
 def test_corpus_well_converges_to_a_stable_state_that_balances_forces_and_torques(spec):
     model = build_model(case_from_dict(case_dict(spec, coarse=True)))
-    state = solve_model_static(model)  # raises when not converged or unstable
+    state = solve_model_static(model, check=True)  # raises when not converged or unstable
     assert state.converged and state.residual < 1e-8
     p = model_static_problem(model)
     F_c = contact_forces(p, state.delta)[0]
