@@ -218,7 +218,9 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
             )
             err.axial_force = _element_end_values(p, d_new)[0]  # of the last iterate, for a diagnosis
             raise err
-        log_step *= 0.5
+        # retry halfway: from the remaining gap when the step already reached the nominal law
+        # (halving a step larger than the gap would retry the same target)
+        log_step = 0.5 * (min(log_step, -log_k) if log_k < 0.0 else log_step)
 
 
 #: Round-off floor of the residual: ``|R| <= ROUNDOFF eps |(|K| |delta| + |F_s| + |F_cs|)|`` counts as
