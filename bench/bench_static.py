@@ -1,8 +1,8 @@
 """Benchmark of the foundation chain on ``paper-3d``: mesh, assembly, quasi-static solve.
 
-Prints dofs, contact-node count, Newton iterations and seconds per stage of the fastest whole run
-(and, beside it, each stage's best of ``--repeat``); the total is that of the fastest whole run.
-Target (issue 2): under 1 s in total on a 2-core machine.
+Prints dofs, contact-node count, Newton iterations and the seconds of each stage of the best
+whole run (the run with the smallest total, out of ``--repeat``; not a sum of per-stage bests).
+Target (issue 2): under 1 s in total on a 2-core machine. BLAS is pinned to one thread.
 
     python bench/bench_static.py [--case paper-3d] [--repeat 3]
 """
@@ -11,6 +11,10 @@ from __future__ import annotations
 import argparse
 import os
 import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import numpy as np
 
@@ -42,18 +46,17 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     runs = [run_once(args.case) for _ in range(args.repeat)]
-    best = {k: min(r["times"][k] for r in runs) for k in runs[0]["times"]}
-    whole = min(runs, key=lambda r: sum(r["times"].values()))
-    r = runs[-1]
-    print(f"case {args.case} on {os.cpu_count()} cores")
+    r = min(runs, key=lambda run: sum(run["times"].values()))
+    best = r["times"]
+    print(f"case {args.case} on {os.cpu_count()} cores; uptime: {os.popen('uptime').read().strip()}")
     print(f"  nodes {r['mesh'].n_nodes}, elements {r['mesh'].n_el}, dofs {r['mesh'].n_dofs} ({r['dofs'].free.size} free)")
     print(f"  contact nodes {int(np.count_nonzero(r['state'].in_contact))}, Newton iterations {r['state'].iterations}, "
           f"residual {r['state'].residual:.2e}")
     print(f"  {'stage':<20s} {'best run':>8s}   {'best of ' + str(args.repeat):>9s}")
     for k, v in best.items():
-        print(f"  {k:<20s} {whole['times'][k]:8.3f} s {v:8.3f} s")
-    print(f"  {'total':<20s} {sum(whole['times'].values()):8.3f} s  (the best whole run of {args.repeat}; "
-          f"target < 1 s)")
+        print(f"  {k:<20s} {v:8.3f} s")
+    print(f"  {'total':<20s} {sum(best.values()):8.3f} s  (best whole run of {len(runs)}; target < 1 s)")
+
 
 if __name__ == "__main__":
     main()

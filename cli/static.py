@@ -9,13 +9,15 @@ def add_parser(sub) -> None:
     p.add_argument("case", help="case TOML file or built-in example name (see `drillstring examples`)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--torque-readings", action="store_true",
+                   help="also solve in the other torque reading ('bend'/'paper') and plot both torques")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from drillstring.report.static_report import run_static
 
-    data = run_static(args.case, args.out, plots=not args.no_plots)
+    data = run_static(args.case, args.out, plots=not args.no_plots, both_readings=args.torque_readings)
     s = data["solver"]
     n_contact = int(sum(bool(c) for c in data["nodes"]["in_contact"]))
     print(

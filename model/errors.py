@@ -59,7 +59,12 @@ def _fmt(value: Any) -> str:
 
 class ConvergenceError(RuntimeError):
     """A solver did not converge; the message gives the iteration count and residual, or the
-    physical reason the state does not exist."""
+    physical reason the state does not exist.
+
+    ``axial_force`` (n_el,) [N]: element axial forces of the last iterate when raised by the static
+    solve (None otherwise), for the buckling diagnosis (``drillstring.model.buckling``)."""
+
+    axial_force = None
 
 
 class SurveyCheckWarning(UserWarning):

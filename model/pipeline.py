@@ -14,12 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import Dofs, Matrices, assemble_model, dofs_from_held
+from .buckling import BucklingError, check_stable, diagnose_failure
 from .case import Case
 from .case_load import load_case
 from .contact import contact_law
+from .errors import ConvergenceError
 from .linearize import LinearModel, linearize
 from .mesh import N_DOF_NODE, Mesh, build_mesh
-from .static import StaticProblem, StaticSettings, StaticState, solve_static, static_problem
+from .static import StaticProblem, StaticSettings, StaticState, axial_force_estimate, solve_static, static_problem
 from .survey import Trajectory, build_trajectory
 
 
@@ -64,21 +66,50 @@ def build_model(case: Case | str) -> Model:
     return model_from_mesh(*mesh_case(case))
 
 
-def model_static_problem(model: Model, friction: bool = True) -> StaticProblem:
+def model_static_problem(model: Model, friction: bool = True, reading: str | None = None) -> StaticProblem:
     """The quasi-static problem of the case: gravity ``g`` [m/s^2] with buoyancy, WOB [N], TOB [N m],
     the contact law, at the case's rotary speed ``loads.Omega`` [rad/s] (friction with mu_s in the
-    sense of rotation), or static without friction (``friction=False``)."""
+    sense of rotation), or static without friction (``friction=False``), with the case's
+    ``[static]`` readings (``reading`` overrides ``static.torque``: ``"bend"`` or ``"paper"``)."""
     case = model.case
     return static_problem(
         model.mesh, model.matrices.K_a, model.dofs.free, model.dofs.fixed, contact_law(case),
         g=case.loads.gravity, wob=case.loads.wob, tob=case.loads.tob, Omega=case.loads.Omega,
-        friction=friction,
+        friction=friction, reading=reading or case.static.torque, stiffening=case.static.stiffening,
     )
 
 
-def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings()) -> StaticState:
-    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False)."""
-    return solve_static(model_static_problem(model, friction), settings)
+def solve_model_static(model: Model, friction: bool = True, settings: StaticSettings = StaticSettings(),
+                       reading: str | None = None, check: bool = False) -> StaticState:
+    """Quasi-static state (friction with mu_s in the sense of rotation) or static (friction=False).
+
+    With ``check`` (``drillstring static``) the found state must be stable
+    (``model.buckling.check_stable``), and a solve that fails where the closed-form buckling
+    loads are exceeded says so. Without it (the library default: the Campbell and FMU chains
+    linearise with their own permanent-contact stiffness) a ConvergenceError is raised as is.
+
+    Raises
+    ------
+    BucklingError (a ConvergenceError)
+        the state is unstable, or the solve failed where the closed forms predict buckling.
+    ConvergenceError
+        the Newton solve failed otherwise.
+    """
+    problem = model_static_problem(model, friction, reading)
+    g = model.case.loads.gravity
+    try:
+        state = solve_static(problem, settings)
+    except BucklingError:
+        raise
+    except ConvergenceError as exc:
+        axial = exc.axial_force if exc.axial_force is not None else axial_force_estimate(problem)
+        msg = diagnose_failure(problem, axial, g, str(exc)) if check else None
+        if msg is None:
+            raise
+        raise BucklingError(msg) from None
+    if check:
+        check_stable(problem, state, g)
+    return state
 
 
 def linearize_model(model: Model, static: StaticState, contact_model: str = "isotropic") -> LinearModel:

@@ -1,17 +1,33 @@
 """Static and quasi-static equilibrium of the string in the well (paper §3.1, eqs. 5-8).
 
-Solves ``K_a delta = F_s + F_cs(delta)`` on the free dofs by Newton-Raphson with the exact nodal
-contact Jacobian and a backtracking line search on the residual norm.
+Solves ``(K_a + K_GF(F_a)) delta = F_s + F_cs(delta)`` on the free dofs by Newton-Raphson with
+the exact nodal contact Jacobian and a backtracking line search on the residual norm. ``F_a`` is
+the element axial force of the solution itself (stress stiffening, on by default; the paper's
+eq. 5 has ``K_a`` alone, ``StaticProblem.stiffening = False``), found by a fixed point on
+``F_a`` around the Newton solves.
+
+Why the stress stiffening: without it the lateral stiffness of a string in tension is its
+bending stiffness alone. A vertical stretch of length ``L`` then has a lowest lateral
+stiffness ``~ E I (pi/L)^4 L`` (1e-5 N/m for 1000 m of 5 in pipe), the lateral loads it feels
+(1e-3 N from the bend below) move it across the hole, every node of it touches the wall and the
+Newton iterations stall on this nearly singular system (the corpus wells with a vertical
+section > ~1 km did not converge). The tension ``F_a`` of such a stretch adds ``F_a / l`` per
+node (1e5 N/m): the taut string stays centred, as it does in a real well.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from threadpoolctl import threadpool_limits
+
+from .assembly import assemble, elastic_stiffness, rotation_triads
 from .contact import ContactLaw, static_contact
+from .elements import geometric_axial
 from .errors import ConvergenceError  # noqa: F401  (raised here; re-exported)
 from .loads import bit_loads, element_to_nodal_rotations, gravity_load
 from .mesh import Mesh
@@ -24,16 +40,26 @@ class StaticSettings:
     eps0 : tolerance on ``|d delta| / |delta|`` (paper §3.1); rtol : on the residual relative to
     the load scale; max_iter : iterations of the final stage; k_start, k_factor : first stop
     stiffness (fraction of k_c) and the factor between continuation stages; stage_rtol,
-    stage_iter : looser tolerance and iteration cap of intermediate stages.
+    stage_iter : looser tolerance and iteration cap of intermediate stages; axial_rtol :
+    tolerance of the axial-force fixed point (stress stiffening), ``max |F_a(delta) - F_a| <=
+    axial_rtol * max |F_a|``; axial_iter : its largest number of final-stage re-solves;
+    start_springs : start from ``(K + k_start k_c P)^-1 F_s`` (``P`` the lateral dofs of the stop
+    nodes: a centred start of the first stage) instead of ``K^-1 F_s``, which in a long
+    unsupported (compressed or untensioned) stretch is metres off the axis. Defaults measured on
+    the 27-well corpus (tests/corpus.py) and the examples: with springs and ``k_start = 1e-6``
+    the 2 km-vertical wells take 22-42 Newton iterations instead of 62-100, the others 14-28.
     """
 
     eps0: float = 1e-9
     rtol: float = 1e-8
     max_iter: int = 60
-    k_start: float = 1e-7
+    k_start: float = 1e-6
     k_factor: float = 30.0
     stage_rtol: float = 1e-6
     stage_iter: int = 30
+    axial_rtol: float = 1e-6
+    axial_iter: int = 6
+    start_springs: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +117,8 @@ class StaticProblem:
     nodes: np.ndarray  # indices of the nodes with a stop
     sense: float  # sign of Omega when friction is on, else 0
     Omega: float
+    reading: str = "paper"  # rotation reading of K, F_s and the reported torque (assembly.rotation_triads)
+    stiffening: bool = False  # add K_GF of the state's own axial force
 
 
 def contact_forces(p: StaticProblem, delta: np.ndarray):
@@ -113,7 +141,8 @@ def solve_static(
 ) -> StaticState:
     """Newton-Raphson on ``R(delta) = K delta - F_s - F_cs(delta) = 0`` (free dofs).
 
-    Start ``delta0 = K^-1 F_s`` (paper §3.1) unless given. Each Newton step
+    Start ``delta0 = (K + k_start k_c P)^-1 F_s`` (``settings.start_springs``; the paper's §3.1
+    ``K^-1 F_s`` without) unless given. Each Newton step
     ``d delta = -(K - dF_cs/d delta)^-1 R`` uses the exact nodal Jacobian and a backtracking
     (halving) line search on ``|R|``. Robustness for real wells comes from continuation in the
     stop stiffness: a node sliding along the wall by ``s`` in a linear step lands ``s^2/(2r)``
@@ -129,14 +158,22 @@ def solve_static(
         when a stage does not converge even with the smallest stiffness increment, or the final
         stage misses the tolerances in ``max_iter`` iterations.
     """
-    p = problem
+    with threadpool_limits(limits=1):  # small banded solves: BLAS threads only cost time on 2 cores
+        return _solve_static(problem, settings, delta0)
+
+
+def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
+    p0 = problem
+    F_a = axial_force_estimate(p0) if p0.stiffening else None
+    p = _with_axial(p0, F_a)
     free = p.free
     delta = np.zeros(p.mesh.n_dofs)
     if delta0 is None:
-        delta[free] = spla.spsolve(p.K[free][:, free].tocsc(), p.F_s[free])
+        delta[free] = spla.spsolve(_start_matrix(p, settings)[free][:, free].tocsc(), p.F_s[free])
     else:
         delta[free] = delta0[free]
     history: list = []
+    axial_passes = 0
     k_nom = p.law.k_c
     log_k = np.log10(min(settings.k_start, 1.0))
     log_step = np.log10(settings.k_factor)
@@ -152,35 +189,68 @@ def solve_static(
         )
         if ok:
             delta, log_k = d_new, log_target
+            if p0.stiffening:  # fixed point on the axial force: K_GF of this state's own F_a
+                F_new = _element_end_values(p, delta)[0]
+                moved = np.max(np.abs(F_new - F_a)) > settings.axial_rtol * max(np.max(np.abs(F_a)), 1.0)
+                F_a = F_new
+                p = _with_axial(p0, F_a)
+                if final and moved and axial_passes < settings.axial_iter:
+                    axial_passes += 1
+                    continue
             if final:
                 return _state(p, delta, R, c, len(history), history)
             log_step = min(log_step * 1.5, np.log10(settings.k_factor))
             continue
         if log_step < 0.25 or (final and log_k == 0.0):
             last = history[-1]
-            raise ConvergenceError(
+            err = ConvergenceError(
                 f"static solve did not converge after {len(history)} Newton iterations "
                 f"(stop stiffness {law.k_c:.3g} N/m of {k_nom:.3g}): relative residual {last[0]:.3e} "
                 f"(tolerance {settings.rtol:.1e}), relative step {last[1]:.3e} (tolerance {settings.eps0:.1e})"
             )
-        log_step *= 0.5
+            err.axial_force = _element_end_values(p, d_new)[0]  # of the last iterate, for a diagnosis
+            raise err
+        # retry halfway: from the remaining gap when the step already reached the nominal law
+        # (halving a step larger than the gap would retry the same target)
+        log_step = 0.5 * (min(log_step, -log_k) if log_k < 0.0 else log_step)
+
+
+#: Round-off floor of the residual: ``|R| <= ROUNDOFF eps |(|K| |delta| + |F_s| + |F_cs|)|`` counts as
+#: zero. Measured on the pinned tube (academic-2) refined from 100 to 6400 elements, the residual
+#: at which Newton stalls is 0.23-0.25 of ``eps |(|K| |delta| + ...)|`` at every mesh size.
+ROUNDOFF = 2.0
 
 
 def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
-    """Newton iterations at one stop stiffness. Returns (converged, delta, contact, R, iterations)."""
+    """Newton iterations at one stop stiffness. Returns (converged, delta, contact, R, iterations).
+
+    Converged when the relative step is below ``eps0`` and the residual below ``rtol`` times the
+    load scale OR below the round-off floor of its own evaluation, ``ROUNDOFF eps
+    |(|K| |delta| + |F_s| + |F_cs|)_free|``: ``K delta`` sums terms of size ``E I / l^3 |delta|``
+    that cancel down to the loads, so the floor relative to the loads grows like ``N^2`` to
+    ``N^3`` with the number of elements (a fine pinned tube of 6400 elements stalls at 7.5e-9 of
+    the load scale, next to the 1e-8 tolerance; 25 600 elements could not meet it).
+    """
     free = p.free
     K = p.K
+    K_ff = K[free][:, free].tocsc()
+    abs_K = abs(K)
+    eps = np.finfo(float).eps
 
     def residual(d):
         F, J, c = contact_forces(p, d)
         return K @ d - p.F_s - F, J, c
 
+    def floor(d, R):  # round-off level of R = K d - F_s - F_cs (F_cs = K d - F_s - R)
+        Kd = K @ d
+        return ROUNDOFF * eps * np.linalg.norm((abs_K @ np.abs(d) + np.abs(p.F_s) + np.abs(Kd - p.F_s - R))[free])
+
     R, J, c = residual(delta)
     f_scale = np.linalg.norm(p.F_s) + 1.0
     for it in range(1, max_iter + 1):
-        A = (K - J)[free][:, free].tocsc()
+        A = (K_ff - J[free][:, free]).tocsc()
         step = np.zeros_like(delta)
-        step[free] = -spla.splu(A, permc_spec="NATURAL").solve(R[free])  # banded along the string
+        step[free] = -_band_solve(A, R[free])
         r0 = np.linalg.norm(R[free])
         alpha = 1.0
         while True:
@@ -193,11 +263,74 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
         res = float(np.linalg.norm(R[free]) / (f_scale + np.abs(c.f).sum()))
         rel_step = float(alpha * np.linalg.norm(step) / max(np.linalg.norm(delta), 1e-300))
         history.append((res, rel_step, alpha, int(np.count_nonzero(c.r > p.mesh.clearance[p.nodes])), stage))
-        if rel_step < eps0 and res < rtol:
+        if rel_step < eps0 and (res < rtol or np.linalg.norm(R[free]) <= floor(delta, R)):
             return True, delta, c, R, it
         if not np.isfinite(res):
             break
     return False, delta, c, R, max_iter
+
+
+def _band_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+    """Solve ``A x = b`` for a matrix banded along the string (6x6 node blocks, half-bandwidth
+    11 in the natural dof order) by LAPACK's banded LU with partial pivoting (dgbtrf/dgbtrs);
+    SuperLU in natural order when the band LU reports a zero pivot."""
+    C = A.tocoo()
+    off = C.row - C.col
+    kl, ku = int(max(off.max(), 0)), int(max(-off.min(), 0))
+    ab = np.zeros((2 * kl + ku + 1, A.shape[0]))
+    ab[kl + ku + off, C.col] = C.data
+    lub, piv, info = sla.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
+    if info == 0:
+        x, info = sla.lapack.dgbtrs(lub, kl, ku, b, piv)
+        if info == 0:
+            return x
+    return spla.splu(A.tocsc(), permc_spec="NATURAL").solve(b)
+
+
+def _start_matrix(p: StaticProblem, settings: StaticSettings) -> sp.csr_matrix:
+    """``K`` plus, when ``settings.start_springs``, a lateral spring of the first continuation
+    stiffness ``k_start k_c`` at every stop node (a centred, well-posed linear start)."""
+    if not settings.start_springs:
+        return p.K
+    k = p.law.k_c * min(settings.k_start, 1.0)
+    d = np.zeros(p.mesh.n_dofs)
+    d[6 * p.nodes] = d[6 * p.nodes + 1] = k
+    return (p.K + sp.diags(d)).tocsr()
+
+
+def axial_force_estimate(p: StaticProblem) -> np.ndarray:
+    """Element axial force [N] (tension positive) from the loads alone (no contact forces): the
+    element carries the sum of the external forces on the string below it projected on its axis,
+    ``F_a^e = z_e . sum_{k > e} f_k`` (``f_k`` the global force of ``F_s`` at node ``k``; the
+    soft-string value, the start of the axial fixed point)."""
+    m = p.mesh
+    f = np.einsum("nji,nj->ni", m.node_frames, p.F_s.reshape(-1, 6)[:, 0:3])  # global nodal forces
+    below = np.cumsum(f[::-1], axis=0)[::-1][1:]  # (n_el, 3): sum over nodes e+1 .. n-1
+    return np.einsum("ei,ei->e", m.frames[:, 2, :], below)
+
+
+def _with_axial(p: StaticProblem, F_a) -> StaticProblem:
+    """The problem whose stiffness is ``K_a + K_GF(F_a)`` (``p`` itself when ``F_a`` is None)."""
+    if F_a is None:
+        return p
+    return replace(p, K=(p.K + assemble(p.mesh, geometric_axial(p.mesh.length, F_a), p.reading)).tocsr(),
+                   stiffening=False)
+
+
+def _element_end_values(p: StaticProblem, delta) -> tuple[np.ndarray, np.ndarray]:
+    """Element axial force ``E S/l (w2 - w1)`` and torque ``G I_p/l (theta_z1 - theta_z2)`` from
+    the element-frame end values (rotations by the problem's rotation reading)."""
+    m = p.mesh
+    u = delta.reshape(-1, 6)
+    R_a, R_b = element_to_nodal_rotations(m)
+    Q_a, Q_b = rotation_triads(m, p.reading)
+    w1 = np.einsum("ej,ej->e", R_a[:, 2, :], u[:-1, 0:3])
+    w2 = np.einsum("ej,ej->e", R_b[:, 2, :], u[1:, 0:3])
+    t1 = np.einsum("ej,ej->e", Q_a[:, 2, :], u[:-1, 3:6])
+    t2 = np.einsum("ej,ej->e", Q_b[:, 2, :], u[1:, 3:6])
+    S = np.pi * (m.r_out**2 - m.r_in**2)
+    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
+    return m.E * S / m.length * (w2 - w1), m.G * Ip / m.length * (t1 - t2)
 
 
 def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
@@ -209,14 +342,7 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     T[n] = c.T
     u = delta.reshape(-1, 6)
     r = np.hypot(u[:, 0], u[:, 1])
-    # element axial force and torque from element-frame end values
-    R_a, R_b = element_to_nodal_rotations(m)
-    d1 = np.einsum("eij,ej->ei", R_a, u[:-1, 0:3]), np.einsum("eij,ej->ei", R_a, u[:-1, 3:6])
-    d2 = np.einsum("eij,ej->ei", R_b, u[1:, 0:3]), np.einsum("eij,ej->ei", R_b, u[1:, 3:6])
-    S = np.pi * (m.r_out**2 - m.r_in**2)
-    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
-    axial = m.E * S / m.length * (d2[0][:, 2] - d1[0][:, 2])
-    torque = m.G * Ip / m.length * (d1[1][:, 2] - d2[1][:, 2])
+    axial, torque = _element_end_values(p, delta)
     support = np.zeros(m.n_dofs)
     support[p.fixed] = R[p.fixed]  # K delta - F_s - F_c = force of the supports on the string
     return StaticState(
@@ -239,12 +365,21 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     )
 
 
-def static_problem(mesh: Mesh, K_a: sp.spmatrix, free, fixed, law: ContactLaw, g: float, wob: float,
-                   tob: float, Omega: float, friction: bool = True) -> StaticProblem:
-    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``."""
+def static_problem(mesh: Mesh, K_a: sp.spmatrix | None, free, fixed, law: ContactLaw, g: float, wob: float,
+                   tob: float, Omega: float, friction: bool = True, reading: str = "paper",
+                   stiffening: bool = False) -> StaticProblem:
+    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``.
+
+    ``reading``: how nodal rotations enter the elements and the loads (``"paper"`` or
+    ``"bend"``, ``model.assembly.rotation_triads``); ``K_a`` is the elastic stiffness in the
+    paper reading (``Matrices.K_a``), or None to assemble it; in the ``"bend"`` reading it is
+    always assembled. ``stiffening``: add ``K_GF`` of the state's axial force (module docstring).
+    """
     sense = float(np.sign(Omega)) if friction else 0.0
-    F_s = gravity_load(mesh, g) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
+    F_s = gravity_load(mesh, g, reading) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
+    K = elastic_stiffness(mesh, reading) if (K_a is None or reading != "paper") else sp.csr_matrix(K_a)
     return StaticProblem(
-        mesh=mesh, K=sp.csr_matrix(K_a), F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
-        nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega),
+        mesh=mesh, K=K, F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
+        nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega), reading=reading,
+        stiffening=bool(stiffening),
     )
