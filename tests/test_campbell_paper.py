@@ -3,19 +3,29 @@
 These are literature comparisons, not exact answers: each test states a qualitative finding of
 the paper, with bounds taken from the paper's text or from a closed form where one exists
 (sources in each docstring). docs/campbell.md puts our numbers beside the paper's.
+
+They are made with the paper's own equations: the static state of eq. 5 (``K_a`` alone, no
+axial-force stiffening) and the paper's FE torque reading (``[static] stiffening = false,
+torque = "paper"``). The toolkit's defaults (stiffening, torque along the bend) are physically
+more complete and move paper-3d's critical speeds (docs/campbell.md); they are not the paper.
 """
 import numpy as np
 import pytest
 
 from drillstring.model.campbell import campbell
+from drillstring.model.case import StaticOptions
+from drillstring.model.case_load import load_case
 from drillstring.model.mesh import by_node
 from drillstring.model.pipeline import case_linear_model
+
+PAPER_EQUATIONS = StaticOptions(torque="paper", stiffening=False)
 
 SPEEDS = np.linspace(0.0, 3000.0, 31)  # the academic diagrams of Fig. 7 span 0-3000 rpm
 
 
 def _campbell(name, speeds=SPEEDS, n_modes=8):
-    lm = case_linear_model(name).linear
+    case = load_case(name).model_copy(update={"static": PAPER_EQUATIONS})
+    lm = case_linear_model(case).linear
     return lm, campbell(lm, speeds, n_modes)
 
 
