@@ -23,6 +23,26 @@ def _parse_set(items) -> dict:
     return out
 
 
+def _live_sink(args, out: Path, campbell):
+    """The factory of the live Rerun sink; checks the viewer extra, the display and the port first."""
+    try:
+        import rerun  # noqa: F401  (an optional extra)
+    except ImportError:
+        raise ValueError("--live: the Rerun viewer is not installed; expected rerun-sdk 0.41 "
+                         "(pip install 'drillstring[viewer]')") from None
+    from drillstring.cosim.rerun_sink import RerunSink
+    from drillstring.cosim.view import check_port, has_display, ViewError
+
+    if not args.connect:
+        if not has_display():
+            raise ViewError("--live: no display (DISPLAY is not set); expected one to spawn the viewer: use "
+                            "--connect HOST:PORT of a viewer running elsewhere, or replay the log with "
+                            "drillstring view --web")
+        check_port(args.port)
+    return lambda system, sc: RerunSink(system, sc, campbell=campbell, connect=args.connect, port=args.port,
+                                        recording_id=out.stem)
+
+
 def add_parser(subparsers) -> None:
     """``drillstring run CASE --scenario SCENARIO --out logs/NAME.mcap [...]``."""
     p = subparsers.add_parser("run", help="co-simulate a scenario on the case's FMU, log to MCAP")
@@ -42,6 +62,12 @@ def add_parser(subparsers) -> None:
                    help="top-drive controller of the pi / soft_torque drives: the Python unit "
                         "(default) or the native controller FMU (same law, same torques)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--live", action="store_true",
+                   help="stream the run to a Rerun viewer while it goes (spawned; needs a display, "
+                        "else use --connect); same layout as drillstring view")
+    p.add_argument("--connect", default=None, metavar="ADDRESS",
+                   help="with --live: a running viewer's HOST:PORT or rerun+http:// URL instead of spawning one")
+    p.add_argument("--port", type=int, default=9876, help="with --live: port of the spawned viewer (default 9876)")
     p.set_defaults(func=run)
 
 
@@ -68,11 +94,16 @@ def run(args) -> int:
             run_campbell(args.case, cdir, n_modes=args.modes)
         campbell = load_campbell(cdir)
     params = _parse_set(args.set)
+    sinks = ()
+    if args.connect and not args.live:
+        raise RunError(f"--connect: got {args.connect!r} without --live; expected --live --connect ADDRESS")
+    if args.live:
+        sinks = (_live_sink(args, out, campbell),)
     if args.ssp:
         write_ssp(args.ssp, fmu_path, sc, parameters={**sc.parameters, **params})
     res = run_cosim(fmu_path, sc, out, parameters=params, case_name=str(args.case),
                     progress=not args.no_progress, campbell=campbell,
-                    compare_from=args.compare_from, controller=args.controller)
+                    compare_from=args.compare_from, controller=args.controller, sinks=sinks)
     print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
           f"(logging {res.log_time:.2f} s) -> {out}")
     if res.analysis is not None and not res.failed:  # the run's own analysis, written once

@@ -5,12 +5,16 @@ import time
 
 
 def add_parser(sub) -> None:
-    """``drillstring view FILE.mcap [--save FILE.rrd] [--web] [--max-frames N]``."""
-    p = sub.add_parser("view", help="open a run log in Rerun")
+    """``drillstring view FILE.mcap [--save FILE.rrd] [--web] [--port N] [--web-port N] [--max-frames N]``."""
+    p = sub.add_parser("view", help="open a run log in Rerun",
+                       description="Open a run log in Rerun: a spawned native viewer (needs a display), "
+                                   "a saved .rrd (--save) or a served web viewer (--web).")
     p.add_argument("log", help="run log (.mcap)")
     p.add_argument("--save", default=None, help="write a .rrd file instead of opening a viewer")
-    p.add_argument("--web", action="store_true", help="serve the web viewer")
-    p.add_argument("--max-frames", type=int, default=1000, help="profile frames at most")
+    p.add_argument("--web", action="store_true", help="serve the web viewer (gRPC on --port, page on --web-port)")
+    p.add_argument("--port", type=int, default=9876, help="viewer (gRPC) port (default 9876)")
+    p.add_argument("--web-port", type=int, default=9090, help="web viewer page port with --web (default 9090)")
+    p.add_argument("--max-frames", type=int, default=400, help="3D/profile frames at most (default 400)")
     p.set_defaults(func=run)
 
 
@@ -22,11 +26,13 @@ def run(args) -> int:
                          "(pip install 'drillstring[viewer]')") from None
     from drillstring.cosim.view import view
 
-    view(args.log, args.save, args.web, args.max_frames)
+    if args.max_frames < 1:
+        raise ValueError(f"--max-frames: got {args.max_frames}; expected a positive integer")
+    view(args.log, args.save, args.web, args.max_frames, port=args.port, web_port=args.web_port)
     if args.save:
         print(f"view: recording saved to {args.save}")
     elif args.web:
-        print("view: web viewer served; press Ctrl-C to stop")
+        print(f"view: web viewer at http://localhost:{args.web_port} (gRPC port {args.port}); press Ctrl-C to stop")
         try:
             while True:
                 time.sleep(1)

@@ -131,6 +131,19 @@ class McapLog:
         self._add("/string/profile", sim_time, data)
         self.n_values += 1 + 4 * len(lateral)
 
+    def modal(self, sim_time: float, q, qd) -> None:
+        """Write one ``StringModal`` (the FMU's modal coordinates and velocities)."""
+        data = struct.pack("<Bd", 9, sim_time) + _packed(2, q) + _packed(3, qd)
+        self._add("/string/modal", sim_time, data)
+        self.n_values += 1 + 2 * len(q)
+
+    def attachment(self, name: str, data: bytes, sim_time: float = 0.0,
+                   media_type: str = "application/octet-stream") -> None:
+        """Write an MCAP attachment (e.g. the FMU's ``profile.npz``), in the data section so that a
+        log cut off later still holds it."""
+        t_ns = self.start_ns + round(sim_time * 1e9)
+        self._w.add_attachment(create_time=t_ns, log_time=t_ns, name=name, media_type=media_type, data=bytes(data))
+
     def message(self, topic: str, sim_time: float, **fields) -> None:
         """Write any message of ``TOPICS[topic]`` from keyword fields (slow path)."""
         msg = CLASSES[TOPICS[topic]](sim_time=sim_time, **fields)

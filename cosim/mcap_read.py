@@ -20,7 +20,9 @@ class RunLog:
     included); ``profiles[field]`` are (n_times, n_nodes) arrays with ``profile_time``;
     ``nodes`` is the decoded ``StringNodes`` message (or None); ``events``, ``spectra`` lists of
     messages; ``campbell`` and ``info`` messages or None; ``complete`` is False when the file has
-    no summary (a run that was cut off).
+    no summary (a run that was cut off); ``modal["q"]``, ``modal["qd"]`` (n_times, n) the modal
+    coordinates at ``modal_time`` (topic ``/string/modal``) and ``attachments`` the attachments by
+    name (bytes; ``profile.npz``: the FMU's shapes, :mod:`drillstring.fmu.reduce`).
     """
 
     series: dict[str, dict[str, np.ndarray]]
@@ -28,6 +30,9 @@ class RunLog:
     profiles: dict[str, np.ndarray]
     nodes: object | None
     events: list = field(default_factory=list)
+    modal_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    modal: dict = field(default_factory=dict)
+    attachments: dict = field(default_factory=dict)
     spectra: list = field(default_factory=list)
     campbell: object | None = None
     info: object | None = None
@@ -59,7 +64,7 @@ def _fast_decoder(topic: str):
                 return None
             return dict(zip((f[0] for f in fields), v[1::2]))
         return dec
-    if topic == "/string/profile":
+    if topic in ("/string/profile", "/string/modal"):
         def dec(data: bytes):
             if len(data) < 9 or data[0] != 9:
                 return None
@@ -118,7 +123,7 @@ def read_log(path) -> RunLog:
     if not path.is_file():
         raise McapLogError(f"log: got {str(path)!r}; expected an existing .mcap file")
     rows: dict[str, list] = {t: [] for t in SCALAR_TOPICS}
-    prof_rows, events, spectra = [], [], []
+    prof_rows, modal_rows, events, spectra = [], [], [], []
     nodes = campbell = info = None
     try:
         complete = _has_summary(path)
@@ -127,6 +132,8 @@ def read_log(path) -> RunLog:
                 rows[topic].append(msg)
             elif topic == "/string/profile":
                 prof_rows.append(msg)
+            elif topic == "/string/modal":
+                modal_rows.append(msg)
             elif topic == "/string/nodes":
                 nodes = msg
             elif topic == "/events":
@@ -137,6 +144,7 @@ def read_log(path) -> RunLog:
                 campbell = msg
             elif topic == "/run/info":
                 info = msg
+        attachments = _attachments(path, complete)
     except McapError as exc:
         raise McapLogError(f"log: {path}: not a readable MCAP file ({exc})") from None
     series = {}
@@ -151,7 +159,27 @@ def read_log(path) -> RunLog:
     return RunLog(series=series, profile_time=np.array([_get(m, "sim_time") for m in prof_rows],
                                                        float),
                   profiles=profiles, nodes=nodes, events=events, spectra=spectra,
-                  campbell=campbell, info=info, complete=complete)
+                  campbell=campbell, info=info, complete=complete,
+                  modal_time=np.array([_get(m, "sim_time") for m in modal_rows], float),
+                  modal={n: np.array([np.asarray(_get(m, n), float) for m in modal_rows]) for n in ("q", "qd")},
+                  attachments=attachments)
+
+
+def _attachments(path: Path, complete: bool) -> dict:
+    """The attachments of the log by name; a truncated tail ends the scan quietly."""
+    out = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f) if complete else NonSeekingReader(f)
+        it = reader.iter_attachments()
+        while True:
+            try:
+                a = next(it)
+            except StopIteration:
+                break
+            except (McapError, EOFError, struct.error):
+                break
+            out[a.name] = bytes(a.data)
+    return out
 
 
 def _get(msg, name):

@@ -55,6 +55,12 @@ MESSAGES: dict[str, tuple[str, list[tuple[str, str, str, str]]]] = {
         ("axial_force", "double[]", "N", "axial force, tension positive"),
         ("torque", "double[]", "N m", "torque in the string"),
     ]),
+    "StringModal": ("Modal coordinates of the FMU at the profile times (topic /string/modal): with "
+                    "the shapes of the attachment profile.npz they give the whole string.", [
+        ("sim_time", "double", "s", "simulated time"),
+        ("q", "double[]", "1", "modal coordinates q_1..q_n (mass-normalised)"),
+        ("qd", "double[]", "1/s", "modal velocities qd_1..qd_n"),
+    ]),
     "Event": ("Run events (topic /events); fields 1-6 are those of foxglove.Log.", [
         ("timestamp", "Timestamp", "ns", "log time: run start + sim_time"),
         ("level", "Level", "1", "severity: 0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal"),
@@ -110,7 +116,8 @@ MESSAGES: dict[str, tuple[str, list[tuple[str, str, str, str]]]] = {
 }
 LEVELS = ("UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL")
 TOPICS = {"/bit": "BitState", "/surface": "SurfaceState", "/hook": "HookState",
-          "/string/nodes": "StringNodes", "/string/profile": "StringProfile", "/events": "Event",
+          "/string/nodes": "StringNodes", "/string/profile": "StringProfile",
+          "/string/modal": "StringModal", "/events": "Event",
           "/campbell": "CampbellResult", "/spectra": "Spectrum", "/run/info": "RunInfo"}
 SCALAR_TOPICS = ("/bit", "/surface", "/hook")
 _SCALAR = {"double": 1, "int32": 5, "int64": 3, "fixed32": 7, "string": 9, "bool": 8}

@@ -52,6 +52,10 @@ class RunOptions:
         ``soft_torque`` drives (same law, same torques).
     controller_fmu : controller FMU to use with ``controller="fmu"`` (default: built once into
         ``<out folder>/.fmu-cache/``, same FMI version as the drillstring FMU).
+    sinks : further sinks fed with the same samples as the MCAP sink, as factories
+        ``make(system, scenario) -> sink`` (a sink has ``start(t0)``, ``write(sample)`` and
+        ``close(t_end, steps, interrupted)``), e.g. the live viewer of
+        :class:`drillstring.cosim.rerun_sink.RerunSink`.
     """
 
     parameters: dict = field(default_factory=dict)
@@ -64,6 +68,7 @@ class RunOptions:
     compare_from: float | None = None
     controller: str = "python"
     controller_fmu: object = None
+    sinks: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,14 @@ def run_cosim(fmu_path, scenario: Scenario, out, options: RunOptions | None = No
                           controller_fmu=o.controller_fmu, cache_dir=Path(out).parent / ".fmu-cache")
     sink = McapSink(out, system, sc, case_name=o.case_name, start_ns=o.start_ns, compression=o.compression,
                     campbell=o.campbell, compare_from=o.compare_from, controller=o.controller)
+    extra = []
+    try:
+        for make in o.sinks:
+            extra.append(make(system, sc))
+    except BaseException:
+        sink.close(sc.start_time, 0, False)
+        system.terminate()
+        raise
     stop = {"flag": False}
     old_handler = signal.getsignal(signal.SIGINT)
     try:
@@ -129,6 +142,8 @@ def run_cosim(fmu_path, scenario: Scenario, out, options: RunOptions | None = No
     try:
         system.start(sc.start_time, sc.start_time + sc.duration)
         sink.start(sc.start_time)
+        for s in extra:
+            s.start(sc.start_time)
         loop = step_loop(system, sc, stop=lambda: stop["flag"])
         while True:
             tf = time.perf_counter()
@@ -138,6 +153,8 @@ def run_cosim(fmu_path, scenario: Scenario, out, options: RunOptions | None = No
                 break
             tl = time.perf_counter()
             sink.write(sample)
+            for s in extra:
+                s.write(sample)
             t_log += time.perf_counter() - tl
             k = sample.k
             if sample.failed:
@@ -150,6 +167,8 @@ def run_cosim(fmu_path, scenario: Scenario, out, options: RunOptions | None = No
     finally:
         t_end = sc.start_time + k * sc.step
         analysis = sink.close(t_end, k, stop["flag"])
+        for s in extra:
+            s.close(t_end, k, stop["flag"])
         system.terminate()
         if bar is not None:
             bar.update(k - bar.n)

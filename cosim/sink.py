@@ -1,6 +1,7 @@
 """The MCAP sink of a run: writes the samples of :func:`drillstring.cosim.system.step_loop` to a log.
 
-Topics at the scenario's output intervals (``/bit``, ``/surface``, ``/hook``, ``/profile``), the
+Topics at the scenario's output intervals (``/bit``, ``/surface``, ``/hook``, ``/profile`` with
+``/string/modal`` and, once, the FMU's ``profile.npz`` as an attachment), the
 events as they happen (stick phases and bit bounce from :class:`EventDetector`, what the FMUs
 logged, solver trouble, interruption, start and end), ``/campbell`` at the start when the run
 has a Campbell result and, at the end, the Welch spectra of the run matched to it (``/spectra``),
@@ -68,6 +69,8 @@ class McapSink:
             self.prof_idx = [np.array([self.i[n] for n in names], int) for names in
                              (spec.lateral, spec.contact_force, spec.axial_force, spec.torque)]
             self.zeros_p = np.zeros(len(spec.md))
+            self.q_idx = np.array([self.i[n] for n in spec.q], int)
+            self.qd_idx = np.array([self.i[n] for n in spec.qd], int)
         self.held = {"bit": [], "surface": [], "lateral": [], "profile_time": []}  # for the spectra
         t0 = sc.start_time
         self.log = log = McapLog(out, start_ns=start_ns, compression=compression)
@@ -80,6 +83,9 @@ class McapSink:
                     schema_version="drillstring.v1", drive=drive)
         if spec is not None and "profile" in self.topics:
             log.nodes(spec.md, spec.clearance, sim_time=t0)
+            npz = fmu.resources / "profile.npz"
+            if len(spec.q) and npz.is_file():  # the shapes that rebuild the string from /string/modal
+                log.attachment("profile.npz", npz.read_bytes(), sim_time=t0)
         if campbell is not None:
             write_campbell(log, campbell, t0)
 
@@ -121,6 +127,8 @@ class McapSink:
             if spec is not None and "profile" in topics and (k % self.every_p == 0 or last):
                 vals = [sig[idx] if len(idx) else self.zeros_p for idx in self.prof_idx]
                 log.profile(t, *vals)
+                if len(self.q_idx):
+                    log.modal(t, sig[self.q_idx], sig[self.qd_idx])
                 if self.campbell is not None:
                     self.held["profile_time"].append(t)
                     self.held["lateral"].append(np.array(vals[0]))

@@ -39,11 +39,14 @@ class ProfileSpec:
     axial_force: tuple[str, ...] = ()
     torque: tuple[str, ...] = ()
     clearance: np.ndarray | None = None
+    q: tuple[str, ...] = ()
+    qd: tuple[str, ...] = ()
 
 
 def profile_spec(fmu: FmuUnit, md=None) -> ProfileSpec | None:
     """Profile layout of an FMU: ``lateral_k``/``contact_force_k`` (and ``axial_force_k``,
-    ``torque_k`` when present); node MDs from ``md``, else ``resources/profile.npz`` (``md``
+    ``torque_k`` when present), the modal coordinates ``q_i``/``qd_i`` when the FMU has them and a
+    ``resources/profile.npz`` to rebuild the whole string from; node MDs from ``md``, else ``resources/profile.npz`` (``md``
     indexed by ``out_nodes``, as written by :mod:`drillstring.fmu.export`), else ``resources/*.json``
     (key ``output_md``), else the node numbers 1..n_out."""
     lat, k = [], 1
@@ -80,8 +83,15 @@ def profile_spec(fmu: FmuUnit, md=None) -> ProfileSpec | None:
     md = np.arange(1.0, n + 1) if md is None else np.asarray(md, float)
     if len(md) != n:
         raise RunError(f"profile md: got {len(md)} values; expected {n} (the FMU's output nodes)")
+    q, i = [], 1
+    while f"q_{i}" in fmu.variables and f"qd_{i}" in fmu.variables:
+        q.append(f"q_{i}")
+        i += 1
+    if not npz.is_file():
+        q = []
     return ProfileSpec(md=md, lateral=tuple(lat), contact_force=names("contact_force"),
                        axial_force=names("axial_force"), torque=names("torque"),
+                       q=tuple(q), qd=tuple(f"qd_{j}" for j in range(1, len(q) + 1)),
                        clearance=None if clearance is None else np.asarray(clearance, float))
 
 
@@ -176,7 +186,8 @@ def build_system(fmu_path, scenario: Scenario, *, parameters=None, profile_md=No
                        f"drive_mode parameter)")
     spec = profile_spec(fmu, profile_md)
     if spec is not None:
-        fmu.outputs = FMU_OUTPUTS + spec.lateral + spec.contact_force + spec.axial_force + spec.torque
+        fmu.outputs = (FMU_OUTPUTS + spec.lateral + spec.contact_force + spec.axial_force + spec.torque
+                       + spec.q + spec.qd)
     units = [fmu, ScenarioUnit(sc, fmu.start_value("omega_td_set"), fmu.start_value("wob_set"))]
     if drive != "speed":
         units.append(controller_unit(sc, fmu.start_value("torque_motor"), controller, controller_fmu,

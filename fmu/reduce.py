@@ -42,7 +42,7 @@ from drillstring.model.linearize import linearize
 from drillstring.model.loads import bit_loads
 from drillstring.model.modes import ModalBasis, modal_basis, modal_fluid_damping
 from drillstring.model.pipeline import build_model, rotary_speed, solve_model_static
-from drillstring.model.static import contact_forces, static_problem
+from drillstring.model.static import contact_forces, element_axial_torque, static_problem
 
 from .reduced import ReducedModel
 from .transient import TransientSystem
@@ -278,10 +278,32 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     mesh = lm.mesh
     shapes = np.zeros((mesh.n_dofs, T.shape[1]))
     shapes[ts.free] = T
-    profile = {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
-               "delta_static": lm.static.delta.reshape(-1, 6), "shapes": shapes.reshape(mesh.n_nodes, 6, T.shape[1]),
-               "cand_nodes": ts.cand_nodes, "out_nodes": ts.out_nodes, "omega2": w2}
-    return rm, profile
+    return rm, profile_data(mesh, lm.static, shapes.reshape(mesh.n_nodes, 6, T.shape[1]), ts, rm, w2)
+
+
+def profile_data(mesh, static, shapes: np.ndarray, ts, rm: ReducedModel, w2: np.ndarray) -> dict:
+    """The arrays of ``resources/profile.npz``: what a host needs to rebuild the string from ``q``.
+
+    Mesh (n_nodes): ``md`` [m], ``xyz`` [m] (x north, y east, z down), ``node_frames`` (n_nodes, 3, 3)
+    (rows: the lateral directions e1, e2 and the tangent of the nodal frame), ``clearance`` j0 [m],
+    ``hole_radius`` [m], ``contact_radius`` R_e [m]; ``delta_static`` (n_nodes, 6) and ``shapes``
+    (n_nodes, 6, n): the nodal displacement ``delta_static + shapes q`` [m, rad] (nodal frames).
+    Elements (n_el): ``axial_static``/``torque_static`` [N, N m] and ``axial_modal``/``torque_modal``
+    (n_el, n): the element axial force (tension +) and torque ``static + modal q``
+    (:func:`drillstring.model.static.element_axial_torque`). Candidates (nc): ``cand_nodes``,
+    ``cand_P`` (nc, 3, n) and ``cand_static`` (nc, 3) (the rows P_c and c_static of
+    :class:`ReducedModel`), ``cand_j0``, ``cand_k_c``, ``cand_lam_k``, ``cand_c_c``, ``cand_lam_c``
+    (the wall law); ``out_nodes``, ``omega2`` (squared basis frequencies [1/s^2]).
+    """
+    ax_m, tq_m = element_axial_torque(mesh, shapes)
+    return {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
+            "hole_radius": mesh.hole_radius, "contact_radius": mesh.contact_radius,
+            "delta_static": static.delta.reshape(-1, 6), "shapes": shapes,
+            "axial_static": np.asarray(static.axial_force, float), "torque_static": np.asarray(static.torque, float),
+            "axial_modal": ax_m, "torque_modal": tq_m,
+            "cand_nodes": ts.cand_nodes, "cand_P": rm.P_c, "cand_static": rm.c_static, "cand_j0": rm.j0,
+            "cand_k_c": rm.k_c, "cand_lam_k": rm.lam_k, "cand_c_c": rm.c_c, "cand_lam_c": rm.lam_c,
+            "out_nodes": ts.out_nodes, "omega2": w2}
 
 
 def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int = 3, n_axial: int = 2):

@@ -209,14 +209,7 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     T[n] = c.T
     u = delta.reshape(-1, 6)
     r = np.hypot(u[:, 0], u[:, 1])
-    # element axial force and torque from element-frame end values
-    R_a, R_b = element_to_nodal_rotations(m)
-    d1 = np.einsum("eij,ej->ei", R_a, u[:-1, 0:3]), np.einsum("eij,ej->ei", R_a, u[:-1, 3:6])
-    d2 = np.einsum("eij,ej->ei", R_b, u[1:, 0:3]), np.einsum("eij,ej->ei", R_b, u[1:, 3:6])
-    S = np.pi * (m.r_out**2 - m.r_in**2)
-    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
-    axial = m.E * S / m.length * (d2[0][:, 2] - d1[0][:, 2])
-    torque = m.G * Ip / m.length * (d1[1][:, 2] - d2[1][:, 2])
+    axial, torque = element_axial_torque(m, u)
     support = np.zeros(m.n_dofs)
     support[p.fixed] = R[p.fixed]  # K delta - F_s - F_c = force of the supports on the string
     return StaticState(
@@ -237,6 +230,38 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
         residual=history[-1][0],
         history=tuple(history),
     )
+
+
+
+def element_axial_torque(m: Mesh, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Element axial force and torque of the nodal displacements ``u``.
+
+    From the element-frame end values ``d = R u`` (:func:`drillstring.model.loads.element_to_nodal_rotations`):
+    ``N_e = E S / l (w_2 - w_1)`` [N] (tension positive) and ``T_e = G I_p / l (theta_z1 - theta_z2)``
+    [N m] (the torque transmitted downhole), ``S = pi (r_o^2 - r_i^2)``, ``I_p = pi (r_o^4 - r_i^4) / 2``.
+
+    Parameters
+    ----------
+    m : Mesh
+    u : (n_nodes, 6) or (n_nodes, 6, k) array
+        Nodal displacements in the nodal frames [m, rad]; a trailing axis gives k fields at once
+        (e.g. the columns of a modal basis), the result is linear in ``u``.
+
+    Returns
+    -------
+    (axial, torque) : arrays (n_el,) or (n_el, k)
+    """
+    R_a, R_b = element_to_nodal_rotations(m)
+    w1 = np.einsum("ej,ej...->e...", R_a[:, 2, :], u[:-1, 0:3])
+    w2 = np.einsum("ej,ej...->e...", R_b[:, 2, :], u[1:, 0:3])
+    t1 = np.einsum("ej,ej...->e...", R_a[:, 2, :], u[:-1, 3:6])
+    t2 = np.einsum("ej,ej...->e...", R_b[:, 2, :], u[1:, 3:6])
+    S = np.pi * (m.r_out**2 - m.r_in**2)
+    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
+    ka, kt = m.E * S / m.length, m.G * Ip / m.length
+    if u.ndim == 3:
+        ka, kt = ka[:, None], kt[:, None]
+    return ka * (w2 - w1), kt * (t1 - t2)
 
 
 def static_problem(mesh: Mesh, K_a: sp.spmatrix, free, fixed, law: ContactLaw, g: float, wob: float,
