@@ -23,15 +23,19 @@ def _parse_set(items) -> dict:
     return out
 
 
-def _live_sink(args, out: Path, campbell):
-    """The factory of the live Rerun sink; checks the viewer extra, the display and the port first."""
+def _check_live(args) -> None:
+    """Before any work: the viewer extra, the display (to spawn a viewer) and the port of ``--live``."""
+    if args.connect and not args.live:
+        from drillstring.cosim.units import RunError
+        raise RunError(f"--connect: got {args.connect!r} without --live; expected --live --connect ADDRESS")
+    if not args.live:
+        return
     try:
         import rerun  # noqa: F401  (an optional extra)
     except ImportError:
         raise ValueError("--live: the Rerun viewer is not installed; expected rerun-sdk 0.41 "
                          "(pip install 'drillstring[viewer]')") from None
-    from drillstring.cosim.rerun_sink import RerunSink
-    from drillstring.cosim.view import check_port, has_display, ViewError
+    from drillstring.cosim.view import ViewError, check_port, has_display
 
     if not args.connect:
         if not has_display():
@@ -39,6 +43,12 @@ def _live_sink(args, out: Path, campbell):
                             "--connect HOST:PORT of a viewer running elsewhere, or replay the log with "
                             "drillstring view --web")
         check_port(args.port)
+
+
+def _live_sink(args, out: Path, campbell):
+    """The factory ``(system, scenario) -> RerunSink`` of ``--live``."""
+    from drillstring.cosim.rerun_sink import RerunSink
+
     return lambda system, sc: RerunSink(system, sc, campbell=campbell, connect=args.connect, port=args.port,
                                         recording_id=out.stem)
 
@@ -85,6 +95,7 @@ def run(args) -> int:
     out = Path(args.out)
     if out.suffix != ".mcap":
         raise RunError(f"--out: got {str(out)!r}; expected a file name ending in .mcap")
+    _check_live(args)
     fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
                                                           args.fmi, args.modes)
     campbell = None
@@ -95,8 +106,6 @@ def run(args) -> int:
         campbell = load_campbell(cdir)
     params = _parse_set(args.set)
     sinks = ()
-    if args.connect and not args.live:
-        raise RunError(f"--connect: got {args.connect!r} without --live; expected --live --connect ADDRESS")
     if args.live:
         sinks = (_live_sink(args, out, campbell),)
     if args.ssp:

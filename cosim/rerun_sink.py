@@ -147,7 +147,7 @@ class RerunSink:
                 [[[rpm, 0.0], [rpm, fmax]]], colors=[(255, 255, 255)], radii=[rr.Radius.ui_points(1.5)],
                 draw_order=30.0))
             r.log(f"{self.campbell_chart.plot}/operating_speed/label", rr.Points2D(
-                [[rpm, 0.93 * fmax]], labels=[f"{rpm:.0f} rpm"], colors=[(255, 255, 255)],
+                [[rpm, 0.05 * fmax]], labels=[f"{rpm:.0f} rpm"], colors=[(255, 255, 255)],
                 radii=[rr.Radius.ui_points(3.0)], show_labels=True, draw_order=31.0))
         for unit, st_, text in sample.messages:
             if st_ >= 1:

@@ -205,7 +205,7 @@ def log_campbell(rec, campbell, chart: Chart, waterfall=None) -> None:
     for k in ORDERS:
         r_end = min(x1, 60.0 * y1 / k)
         lines.append([[0.0, 0.0], [r_end, k * r_end / 60.0]])
-        ends.append([r_end, k * r_end / 60.0])
+        ends.append([0.93 * r_end, 0.93 * k * r_end / 60.0])  # the label just inside the chart
     rec.log(f"{chart.plot}/orders", rr.LineStrips2D(lines, colors=[(200, 200, 200)], radii=[ui(0.7)],
                                                     draw_order=15.0), static=True)
     rec.log(f"{chart.plot}/orders/labels", rr.Points2D(ends, labels=[f"{k}x" for k in ORDERS], colors=[(200, 200, 200)],
@@ -449,7 +449,7 @@ def log_run(rec, log: RunLog, max_frames: int = 400) -> Layout:
             rec.log(f"{ch.plot}/operating_speed", rr.LineStrips2D(
                 [[[r, 0.0], [r, fmax]]], colors=[(255, 255, 255)], radii=[rr.Radius.ui_points(1.5)], draw_order=30.0))
             rec.log(f"{ch.plot}/operating_speed/label", rr.Points2D(
-                [[r, 0.93 * fmax]], labels=[f"{r:.0f} rpm"], colors=[(255, 255, 255)], radii=[rr.Radius.ui_points(3.0)],
+                [[r, 0.05 * fmax]], labels=[f"{r:.0f} rpm"], colors=[(255, 255, 255)], radii=[rr.Radius.ui_points(3.0)],
                 show_labels=True, draw_order=31.0))
     for e in log.events:
         rec.set_time("sim_time", duration=float(e.sim_time))

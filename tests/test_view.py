@@ -280,3 +280,15 @@ def test_busy_port_is_a_one_line_error(tmp_path):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and f"port {port} is in use" in lines[0], res.stderr
+
+
+@pytest.mark.parametrize("extra, needle", [(["--live"], "--connect"), (["--connect", "localhost:1"], "--live")])
+def test_run_live_without_display_or_connect_without_live_is_refused_before_any_work(tmp_path, extra, needle):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    out = tmp_path / "r.mcap"
+    res = subprocess.run([sys.executable, "-m", "drillstring.cli", "run", "academic-2", "--scenario", "rpm-ramp",
+                          "--out", str(out), *extra], capture_output=True, text=True, env=env)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], res.stderr
+    assert not out.exists() and not (tmp_path / ".fmu-cache").exists()  # no FMU built, no log written
