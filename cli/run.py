@@ -23,6 +23,36 @@ def _parse_set(items) -> dict:
     return out
 
 
+def _check_live(args) -> None:
+    """Before any work: the viewer extra, the display (to spawn a viewer) and the port of ``--live``."""
+    if args.connect and not args.live:
+        from drillstring.cosim.units import RunError
+        raise RunError(f"--connect: got {args.connect!r} without --live; expected --live --connect ADDRESS")
+    if not args.live:
+        return
+    try:
+        import rerun  # noqa: F401  (an optional extra)
+    except ImportError:
+        raise ValueError("--live: the Rerun viewer is not installed; expected rerun-sdk 0.41 "
+                         "(pip install 'drillstring[viewer]')") from None
+    from drillstring.cosim.view import ViewError, check_port, has_display
+
+    if not args.connect:
+        if not has_display():
+            raise ViewError("--live: no display (DISPLAY is not set); expected one to spawn the viewer: use "
+                            "--connect HOST:PORT of a viewer running elsewhere, or replay the log with "
+                            "drillstring view --web")
+        check_port(args.port)
+
+
+def _live_sink(args, out: Path, campbell):
+    """The factory ``(system, scenario) -> RerunSink`` of ``--live``."""
+    from drillstring.cosim.rerun_sink import RerunSink
+
+    return lambda system, sc: RerunSink(system, sc, campbell=campbell, connect=args.connect, port=args.port,
+                                        recording_id=out.stem)
+
+
 def add_parser(subparsers) -> None:
     """``drillstring run CASE --scenario SCENARIO --out logs/NAME.mcap [...]``."""
     p = subparsers.add_parser("run", help="co-simulate a scenario on the case's FMU, log to MCAP")
@@ -42,6 +72,12 @@ def add_parser(subparsers) -> None:
                    help="top-drive controller of the pi / soft_torque drives: the Python unit "
                         "(default) or the native controller FMU (same law, same torques)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--live", action="store_true",
+                   help="stream the run to a Rerun viewer while it goes (spawned; needs a display, "
+                        "else use --connect); same layout as drillstring view")
+    p.add_argument("--connect", default=None, metavar="ADDRESS",
+                   help="with --live: a running viewer's HOST:PORT or rerun+http:// URL instead of spawning one")
+    p.add_argument("--port", type=int, default=9876, help="with --live: port of the spawned viewer (default 9876)")
     p.set_defaults(func=run)
 
 
@@ -59,6 +95,7 @@ def run(args) -> int:
     out = Path(args.out)
     if out.suffix != ".mcap":
         raise RunError(f"--out: got {str(out)!r}; expected a file name ending in .mcap")
+    _check_live(args)
     fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
                                                           args.fmi, args.modes)
     campbell = None
@@ -68,11 +105,14 @@ def run(args) -> int:
             run_campbell(args.case, cdir, n_modes=args.modes)
         campbell = load_campbell(cdir)
     params = _parse_set(args.set)
+    sinks = ()
+    if args.live:
+        sinks = (_live_sink(args, out, campbell),)
     if args.ssp:
         write_ssp(args.ssp, fmu_path, sc, parameters={**sc.parameters, **params})
     res = run_cosim(fmu_path, sc, out, parameters=params, case_name=str(args.case),
                     progress=not args.no_progress, campbell=campbell,
-                    compare_from=args.compare_from, controller=args.controller)
+                    compare_from=args.compare_from, controller=args.controller, sinks=sinks)
     print(f"run: {res.steps} steps to t = {res.t_end:g} s in {res.wall_time:.2f} s "
           f"(logging {res.log_time:.2f} s) -> {out}")
     if res.analysis is not None and not res.failed:  # the run's own analysis, written once

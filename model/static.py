@@ -190,7 +190,7 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
         if ok:
             delta, log_k = d_new, log_target
             if p0.stiffening:  # fixed point on the axial force: K_GF of this state's own F_a
-                F_new = _element_end_values(p, delta)[0]
+                F_new = element_axial_torque(p.mesh, delta.reshape(-1, 6), p.reading)[0]
                 moved = np.max(np.abs(F_new - F_a)) > settings.axial_rtol * max(np.max(np.abs(F_a)), 1.0)
                 F_a = F_new
                 p = _with_axial(p0, F_a)
@@ -208,7 +208,7 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
                 f"(stop stiffness {law.k_c:.3g} N/m of {k_nom:.3g}): relative residual {last[0]:.3e} "
                 f"(tolerance {settings.rtol:.1e}), relative step {last[1]:.3e} (tolerance {settings.eps0:.1e})"
             )
-            err.axial_force = _element_end_values(p, d_new)[0]  # of the last iterate, for a diagnosis
+            err.axial_force = element_axial_torque(p.mesh, d_new.reshape(-1, 6), p.reading)[0]  # of the last iterate, for a diagnosis
             raise err
         # retry halfway: from the remaining gap when the step already reached the nominal law
         # (halving a step larger than the gap would retry the same target)
@@ -317,22 +317,6 @@ def _with_axial(p: StaticProblem, F_a) -> StaticProblem:
                    stiffening=False)
 
 
-def _element_end_values(p: StaticProblem, delta) -> tuple[np.ndarray, np.ndarray]:
-    """Element axial force ``E S/l (w2 - w1)`` and torque ``G I_p/l (theta_z1 - theta_z2)`` from
-    the element-frame end values (rotations by the problem's rotation reading)."""
-    m = p.mesh
-    u = delta.reshape(-1, 6)
-    R_a, R_b = element_to_nodal_rotations(m)
-    Q_a, Q_b = rotation_triads(m, p.reading)
-    w1 = np.einsum("ej,ej->e", R_a[:, 2, :], u[:-1, 0:3])
-    w2 = np.einsum("ej,ej->e", R_b[:, 2, :], u[1:, 0:3])
-    t1 = np.einsum("ej,ej->e", Q_a[:, 2, :], u[:-1, 3:6])
-    t2 = np.einsum("ej,ej->e", Q_b[:, 2, :], u[1:, 3:6])
-    S = np.pi * (m.r_out**2 - m.r_in**2)
-    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
-    return m.E * S / m.length * (w2 - w1), m.G * Ip / m.length * (t1 - t2)
-
-
 def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     m = p.mesh
     n = p.nodes
@@ -342,7 +326,7 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
     T[n] = c.T
     u = delta.reshape(-1, 6)
     r = np.hypot(u[:, 0], u[:, 1])
-    axial, torque = _element_end_values(p, delta)
+    axial, torque = element_axial_torque(m, u, p.reading)
     support = np.zeros(m.n_dofs)
     support[p.fixed] = R[p.fixed]  # K delta - F_s - F_c = force of the supports on the string
     return StaticState(
@@ -363,6 +347,39 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
         residual=history[-1][0],
         history=tuple(history),
     )
+
+
+def element_axial_torque(m: Mesh, u: np.ndarray, reading: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+    """Element axial force and torque of the nodal displacements ``u``.
+
+    From the element-frame end values ``d = R u`` (:func:`drillstring.model.loads.element_to_nodal_rotations`;
+    the rotations by the ``reading``, ``"paper"`` or ``"bend"``, :func:`drillstring.model.assembly.rotation_triads`):
+    ``N_e = E S / l (w_2 - w_1)`` [N] (tension positive) and ``T_e = G I_p / l (theta_z1 - theta_z2)``
+    [N m] (the torque transmitted downhole), ``S = pi (r_o^2 - r_i^2)``, ``I_p = pi (r_o^4 - r_i^4) / 2``.
+
+    Parameters
+    ----------
+    m : Mesh
+    u : (n_nodes, 6) or (n_nodes, 6, k) array
+        Nodal displacements in the nodal frames [m, rad]; a trailing axis gives k fields at once
+        (e.g. the columns of a modal basis), the result is linear in ``u``.
+
+    Returns
+    -------
+    (axial, torque) : arrays (n_el,) or (n_el, k)
+    """
+    R_a, R_b = element_to_nodal_rotations(m)
+    Q_a, Q_b = rotation_triads(m, reading)
+    w1 = np.einsum("ej,ej...->e...", R_a[:, 2, :], u[:-1, 0:3])
+    w2 = np.einsum("ej,ej...->e...", R_b[:, 2, :], u[1:, 0:3])
+    t1 = np.einsum("ej,ej...->e...", Q_a[:, 2, :], u[:-1, 3:6])
+    t2 = np.einsum("ej,ej...->e...", Q_b[:, 2, :], u[1:, 3:6])
+    S = np.pi * (m.r_out**2 - m.r_in**2)
+    Ip = 0.5 * np.pi * (m.r_out**4 - m.r_in**4)
+    ka, kt = m.E * S / m.length, m.G * Ip / m.length
+    if u.ndim == 3:
+        ka, kt = ka[:, None], kt[:, None]
+    return ka * (w2 - w1), kt * (t1 - t2)
 
 
 def static_problem(mesh: Mesh, K_a: sp.spmatrix | None, free, fixed, law: ContactLaw, g: float, wob: float,
