@@ -141,7 +141,7 @@ class RerunSink:
             st = string_state(self.shape, q, sig[self.qd_idx])
             log_frame(r, self.shape, self.layout.magnify, st, np.array(self.trail), self.f_scale, self.layout.charts)
         if self.campbell_chart is not None:
-            rpm = float(sig[self.system.slot("drillstring", "omega_surface")]) * RPM_PER_RAD_S_PER_RAD_S
+            rpm = float(sig[self.system.slot("drillstring", "omega_surface")]) * RPM_PER_RAD_S
             fmax = self.campbell_chart.y[1]
             r.log(f"{self.campbell_chart.plot}/operating_speed", rr.LineStrips2D(
                 [[[rpm, 0.0], [rpm, fmax]]], colors=[(255, 255, 255)], radii=[rr.Radius.ui_points(1.5)],
