@@ -1,6 +1,8 @@
 """``drillstring campbell CASE --out DIR``: Campbell diagram to JSON, CSV and PNG."""
 from __future__ import annotations
 
+from drillstring.cli.paths import output_dir
+
 import time
 
 
@@ -47,6 +49,7 @@ def run(args) -> int:
     from drillstring.report.campbell_report import run_campbell
 
     t0 = time.perf_counter()
+    output_dir(args.out)
     speeds = parse_speeds(args.speeds) if args.speeds else None
     if args.modes is not None and args.modes < 1:
         raise ValueError(f"--modes: got {args.modes}; expected a positive integer")

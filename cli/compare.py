@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drillstring.cli.paths import output_dir
+
 
 def add_parser(sub) -> None:
     """``drillstring compare RUN.mcap --campbell DIR --out DIR2 [--from T] [--fmax F]``."""
@@ -21,6 +23,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from drillstring.cosim.compare import compare
 
+    output_dir(args.out)
     res = compare(args.run, args.campbell, args.out, args.t_start, args.fmax, args.peaks)
     matched = [p for p in res["peaks"] if p["branch"] >= 0]
     print(f"compare: {len(res['peaks'])} peaks, {len(matched)} matched at {res['rpm']:.1f} rpm "

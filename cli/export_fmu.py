@@ -1,7 +1,10 @@
 """``drillstring export-fmu CASE --out FILE.fmu``: the case as an FMI 2.0/3.0 Co-Simulation FMU."""
 from __future__ import annotations
 
-from drillstring.fmu.reduced import DEFAULT_MODES
+#: Modes of the exported FMU when ``--modes`` is not given; the same as
+#: :data:`drillstring.fmu.reduced.DEFAULT_MODES` (tests/test_cli.py checks), written here so that
+#: ``--help`` does not import the FMU stage.
+DEFAULT_MODES = 16
 
 
 def add_parser(sub) -> None:

@@ -8,17 +8,27 @@ from __future__ import annotations
 
 import argparse
 import sys
-from importlib.metadata import PackageNotFoundError, version
 
-from drillstring.cli import campbell, compare, examples, export_fmu, run, static, view
+from drillstring.cli import campbell, compare, examples, export_fmu, run, scenarios, static, view
 from drillstring.model.errors import CaseError, ConvergenceError
 
-COMMANDS = (examples, static, campbell, export_fmu, run, view, compare)
+COMMANDS = (examples, scenarios, static, campbell, export_fmu, run, view, compare)
+
+
+class _Version(argparse.Action):
+    """``--version``: looks the installed version up only when asked (importlib.metadata is slow)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"drillstring {package_version()}")
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drillstring", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"drillstring {package_version()}")
+    parser.add_argument("--version", action=_Version, help="show the installed version and exit")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)
@@ -27,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def package_version() -> str:
     """The installed package's version (``unknown`` when run from a tree that is not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
     try:
         return version("drillstring")
     except PackageNotFoundError:

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drillstring.cli.paths import output_dir
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("static", help="quasi-static state of the string in the well")
@@ -15,6 +17,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from drillstring.report.static_report import run_static
 
+    output_dir(args.out)
     data = run_static(args.case, args.out, plots=not args.no_plots)
     s = data["solver"]
     n_contact = int(sum(bool(c) for c in data["nodes"]["in_contact"]))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 from mcap.exceptions import McapError
+from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 from mcap.reader import NonSeekingReader, make_reader
 
 from drillstring.cosim.mcap_schema import CLASSES, MESSAGES, SCALAR_TOPICS, TOPICS, McapLogError
@@ -86,7 +87,7 @@ def _iter_decoded(path: Path, complete: bool):
     quietly. ``decoded`` is a dict for the fast layouts, else a protobuf message."""
     decoders: dict[str, object] = {}
     with open(path, "rb") as f:
-        reader = make_reader(f) if complete else NonSeekingReader(f)
+        reader = make_reader(f, validate_crcs=True) if complete else NonSeekingReader(f, validate_crcs=True)
         it = reader.iter_messages(log_time_order=False)
         while True:
             try:
@@ -94,7 +95,12 @@ def _iter_decoded(path: Path, complete: bool):
             except StopIteration:
                 break
             except (McapError, EOFError, struct.error):
+                if complete:  # a log with its summary is not cut off: damaged bytes
+                    raise
                 break
+            except Exception as exc:  # a chunk that does not decompress (zstd/lz4): damaged bytes
+                raise McapLogError(f"log: {path}: corrupt MCAP data ({type(exc).__name__}: "
+                                   f"{str(exc).splitlines()[0] if str(exc) else 'no detail'})") from None
             topic = channel.topic
             if topic not in TOPICS:
                 continue
@@ -102,8 +108,12 @@ def _iter_decoded(path: Path, complete: bool):
             if dec is None:
                 dec = decoders[topic] = _fast_decoder(topic)
             msg = dec(message.data)
-            yield topic, (msg if msg is not None else
-                          CLASSES[TOPICS[topic]].FromString(message.data))
+            if msg is None:
+                try:
+                    msg = CLASSES[TOPICS[topic]].FromString(message.data)
+                except Exception as exc:  # protobuf DecodeError: damaged message bytes
+                    raise McapLogError(f"log: {path}: corrupt {topic} message ({exc})") from None
+            yield topic, msg
 
 
 def read_log(path) -> RunLog:
@@ -112,11 +122,17 @@ def read_log(path) -> RunLog:
     Raises
     ------
     McapLogError
-        If the file does not exist or is not an MCAP file.
+        If the file does not exist, is not an MCAP file (no MCAP magic bytes) or holds damaged
+        data (a chunk that does not decompress, a message that does not decode); one line.
     """
     path = Path(path)
     if not path.is_file():
         raise McapLogError(f"log: got {str(path)!r}; expected an existing .mcap file")
+    with open(path, "rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise McapLogError(f"log: got {str(path)!r}, which does not start with the MCAP magic bytes; "
+                           f"expected an MCAP file written by `drillstring run`")
     rows: dict[str, list] = {t: [] for t in SCALAR_TOPICS}
     prof_rows, events, spectra = [], [], []
     nodes = campbell = info = None

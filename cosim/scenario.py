@@ -38,6 +38,15 @@ def list_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
+def describe_scenarios() -> list[tuple[str, str]]:
+    """``(name, description)`` of each built-in scenario (the files' ``description`` key)."""
+    out = []
+    for name in list_scenarios():
+        data = tomllib.loads((SCENARIO_DIR / f"{name}.toml").read_text())
+        out.append((name, str(data.get("description", ""))))
+    return out
+
+
 def _q(dimension: str):
     """Field validator converting a quantity (number or string with unit) to SI."""
     def conv(cls, v, info):
@@ -67,7 +76,7 @@ class RpmChange(Change):
 
 
 class WobChange(Change):
-    _to = field_validator("to", mode="before")(_q("force"))
+    _to = field_validator("to", mode="before")(_q("weight"))
 
 
 class RpmSchedule(_Model):
@@ -84,7 +93,7 @@ class WobSchedule(_Model):
     changes: tuple[WobChange, ...] = ()
     off_bottom_until: float = Field(0.0, ge=0)
     on_bottom_ramp: float = Field(0.0, ge=0)
-    _i = field_validator("initial", mode="before")(_q("force"))
+    _i = field_validator("initial", mode="before")(_q("weight"))
     _t = field_validator("off_bottom_until", "on_bottom_ramp", mode="before")(_q("time"))
 
 
@@ -183,7 +192,9 @@ _EXPECT = {"missing": "a value (the key is required)", "extra_forbidden": "no su
 
 
 def _one_line(err: ValidationError, source: str) -> ScenarioError:
-    e = err.errors()[0]
+    errors = err.errors()
+    # a misspelt key gives "no such key" and "key missing": name the misspelt one first
+    e = next((x for x in errors if x["type"] == "extra_forbidden"), errors[0])
     loc = ".".join(str(p) for p in e["loc"] if not isinstance(p, int))
     for p in e["loc"]:  # indices as [i] after their list name
         if isinstance(p, int):
@@ -197,7 +208,18 @@ def _one_line(err: ValidationError, source: str) -> ScenarioError:
     got = e.get("input")
     got_s = ("<missing>" if e["type"] == "missing" else repr(got) if isinstance(got, str)
              else "a table" if isinstance(got, dict) else str(got))
+    if e["type"] == "extra_forbidden":
+        near = [x["loc"][-1] for x in errors if x["type"] == "missing" and x["loc"][:-1] == e["loc"][:-1]]
+        msg += _did_you_mean(e["loc"][-1], near or (list(Scenario.model_fields) if len(e["loc"]) == 1 else []))
     return ScenarioError(f"{source}: {loc or '<scenario>'}: got {got_s}; expected {msg}{tail}")
+
+
+def _did_you_mean(key, missing: list) -> str:
+    """``" (did you mean 'duration'?)"`` for a key close to a missing one (difflib ratio >= 0.6)."""
+    import difflib
+
+    close = difflib.get_close_matches(str(key), [str(m) for m in missing], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _prev(loc: tuple, index: int) -> str:

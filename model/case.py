@@ -277,7 +277,7 @@ def _rpm(v: Any) -> Any:
 
 class Loads(_Model):
     gravity: Annotated[float, _si("acceleration"), Field(ge=0)] = 9.81
-    wob: Annotated[float, _si("force"), Field(ge=0)] = 0.0
+    wob: Annotated[float, _si("weight"), Field(ge=0)] = 0.0  # a force, or a mass x standard gravity
     tob: Annotated[float, _si("torque"), Field(ge=0)] = 0.0
     rpm: Annotated[float, BeforeValidator(_rpm)] = 0.0  # rev/min (the key names the unit)
 
@@ -357,11 +357,12 @@ class Case(_Model):
                 if not (a < sec.bottom_md and b > tops[k]):
                     continue
                 for key, d in parts:
-                    if d is not None and d >= sec.inner_diameter:
+                    gauge = key == "blade_diameter"  # a full-gauge blade (= hole) touches the wall: j0 = 0
+                    if d is not None and (d > sec.inner_diameter if gauge else d >= sec.inner_diameter):
                         where = f"well.sections[{k}]" + (f" {sec.name!r}" if sec.name else "")
                         raise CaseError(f"string[{i}].{key}", d,
-                                        f"< {sec.inner_diameter:.6g} m, the inner_diameter of {where} "
-                                        f"(MD {tops[k]:.6g}-{sec.bottom_md:.6g} m) where the component sits")
+                                        f"{'<=' if gauge else '<'} {sec.inner_diameter:.6g} m, the inner_diameter of "
+                                        f"{where} (MD {tops[k]:.6g}-{sec.bottom_md:.6g} m) where the component sits")
         if self.contact.stops != "all":
             for k, s in enumerate(self.contact.stops):
                 if not (-tol <= s <= L + tol):

@@ -2,7 +2,9 @@
 
 A quantity in a case file is either a plain number, taken as SI, or a string with a unit that
 pint understands: ``"8.5 in"``, ``"12 ppg"``, ``"25 klbf"``, ``"120 rpm"``, ``"5 kft.lbf"``,
-``"5 kN*m"``, ``"3 deg/30m"``. Oilfield units missing from pint (``ppg``, ``lbm``, ``sg``) are
+``"5 kN*m"``, ``"3 deg/30m"``. A weight (dimension ``"weight"``: the WOB, a hook load) is a force
+or, as drillers write it, a mass (``"10 t"``, ``"25 klb"``) taken under standard gravity
+``G0 = 9.80665 m/s^2``: ``W = m G0`` (``"10 t"`` -> 98066.5 N). Oilfield units missing from pint (``ppg``, ``lbm``, ``sg``) are
 defined in the module's own registry. Two shorthands are rewritten before pint parses the
 string: a dot between two unit names is a product (``ft.lbf`` -> ``ft*lbf``) and a number
 glued to a unit after a slash is a per-length (``deg/30m`` -> ``deg/(30 m)``, the dogleg
@@ -16,7 +18,6 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-import pint
 
 from drillstring.model.errors import CaseError, Text  # noqa: F401  (re-exported)
 
@@ -25,6 +26,7 @@ DIMENSIONS: dict[str, tuple[str, str]] = {
     "length": ("m", "'8.5 in' or metres"),
     "mass": ("kg", "'100 lb' or kilograms"),
     "force": ("N", "'25 klbf' or newtons"),
+    "weight": ("N", "'25 klbf', '10 t', '25 klb' or newtons"),
     "torque": ("N*m", "'5 kft.lbf', '5 kN*m' or N*m"),
     "density": ("kg/m^3", "'12 ppg' or kg/m^3"),
     "modulus": ("Pa", "'210 GPa' or pascals"),
@@ -42,8 +44,13 @@ DIMENSIONS: dict[str, tuple[str, str]] = {
     "dimensionless": ("dimensionless", "a plain number"),
 }
 
+#: Standard gravity [m/s^2] (ISO 80000-3, the conventional value): the weight of a mass given
+#: for a quantity of dimension ``"weight"``.
+G0 = 9.80665
+
 _OILFIELD = (
     "lbm = pound",
+    "klb = 1000 * pound",
     "ppg = pound / gallon",  # pint's gallon is the US liquid gallon
     "sg = 1000 * kilogram / meter ** 3",  # specific gravity relative to water
     "kft = 1000 * foot",
@@ -51,9 +58,19 @@ _OILFIELD = (
 
 
 @lru_cache(maxsize=1)
-def registry() -> pint.UnitRegistry:
-    """The module's pint registry, with the oilfield units added."""
-    ureg = pint.UnitRegistry()
+def registry():
+    """The module's pint registry (a ``pint.UnitRegistry``), with the oilfield units added.
+
+    Built once per process, on the first quantity with a unit (plain numbers never import pint);
+    pint caches its parsed definition files in the user cache folder (``cache_folder=":auto:"``),
+    which cuts the construction from about 1 s to 0.1 s after the first run.
+    """
+    import pint
+
+    try:
+        ureg = pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:  # pragma: no cover - no writable cache folder: parse the definitions
+        ureg = pint.UnitRegistry()
     for line in _OILFIELD:
         try:
             ureg.define(line)
@@ -104,6 +121,8 @@ def to_si(value: Any, dimension: str, field: str = "") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, str, np.floating, np.integer)):
         raise CaseError(field, value, _expected(dimension))
     if isinstance(value, str):
+        import pint
+
         ureg = registry()
         try:
             q = ureg.Quantity(_normalise(value))
@@ -116,6 +135,8 @@ def to_si(value: Any, dimension: str, field: str = "") -> float:
         elif q.dimensionless and dimension != "dimensionless" and not re.search("[A-Za-z]", value):
             number = float(q.magnitude)  # a number written as a string: SI
         else:
+            if dimension == "weight" and q.check("[mass]"):
+                q = q * ureg.Quantity(G0, "m/s^2")  # a mass given as a weight: W = m G0
             try:
                 number = float(q.to(si_unit).magnitude)
             except pint.errors.DimensionalityError:

@@ -206,7 +206,7 @@ def test_component_wider_than_the_hole_section_it_sits_in():
     data = _raw("paper-3d")
     data["string"][3]["blade_diameter"] = 0.22  # string stabiliser, in the 0.216 m open hole
     msg = _error(data)
-    assert msg.startswith("string[3].blade_diameter: got 0.22; expected < 0.216 m")
+    assert msg.startswith("string[3].blade_diameter: got 0.22; expected <= 0.216 m")
     assert "well.sections[2] 'open hole'" in msg
     data = _raw("paper-3d")
     data["string"][5]["tool_joint"]["outer_diameter"] = 0.23  # drill pipe through casing 2
@@ -266,3 +266,28 @@ def test_the_complete_example_of_the_documentation_loads():
     assert case.loads.tob == pytest.approx(4e3 * 0.3048 * LBF)
     assert case.fluid.density == pytest.approx(10 * 0.45359237 / 3.785411784e-3)
     assert case.well.sections[1].mu_d == pytest.approx(0.3 * 0.2 / 0.25)
+
+
+def test_weights_given_as_masses_are_taken_under_standard_gravity():
+    from drillstring.model.units import G0, to_si
+
+    assert G0 == 9.80665  # the conventional standard gravity (ISO 80000-3)
+    assert to_si("10 t", "weight") == pytest.approx(10_000 * G0, rel=1e-15)
+    assert to_si("25 klb", "weight") == pytest.approx(25_000 * 0.45359237 * G0, rel=1e-15)
+    assert to_si("25 klb", "weight") == pytest.approx(to_si("25 klbf", "force"), rel=1e-15)  # 1 lbf = 1 lb x G0
+    assert to_si("12 kN", "weight") == 12_000.0
+    with pytest.raises(CaseError, match="'t' is not a unit of force"):
+        to_si("2 t", "force")  # only the keys that are weights take a mass
+
+
+def test_a_full_gauge_bit_is_accepted_with_zero_clearance_at_its_blade():
+    from drillstring.model.pipeline import build_model
+
+    data = _raw("paper-3d")
+    hole = data["well"]["sections"][2]["inner_diameter"]
+    assert data["string"][0]["kind"] == "bit"
+    data["string"][0]["blade_diameter"] = hole  # full gauge: blade = hole diameter
+    mesh = build_model(case_from_dict(data, EXAMPLES_DIR)).mesh
+    bit = int(np.argmax(mesh.md))
+    assert mesh.clearance[bit] == 0.0  # j0 = hole radius - blade radius, exactly
+    assert np.all(mesh.clearance >= 0.0)

@@ -79,3 +79,58 @@ def test_bad_case_gives_one_line_error_exit_2_and_no_traceback(tmp_path, key):
     assert len(lines) == 1 and "Traceback" not in out.stderr
     assert field in lines[0]
     assert not (tmp_path / "o" / "static.json").exists()
+
+
+def test_scenarios_lists_the_built_in_scenarios_with_their_descriptions():
+    from drillstring.cosim.scenario import list_scenarios
+
+    out = run("scenarios")
+    assert out.returncode == 0, out.stderr
+    names = [line.split()[0] for line in out.stdout.splitlines()]
+    assert names == list_scenarios() and "rpm-ramp" in names
+    assert all(len(line.split()) > 1 for line in out.stdout.splitlines())  # each has its description
+
+
+def test_out_naming_an_existing_file_is_a_one_line_error(tmp_path):
+    f = tmp_path / "taken.json"
+    f.write_text("{}")
+    for cmd in (("static", "academic-1"), ("campbell", "academic-1")):
+        out = run(*cmd, "--out", str(f))
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert "--out: got" in out.stderr and "an existing file; expected a folder" in out.stderr
+
+
+@pytest.mark.parametrize("damage", ["random", "corrupt_chunk"])
+def test_compare_refuses_a_damaged_mcap_in_one_line(tmp_path, damage):
+    import numpy as np
+
+    from drillstring.cosim.mcap_log import McapLog
+
+    path = tmp_path / "run.mcap"
+    rng = np.random.default_rng(0)
+    if damage == "random":
+        path.write_bytes(rng.bytes(50_000))
+    else:
+        with McapLog(path, start_ns=0) as log:
+            for k in range(20_000):
+                log.scalars("/surface", k * 1e-3, (float(k), 1.0, 2.0, 0.0))
+        from mcap.reader import make_reader
+
+        with open(path, "rb") as fh:  # damage the middle of the first chunk's compressed records
+            chunk = make_reader(fh).get_summary().chunk_indexes[0]
+        data = bytearray(path.read_bytes())
+        mid = chunk.chunk_start_offset + chunk.chunk_length // 2
+        data[mid:mid + 2000] = rng.bytes(2000)
+        path.write_bytes(bytes(data))
+    (tmp_path / "camp").mkdir()
+    out = run("compare", str(path), "--campbell", str(tmp_path / "camp"), "--out", str(tmp_path / "cmp"))
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert "Traceback" not in out.stderr and "run.mcap" in out.stderr
+    assert not (tmp_path / "cmp" / "compare.json").exists()
+
+
+def test_export_fmu_help_default_is_the_fmu_default():
+    from drillstring.cli.export_fmu import DEFAULT_MODES
+    from drillstring.fmu.reduced import DEFAULT_MODES as FMU_DEFAULT
+
+    assert DEFAULT_MODES == FMU_DEFAULT

@@ -90,3 +90,11 @@ def test_builtin_scenarios_load():
         sc = load_scenario(n)
         assert sc.n_steps * sc.step == pytest.approx(sc.duration)
     assert load_scenario("soft-torque").drive.mode == "soft_torque"
+
+
+def test_a_misspelt_key_is_named_with_the_key_it_was_meant_to_be(tmp_path):
+    p = tmp_path / "typo.toml"
+    p.write_text('name = "typo"\ndurtion = 10\nstep = 0.001\n')
+    with pytest.raises(ScenarioError, match=r"typo.toml: durtion: got 10; expected no such key "
+                                            r"\(did you mean 'duration'\?\)"):
+        load_scenario(p)
