@@ -168,11 +168,26 @@ def critical_speeds(speeds_rpm, f_hz, types, orders) -> tuple:
     return tuple(sorted(out, key=lambda c: (c.rpm, c.branch)))
 
 
-def unstable_ranges(speeds_rpm, alpha) -> tuple:
-    """Runs of ``alpha > 0`` per branch, ends interpolated to alpha = 0 (clipped to the grid)."""
+#: A root counts as unstable when its damping ratio ``zeta = -alpha / |lambda|`` (``|lambda| =
+#: sqrt(alpha^2 + f^2)`` in Hz) is below ``-ALPHA_REL``, i.e. ``alpha > ALPHA_REL |lambda|``. The
+#: dense eigensolver's round-off on an undamped conservative system leaves ``|alpha| ~ 1e-15 |lambda|``;
+#: 1e-8 is seven orders above it and far below any physical damping (``|zeta| >= 1e-4``).
+ALPHA_REL = 1e-8
+
+
+def unstable_mask(f_hz, alpha) -> np.ndarray:
+    """``alpha > ALPHA_REL sqrt(alpha^2 + f^2)`` elementwise (see :data:`ALPHA_REL`)."""
+    f_hz, alpha = np.asarray(f_hz, float), np.asarray(alpha, float)
+    return alpha > ALPHA_REL * np.hypot(alpha, f_hz)
+
+
+def unstable_ranges(speeds_rpm, alpha, f_hz=None) -> tuple:
+    """Runs of unstable roots per branch (:func:`unstable_mask`; ``f_hz`` None: ``alpha > 0``),
+    ends interpolated where ``alpha`` crosses the threshold (clipped to the grid)."""
     out = []
+    f_hz = np.zeros_like(alpha) if f_hz is None else np.asarray(f_hz, float)
     for b in range(alpha.shape[0]):
-        a = alpha[b]
+        a = alpha[b] - ALPHA_REL * np.hypot(alpha[b], f_hz[b])  # > 0 where unstable
         pos = a > 0
         if not pos.any():
             continue
@@ -241,7 +256,7 @@ def campbell(
     return CampbellResult(
         speeds_rpm=speeds_rpm, f_hz=f_hz, alpha=alpha, S=S, type=types, whirl_index=wi, Q=Q,
         nco=tr.nco.T, critical_speeds=critical_speeds(speeds_rpm, f_hz, types, orders),
-        unstable_ranges=unstable_ranges(speeds_rpm, alpha), basis=basis, reduced=red,
+        unstable_ranges=unstable_ranges(speeds_rpm, alpha, f_hz), basis=basis, reduced=red,
         orders=tuple(int(k) for k in orders), refined_rpm=tr.refined / RPM,
         ambiguous_rpm=speeds_rpm[tr.ambiguous], full_order=checks,
     )

@@ -13,29 +13,24 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from drillstring.model.campbell import RPM, CampbellResult, campbell
+from drillstring.model.campbell import RPM, CampbellResult, campbell, unstable_mask
 from drillstring.model.case import Case
 from drillstring.model.case_load import load_case
 from drillstring.model.linearize import LinearModel, linearize
 from drillstring.model.pipeline import build_model, solve_model_static
+from drillstring.model.mode_select import (DEFAULT_MODES, MAX_MODES, ModeSelection, default_basis, default_speeds,
+                                           select_basis)
+from drillstring.model.modes import modal_basis
 from drillstring.model.tracking import TrackSettings
+from drillstring.report.plotting import pyplot, save
+from drillstring.report.static_report import plot_static, static_to_dict
 
-#: Default speed grids (start, stop, count) [rpm] and basis sizes: the paper's ranges (§4: the
-#: academic tube up to 3000 rpm with 8 modes; §5: the 3D well with 10 modes).
-DEFAULTS = {"academic": ((0.0, 3000.0, 121), 8), "": ((0.0, 400.0, 201), 10)}
 TYPE_COLOURS = {"F": "tab:blue", "T": "tab:green", "L": "tab:orange"}
-
-
-def default_settings(case: Case):
-    """(speeds_rpm, n_modes) for a case without explicit settings."""
-    key = "academic" if case.name.startswith("academic") else ""
-    (a, b, n), modes = DEFAULTS[key]
-    return np.linspace(a, b, n), modes
 
 
 def result_to_dict(case: Case, lm: LinearModel, r: CampbellResult, settings: TrackSettings) -> dict:
@@ -89,128 +84,229 @@ def write_csv(r: CampbellResult, path: Path) -> Path:
     return path
 
 
+ORDER_STYLES = (("k", "--"), ("0.35", "-."), ("tab:brown", ":"), ("tab:purple", (0, (5, 1, 1, 1, 1, 1))))
+
+
+def _runs(keys) -> list[tuple[int, int]]:
+    """``(start, stop)`` index ranges of equal consecutive ``keys``; each run reaches one point into
+    the next so the branch stays connected."""
+    out, i0 = [], 0
+    for i in range(1, len(keys) + 1):
+        if i == len(keys) or keys[i] != keys[i0]:
+            out.append((i0, min(i + 1, len(keys))))
+            i0 = i
+    return out
+
+
 def plot_campbell(r: CampbellResult, out: Path, title: str = "") -> list[Path]:
-    """Campbell diagram (Figs. 7, 15) and alpha against speed."""
-    import matplotlib
+    """Campbell diagram (Figs. 7, 15) and alpha against speed.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    Branches coloured by type (F bending, T torsion, L axial); a bending branch is solid where
+    it whirls forward and dashed where backward (T and L modes have no whirl); unstable stretches
+    over-drawn in red; each excitation line ``f = k rpm / 60`` in its own style, labelled at its
+    end; critical speeds circled and labelled with their rpm; the legend outside the axes.
+    """
+    plt = pyplot()
     rpm = r.speeds_rpm
+    whirl = r.whirl
     paths = []
-    fig, ax = plt.subplots(figsize=(8, 6))
+    fig, ax = plt.subplots(figsize=(10, 6))
+    fig.subplots_adjust(left=0.08, right=0.76, top=0.93, bottom=0.09)
+    fmax = float(np.nanmax(r.f_hz)) * 1.08
     for b in range(r.f_hz.shape[0]):
-        ax.plot(rpm, r.f_hz[b], "-", color="0.6", lw=0.8, zorder=1)
-        for t, col in TYPE_COLOURS.items():
-            sel = r.type[b] == t
-            ax.scatter(rpm[sel], r.f_hz[b, sel], s=6, color=col, zorder=2, label=f"({t})" if b == 0 else None)
-        uns = r.alpha[b] > 0
-        ax.scatter(rpm[uns], r.f_hz[b, uns], s=18, marker="x", color="red", zorder=3,
-                   label="unstable (alpha > 0)" if b == 0 else None)
-    fmax = np.nanmax(r.f_hz) * 1.05
-    for k in r.orders:
-        ax.plot(rpm, k * rpm / 60, "k--", lw=1, label=f"f = {k} rpm / 60")
-    for c in r.critical_speeds:
-        ax.plot(c.rpm, c.f_hz, "o", mfc="none", mec="k", ms=6)
-    handles, labels = ax.get_legend_handles_labels()
-    for t, col in TYPE_COLOURS.items():  # make sure all types appear in the legend
-        if f"({t})" not in labels:
-            handles.append(plt.Line2D([], [], ls="", marker="o", color=col))
-            labels.append(f"({t})")
-    ax.legend(handles, labels, loc="upper left", fontsize=8)
+        keys = [(str(t), "--" if (t == "F" and w == "backward") else "-") for t, w in zip(r.type[b], whirl[b])]
+        for i0, i1 in _runs(keys):
+            ax.plot(rpm[i0:i1], r.f_hz[b, i0:i1], ls=keys[i0][1], color=TYPE_COLOURS[keys[i0][0]], lw=1.3, zorder=2)
+        uns = unstable_mask(r.f_hz[b], r.alpha[b])
+        if uns.any():
+            fu = np.where(uns, r.f_hz[b], np.nan)
+            ax.plot(rpm, fu, "-", color="red", lw=3.5, alpha=0.55, zorder=1, solid_capstyle="butt")
+    for j, k in enumerate(r.orders):
+        col, ls = ORDER_STYLES[j % len(ORDER_STYLES)]
+        x_end = min(rpm[-1], 60.0 * fmax / k)
+        ax.plot([rpm[0], x_end], [k * rpm[0] / 60, k * x_end / 60], color=col, ls=ls, lw=1.1, zorder=3)
+        ax.annotate(f"{k}\u00d7\u03a9", (x_end, k * x_end / 60), xytext=(3, -10 if x_end >= rpm[-1] else 2),
+                    textcoords="offset points", fontsize=8, color=col)
+    for i, c in enumerate(r.critical_speeds):
+        ax.plot(c.rpm, c.f_hz, "o", mfc="none", mec="k", ms=6, zorder=4)
+        ax.annotate(f"{c.rpm:.0f}", (c.rpm, c.f_hz), xytext=(5, -10 if i % 2 else 3), textcoords="offset points",
+                    fontsize=7, zorder=5)
+    Line2D = plt.Line2D
+    handles = [Line2D([], [], color=TYPE_COLOURS["F"], label="F bending, forward whirl"),
+               Line2D([], [], color=TYPE_COLOURS["F"], ls="--", label="F bending, backward whirl"),
+               Line2D([], [], color=TYPE_COLOURS["T"], label="T torsion"),
+               Line2D([], [], color=TYPE_COLOURS["L"], label="L axial"),
+               Line2D([], [], color="red", lw=3.5, alpha=0.55, label="unstable (alpha > 0)")]
+    for j, k in enumerate(r.orders):
+        col, ls = ORDER_STYLES[j % len(ORDER_STYLES)]
+        handles.append(Line2D([], [], color=col, ls=ls, label=f"f = {k} \u00d7 rpm / 60"))
+    handles.append(Line2D([], [], ls="", marker="o", mfc="none", mec="k", label="critical speed [rpm]"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.set(xlabel="rotary speed [rpm]", ylabel="frequency f [Hz]", ylim=(0, fmax), xlim=(rpm[0], rpm[-1]),
            title=f"Campbell diagram {title}".strip())
     ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "campbell.png"))
+    paths.append(save(fig, out / "campbell.png"))
 
     fig, ax = plt.subplots(figsize=(8, 5))
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.1)
     for b in range(r.alpha.shape[0]):
         ax.plot(rpm, r.alpha[b], "-", color=TYPE_COLOURS[str(r.type[b, -1])], lw=1)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set(xlabel="rotary speed [rpm]", ylabel="alpha [Hz] (Re r / 2 pi; > 0 unstable)",
            title=f"Real part of the eigenvalues {title}".strip())
     ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "campbell_alpha.png"))
+    paths.append(save(fig, out / "campbell_alpha.png"))
     return paths
 
 
+#: The dof shown for a mode of each type: lateral u, v for bending; theta_z for torsion; w for axial.
+SHAPE_DOFS = {"F": ((0, "u"), (1, "v")), "T": ((5, "theta_z"),), "L": ((2, "w"),)}
+
+
 def plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show: int = 6) -> Path:
-    """Mode shapes (t = 0) and lateral orbits along MD at the speed nearest ``rpm`` (Figs. 8, 16)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Mode shapes along MD at the speed nearest ``rpm`` (the paper's Figs. 8, 16 in 2D): for a
+    bending mode the lateral ``u`` and ``v`` at t = 0 and a quarter period later (the whirl),
+    for a torsional mode ``theta_z``, for an axial mode ``w``; each normalised to its largest
+    amplitude."""
+    plt = pyplot()
     k = int(np.argmin(np.abs(r.speeds_rpm - rpm)))
     mesh = lm.mesh
     n_show = min(n_show, r.f_hz.shape[0])
-    cols = min(3, n_show)
+    cols = min(2, n_show)
     rows = int(np.ceil(n_show / cols))
-    fig = plt.figure(figsize=(5 * cols, 4 * rows))
-    t = np.linspace(0, 2 * np.pi, 40)
+    fig, axs = plt.subplots(rows, cols, figsize=(6 * cols, 2.2 * rows + 0.6), sharex=True, squeeze=False)
+    fig.subplots_adjust(left=0.07, right=0.98, top=1 - 0.55 / (2.2 * rows + 0.6), bottom=0.5 / (2.2 * rows + 0.6),
+                        hspace=0.45, wspace=0.15)
     order = np.argsort(r.f_hz[:, k])
-    for i, b in enumerate(order[:n_show]):
+    for ax in axs.flat[n_show:]:
+        ax.set_visible(False)
+    for ax, b in zip(axs.flat, order[:n_show]):
         X = np.zeros(mesh.n_dofs, complex)
         X[lm.free] = r.basis.Phi @ r.Q[b, k]
-        U, V = X[0::6], X[1::6]
-        s = max(np.abs(U).max(), np.abs(V).max(), 1e-300)
-        U, V = U / s, V / s
-        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        ax.plot(mesh.md, U.real, V.real, "k-", lw=1)
-        for p in np.linspace(0, mesh.n_nodes - 1, min(25, mesh.n_nodes)).astype(int):
-            z = (U[p] * np.exp(1j * t)).real, (V[p] * np.exp(1j * t)).real
-            ax.plot(np.full(t.size, mesh.md[p]), z[0], z[1], "-", color=TYPE_COLOURS[str(r.type[b, k])], lw=0.7)
-        ax.set(xlabel="MD [m]", ylabel="u", zlabel="v")
-        ax.set_title(f"branch {b}: {r.f_hz[b, k]:.3f} Hz ({r.type[b, k]}, {r.whirl[b, k]})\n"
-                     f"S_F={r.S[b, k, 0]:.2f} S_T={r.S[b, k, 1]:.2f} S_L={r.S[b, k, 2]:.2f}", fontsize=8)
-    fig.suptitle(f"Mode shapes at {r.speeds_rpm[k]:.0f} rpm (black: t = 0; coloured: orbits)")
-    return _save(fig, out / "campbell_modes.png")
+        t = str(r.type[b, k])
+        comps = [(X[j::6], name) for j, name in SHAPE_DOFS[t]]
+        s = max(max(np.abs(c).max() for c, _ in comps), 1e-300)
+        for (c, name), col in zip(comps, ("tab:blue", "tab:red")):
+            ax.plot(mesh.md, (c / s).real, "-", color=col, lw=1.0, label=f"{name} (t = 0)")
+            if t == "F":
+                ax.plot(mesh.md, (c / s * 1j).real, ":", color=col, lw=0.9, label=f"{name} (t = T/4)")
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.set_ylim(-1.1, 1.1)
+        label = f"{t}, {r.whirl[b, k]} whirl" if t == "F" else t
+        ax.set_title(f"branch {b}: {r.f_hz[b, k]:.3f} Hz ({label}); S_F={r.S[b, k, 0]:.2f} "
+                     f"S_T={r.S[b, k, 1]:.2f} S_L={r.S[b, k, 2]:.2f}", fontsize=8)
+        ax.legend(fontsize=6, loc="upper right", ncol=2, frameon=False)
+        ax.tick_params(labelsize=7)
+    for ax in axs[-1]:
+        ax.set_xlabel("MD [m]", fontsize=8)
+    fig.suptitle(f"Mode shapes at {r.speeds_rpm[k]:.0f} rpm (normalised)", fontsize=10)
+    return save(fig, out / "campbell_modes.png")
 
 
-def _save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+@dataclass(frozen=True)
+class CampbellSettings:
+    """What :func:`run_campbell` computed on: ``speeds_rpm`` (K,), the basis size ``n_modes``,
+    where each came from (``"given"`` or the rule of :mod:`drillstring.model.mode_select`), and
+    whether :data:`drillstring.model.mode_select.MAX_MODES` capped the default basis."""
 
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    speeds_rpm: np.ndarray
+    n_modes: int
+    speeds_from: str
+    modes_from: str
+    capped: bool = False
+
+
+def choose_settings(lm: LinearModel, case: Case, speeds_rpm=None, n_modes: int | None = None, orders=(1,),
+                    selection: ModeSelection | None = None):
+    """Speeds and basis of a Campbell run from what was given and the case content (never its
+    name): :mod:`drillstring.model.mode_select`. Returns ``(basis, CampbellSettings)``."""
+    capped = False
+    if selection is not None and selection.filters:
+        if n_modes is not None:
+            selection = ModeSelection(selection.types, selection.f_min, selection.f_max, int(n_modes))
+        basis = select_basis(lm, selection)  # the lowest n_max modes of the types in the band
+        modes_from = f"types {','.join(selection.types)}, band {selection.f_min:g}.." + (
+            "" if selection.f_max is None else f"{selection.f_max:g}") + " Hz"
+    elif n_modes is not None:
+        basis, modes_from = modal_basis(lm, int(n_modes)), "given"
+    elif speeds_rpm is not None:
+        basis, capped = default_basis(lm, speeds_rpm, orders)
+        modes_from = f"modes below 1.1 x {max(orders)} x {float(np.max(speeds_rpm)):g} rpm / 60" + (
+            f" (capped at {MAX_MODES})" if capped else "")
+    else:
+        basis, modes_from = modal_basis(lm, min(DEFAULT_MODES, lm.n - 1)), "default"
+    if speeds_rpm is None:
+        f_top = float(basis.omega.max()) / (2 * np.pi)
+        speeds, speeds_from = default_speeds(case.loads.rpm, f_top, orders), "case rpm and basis"
+    else:
+        speeds, speeds_from = np.asarray(speeds_rpm, float), "given"
+    return basis, CampbellSettings(speeds, basis.n, speeds_from, modes_from, capped)
 
 
 def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, orders=(1,), full_order=False,
-                 plots: bool = True, mode_rpm: float | None = None) -> CampbellResult:
+                 plots: bool = True, mode_rpm: float | None = None, selection: ModeSelection | None = None,
+                 timings: dict | None = None) -> CampbellResult:
     """Whole chain for a case: mesh, assembly, quasi-static state, linearisation, Campbell.
 
     Parameters
     ----------
     case : Case, file path or built-in example name; out_dir : output directory (created);
-    speeds_rpm : (K,) speeds [rpm] (default: :data:`DEFAULTS`); n_modes : basis size;
-    orders : excitation orders; full_order : False, True (first, middle and last speed) or a
-    list of speeds [rpm] where the unreduced problem is solved too; mode_rpm : speed of the
-    mode-shape plot (default: the case's static speed).
+    speeds_rpm : (K,) speeds [rpm] and n_modes : basis size (defaults from the case content:
+    :func:`choose_settings`); orders : excitation orders; full_order : False, True (first, middle
+    and last speed) or a list of speeds [rpm] where the unreduced problem is solved too;
+    mode_rpm : speed of the mode-shape plot (default: the case's static speed); selection :
+    modes by type or frequency band (:class:`drillstring.model.mode_select.ModeSelection`);
+    timings : a dict that receives the seconds of each stage (``load``, ``model``, ``static``,
+    ``linearize``, ``campbell``, ``write``, ``plots``).
 
-    Writes ``campbell.json``, ``campbell.csv`` and (``plots``) ``campbell.png``,
-    ``campbell_alpha.png``, ``campbell_modes.png`` in ``out_dir``.
+    Writes ``campbell.json``, ``campbell.csv``, ``static.json`` (the quasi-static state it
+    linearises around) and (``plots``) ``campbell.png``, ``campbell_alpha.png``,
+    ``campbell_modes.png`` and the static plots in ``out_dir``.
     """
+    clock = _Clock(timings)
     case = case if isinstance(case, Case) else load_case(case)
-    d_speeds, d_modes = default_settings(case)
-    speeds = d_speeds if speeds_rpm is None else np.asarray(speeds_rpm, float)
-    n_modes = d_modes if n_modes is None else int(n_modes)
+    clock("load")
+    model = build_model(case)
+    clock("model")
+    static = solve_model_static(model)
+    clock("static")
+    lm = linearize(case, model.mesh, model.matrices, model.dofs, static)
+    basis, cs = choose_settings(lm, case, speeds_rpm, n_modes, orders, selection)
+    speeds = cs.speeds_rpm
+    clock("linearize")
     if full_order is True:
         full_speeds = tuple(speeds[[0, speeds.size // 2, -1]])
     elif full_order:
         full_speeds = tuple(float(s) for s in full_order)
     else:
         full_speeds = ()
-    model = build_model(case)
-    static = solve_model_static(model)
-    lm = linearize(case, model.mesh, model.matrices, model.dofs, static)
     settings = TrackSettings()
-    r = campbell(lm, speeds, n_modes, orders=orders, full_order_speeds=full_speeds, settings=settings)
+    r = campbell(lm, speeds, basis.n, orders=orders, full_order_speeds=full_speeds, basis=basis, settings=settings)
+    clock("campbell")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "campbell.json").write_text(json.dumps(result_to_dict(case, lm, r, settings), indent=1))
+    data = result_to_dict(case, lm, r, settings)
+    data["settings"] = {"speeds_from": cs.speeds_from, "modes_from": cs.modes_from, "capped": cs.capped}
+    (out / "campbell.json").write_text(json.dumps(data, indent=1))
     write_csv(r, out / "campbell.csv")
+    (out / "static.json").write_text(json.dumps(static_to_dict(model, static)))
+    clock("write")
     if plots:
         plot_campbell(r, out, f"({case.name})")
         plot_modes(lm, r, lm.Omega0 / RPM if mode_rpm is None else mode_rpm, out)
+        plot_static(model, static, None, out)
+        clock("plots")
     return r
+
+
+class _Clock:
+    """Stage timer: ``clock(name)`` stores the seconds since the previous call in ``timings``."""
+
+    def __init__(self, timings: dict | None):
+        self.timings, self.t = timings, time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        if self.timings is not None:
+            self.timings[name] = self.timings.get(name, 0.0) + now - self.t
+        self.t = now

@@ -20,6 +20,7 @@ from drillstring.model.case_load import list_examples, load_case
 from drillstring.model.mesh import DOF
 from drillstring.model.pipeline import Model, build_model, solve_model_static
 from drillstring.model.static import StaticState
+from drillstring.report.plotting import pyplot, save
 
 
 def static_to_dict(model: Model, state: StaticState) -> dict:
@@ -52,11 +53,7 @@ def static_to_dict(model: Model, state: StaticState) -> dict:
 
 def plot_static(model: Model, state: StaticState, static0: StaticState | None, out: Path) -> list[Path]:
     """PNG plots like the paper's Figs. 6 and 11-14."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     m = model.mesh
     md = m.md
     files = []
@@ -78,33 +75,53 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     ax.legend()
     files.append(_save(fig, out / "lateral_displacement.png"))
 
+    # contact forces as line densities averaged over a window (a pipe touches the wall at its
+    # tool joints, so node by node they are a comb): q(x) = [C(x + W/2) - C(x - W/2)] / W with C
+    # the cumulative node force along MD; the window W is a stand (3 joints, about 30 m) or a
+    # twentieth of the string if shorter
+    window = min(30.0, (md[-1] - md[0]) / 20.0)
+    x = np.linspace(md[0], md[-1], 1200)
     fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    axs[0].stem(md, state.normal_force, markerfmt=".", basefmt=" ")
-    axs[0].set(ylabel="normal force [N]", title="contact forces and torques")
-    axs[1].stem(md, state.friction_force, markerfmt=".", basefmt=" ")
-    axs[1].set(ylabel="friction force [N]")
-    axs[2].stem(md, np.abs(state.friction_torque), markerfmt=".", basefmt=" ")
-    axs[2].set(ylabel="|friction torque| [N m]", xlabel="MD [m]")
-    files.append(_save(fig, out / "contact_forces.png"))
+    for ax, values, label, scale in ((axs[0], state.normal_force, "normal [kN/m]", 1e-3),
+                                     (axs[1], state.friction_force, "friction [kN/m]", 1e-3),
+                                     (axs[2], np.abs(state.friction_torque), "|friction torque|\n[N m/m]", 1.0)):
+        cum = np.concatenate([[0.0], np.cumsum(np.abs(values))])
+        c = lambda y: cum[np.searchsorted(md, y, side="right")]  # force on nodes with MD <= y
+        q = (c(x + window / 2) - c(x - window / 2)) / window * scale
+        ax.fill_between(x, 0.0, q, color="tab:red", alpha=0.3, lw=0)
+        ax.plot(x, q, color="tab:red", lw=1.0)
+        j = int(np.argmax(np.abs(values)))
+        ax.annotate(f"largest node value {abs(values[j]) * scale * (1e3 if scale < 1 else 1):.3g} "
+                    f"{'N' if scale < 1 else 'N m'} at MD {md[j]:.0f} m", xy=(0.01, 0.85),
+                    xycoords="axes fraction", fontsize=7)
+        ax.set_ylabel(label)
+        ax.set_ylim(bottom=0.0)
+        ax.grid(alpha=0.3)
+    n_c = int(np.count_nonzero(state.in_contact))
+    axs[0].set_title(f"{model.case.name}: contact forces per unit length, averaged over {window:.3g} m "
+                     f"({n_c} of {md.size} nodes in contact)", fontsize=10)
+    axs[2].set_xlabel("MD [m]")
+    files.append(_save(fig, out / "contact_forces.png", top=0.94, bottom=0.08, hspace=0.12))
 
     mid = 0.5 * (md[:-1] + md[1:])
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(mid, state.axial_force, "--", label="axial force [N] (tension +)")
-    ax.plot(mid, state.torque, "-", label="torque [N m]")
-    ax.axhline(0, color="0.7", lw=0.8)
-    ax.set(xlabel="MD [m]", title="element axial force and torque")
-    ax.legend()
-    files.append(_save(fig, out / "axial_force_torque.png"))
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    ax1.plot(mid, state.axial_force / 1e3, "-", color="tab:blue", lw=1.2)
+    ax1.axhline(0, color="0.5", lw=0.8)
+    ax1.set(ylabel="axial force [kN]\n(tension +)", title=f"{model.case.name}: element axial force and torque")
+    ax2.plot(mid, state.torque / 1e3, "-", color="tab:purple", lw=1.2)
+    ax2.axhline(0, color="0.5", lw=0.8)
+    ax2.set(ylabel="torque [kN m]", xlabel="MD [m]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    files.append(_save(fig, out / "axial_force_torque.png", left=0.11, top=0.93, bottom=0.1, hspace=0.1))
     return files
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return path
+def _save(fig, path: Path, **margins) -> Path:
+    """Fixed margins (``fig.subplots_adjust``, defaults overridden by ``margins``), then
+    :func:`drillstring.report.plotting.save`."""
+    fig.subplots_adjust(**{"left": 0.1, "right": 0.97, "top": 0.9, "bottom": 0.13, **margins})
+    return save(fig, path, dpi=100)
 
 
 def run_static(case: str, out_dir: str | Path, plots: bool = True) -> dict:

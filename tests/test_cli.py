@@ -134,3 +134,31 @@ def test_export_fmu_help_default_is_the_fmu_default():
     from drillstring.fmu.reduced import DEFAULT_MODES as FMU_DEFAULT
 
     assert DEFAULT_MODES == FMU_DEFAULT
+
+
+def test_campbell_of_a_renamed_case_takes_its_defaults_from_the_content_and_lists_every_critical_speed(tmp_path):
+    from drillstring.model.case_load import EXAMPLES_DIR
+
+    text = (EXAMPLES_DIR / "academic-3.toml").read_text().replace('name = "academic-3"', 'name = "my-well"', 1)
+    (tmp_path / "my-well.toml").write_text(text)
+    out = run("campbell", str(tmp_path / "my-well.toml"), "--out", str(tmp_path / "c"), "--no-plots")
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / "c" / "campbell.json").read_text())
+    assert data["case"] == "my-well"
+    assert data["speeds_rpm"][-1] >= 4 * 250.0  # four times the case's 250 rpm at least
+    assert data["unstable_ranges"], "academic-3's whirl instability must show with the defaults"
+    listed = [line for line in out.stdout.splitlines() if line.strip().startswith("critical:")]
+    assert len(listed) == len(data["critical_speeds"])
+    static = json.loads((tmp_path / "c" / "static.json").read_text())  # the state it linearises around
+    assert static["rpm"] == pytest.approx(data["static_rpm"])
+
+
+def test_campbell_types_option_keeps_the_torsional_and_axial_modes(tmp_path):
+    out = run("campbell", "academic-1", "--out", str(tmp_path), "--types", "T,L", "--modes", "4",
+              "--speeds", "0:500:3", "--no-plots")
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / "campbell.json").read_text())
+    assert len(data["modes"]) == 4
+    assert {m["type"][0] for m in data["modes"]} <= {"T", "L"}
+    bad = run("campbell", "academic-1", "--out", str(tmp_path), "--types", "X")
+    assert bad.returncode == 2 and "--types: got 'X'" in bad.stderr
