@@ -35,7 +35,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--campbell", default=None,
                    help="folder with campbell.json (computed there if missing); enables compare")
     p.add_argument("--compare-from", type=float, default=None,
-                   help="start of the spectral window [s] (default: half the run)")
+                   help="start of the spectral window [s] after the start (default: half the run, as "
+                        "`drillstring compare`; 6 peaks per signal, band up to 1.5 x the highest branch)")
     p.add_argument("--ssp", default=None, help="also write the system as an SSP 1.0 file")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="FMU parameter")
     p.add_argument("--controller", choices=("python", "fmu"), default="python",
@@ -49,7 +50,7 @@ def run(args) -> int:
     """Handler of ``drillstring run``; returns 130 after Ctrl-C, 1 after an FMU failure."""
     from drillstring.cosim.run import RunError, run_cosim
     from drillstring.cosim.scenario import load_scenario
-    from drillstring.cosim.compare import write_comparison
+    from drillstring.cosim.compare import summary_line, write_comparison
     from drillstring.cosim.spectra import load_campbell
     from drillstring.cosim.ssp import write_ssp
     from drillstring.fmu.cache import cached_fmu
@@ -78,8 +79,7 @@ def run(args) -> int:
     if res.analysis is not None and not res.failed:  # the run's own analysis, written once
         cmp_dir = out.with_name(out.stem + "-compare")
         r = write_comparison(cmp_dir, str(out), res.signals, *res.surface_speed, res.analysis, campbell)
-        print(f"compare: {sum(p['branch'] >= 0 for p in r['peaks'])}/{len(r['peaks'])} peaks "
-              f"matched at {r['rpm']:.1f} rpm -> {cmp_dir / 'compare.json'}")
+        print(f"compare: {summary_line(r)} -> {cmp_dir / 'compare.json'}")
     if res.failed:
         print(f"run: stopped: {res.failed}")
         return 1

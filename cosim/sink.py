@@ -55,7 +55,8 @@ class McapSink:
                  controller: str = "python"):
         sc, fmu = scenario, system.fmu
         self.system, self.scenario, self.campbell = system, sc, campbell
-        self.t_spectra = sc.start_time + (sc.duration / 2 if compare_from is None else compare_from)
+        # None: the window default of analyse_run (half the record), the same as `drillstring compare`
+        self.t_spectra = None if compare_from is None else sc.start_time + compare_from
         self.every, self.every_p = sc.every(sc.output.interval), sc.every(sc.output.profile_interval)
         self.topics = set(sc.output.topics)
         self.detector = EventDetector()

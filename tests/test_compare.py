@@ -13,8 +13,8 @@ import pytest
 from drillstring.cosim.compare import compare
 from drillstring.cosim.mcap_log import McapLog
 from drillstring.cosim.sink import write_campbell
-from drillstring.cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, load_campbell,
-                           match_peaks, welch)
+from drillstring.cosim.spectra import (Branch, CampbellData, CompareError, find_peaks, harmonic_series,
+                                      label_peaks, load_campbell, speed_varies, track_ramp, welch)
 
 FS = 1000.0
 
@@ -44,15 +44,104 @@ def test_welch_peaks_are_found_to_a_fraction_of_a_bin():
     assert abs(peaks[0][0] - 3.2) < 0.2 * df and abs(peaks[1][0] - 11.37) < 0.2 * df
 
 
-def test_peaks_match_the_nearest_branch_with_signed_relative_error():
+def _branches(*pairs):
+    """CampbellData.at-like dicts of constant branches ``(f_hz, type)``."""
+    return [{"branch": i, "f_hz": f, "alpha": 0.0, "type": t, "whirl": "none"} for i, (f, t) in enumerate(pairs)]
+
+
+def test_peaks_match_a_branch_within_one_bin_with_signed_relative_error():
     branches = CampbellData(np.array([0.0, 200.0]), (
         Branch(0, np.array([2.0, 4.0]), np.zeros(2), ("F", "F"), ("forward",) * 2),
         Branch(1, np.array([11.0, 11.0]), np.zeros(2), ("T", "T"), ("none",) * 2))).at(100.0)
     assert [b["f_hz"] for b in branches] == [3.0, 11.0]
-    got = match_peaks("x", [(3.03, 1.0), (10.89, 0.5), (6.0, 0.1)], branches, max_rel=0.1)
-    assert (got[0].branch, got[0].type) == (0, "F") and got[0].rel_error == pytest.approx(0.01)
-    assert got[1].branch == 1 and got[1].rel_error == pytest.approx(-0.01)
-    assert got[2].branch == -1 and math.isnan(got[2].rel_error)  # 6 Hz: 50 % from both
+    got = label_peaks("x", [(3.03, 1.0), (10.95, 0.5), (6.0, 0.1), (10.8, 0.1)], branches, resolution=0.1)
+    assert (got[0].label, got[0].branch, got[0].type) == ("mode", 0, "F")
+    assert got[0].rel_error == pytest.approx(0.01)
+    assert got[1].branch == 1 and got[1].rel_error == pytest.approx(-0.05 / 11)
+    assert got[2].label == "unmatched" and got[2].branch == -1 and math.isnan(got[2].rel_error)
+    assert got[3].label == "unmatched"  # 0.2 Hz = 2 bins from 11 Hz: the old 10 % rule matched it
+
+
+def test_harmonics_of_a_periodic_signal_are_labelled_and_not_matched_to_nearby_branches():
+    # stick-slip-like: a fundamental at 0.357 Hz and its harmonics 2..5; branches 2 % and 3 % from
+    # harmonics 2 and 3 (the old 10 % rule matched both)
+    fs, f0 = 50.0, 0.357
+    t = np.arange(0, 240, 1 / fs)
+    x = sum(np.sin(2 * np.pi * n * f0 * t + n) / n for n in range(1, 6))
+    f, p = welch(x, fs)
+    res = f[1] - f[0]
+    assert res < 0.05
+    branches = _branches((0.70, "T"), (1.10, "F"), (5.0, "F"))
+    peaks = label_peaks("bit.omega", find_peaks(f, p, n_peaks=6), branches, res)
+    by_n = {pk.harmonic: pk for pk in peaks if pk.harmonic}
+    assert sorted(by_n) == [1, 2, 3, 4, 5]
+    assert by_n[1].label == "fundamental" and all(by_n[n].label == "harmonic" for n in (2, 3, 4, 5))
+    assert all(pk.branch == -1 for n, pk in by_n.items() if n >= 2)
+    assert abs(by_n[1].fundamental_hz - f0) < 0.05 * res  # least squares over five members
+
+
+def test_harmonic_series_needs_three_members_in_integer_ratio():
+    f0, members = harmonic_series([1.0, 2.0, 3.0, 7.3], resolution=0.04)
+    assert f0 == pytest.approx(1.0) and members == {0: 1, 1: 2, 2: 3}
+    assert harmonic_series([1.0, 2.0], 0.04) == (pytest.approx(float("nan"), nan_ok=True), {})
+    assert harmonic_series([1.0, 2.3, 3.7], 0.04)[1] == {}
+
+
+def test_a_record_too_short_to_separate_two_branches_says_unresolved():
+    fs = 100.0
+    branches = _branches((3.0, "F"), (3.2, "T"))
+    for duration, label in ((10.0, "unresolved"), (200.0, "mode")):
+        t = np.arange(0, duration, 1 / fs)
+        f, p = welch(np.sin(2 * np.pi * 3.0 * t), fs)
+        res = f[1] - f[0]
+        (pk,) = label_peaks("x", find_peaks(f, p, n_peaks=1), branches, res)
+        assert pk.label == label, (duration, res)
+        if label == "unresolved":
+            assert res > 0.2 and set(pk.candidates) == {0, 1} and pk.branch == -1
+        else:
+            assert pk.branch == 0 and abs(pk.frequency_hz - 3.0) < 0.2 * res
+
+
+def test_a_peak_at_a_rotation_order_is_labelled_as_such():
+    (pk,) = label_peaks("x", [(4.0, 1.0)], _branches((7.0, "F")), resolution=0.05, rpm=120.0)
+    assert (pk.label, pk.order) == ("rotation", 2)  # 2 x 120 rpm / 60 = 4 Hz
+
+
+def test_speed_ramp_peaks_are_tracked_along_the_campbell_branch():
+    # rpm ramps 30 -> 120 over 300 s; branch 0: f = 2 + 0.01 rpm; the signal follows it exactly
+    fs = 50.0
+    t = np.arange(0, 300, 1 / fs)
+    rpm = 30 + 90 * t / t[-1]
+    f_inst = 2 + 0.01 * rpm
+    x = np.sin(2 * np.pi * np.cumsum(f_inst) / fs) + 0.5 * np.sin(2 * np.pi * 11.0 * t)
+    camp = CampbellData(np.array([0.0, 200.0]), (
+        Branch(0, np.array([2.0, 4.0]), np.zeros(2), ("F", "F"), ("forward",) * 2),
+        Branch(1, np.array([11.0, 11.0]), np.zeros(2), ("T", "T"), ("none",) * 2)))
+    assert speed_varies(rpm) and not speed_varies(np.full(100, 120.0))
+    tr = track_ramp(t, x, rpm, camp, n_peaks=2)
+    on0 = [p for p in tr.points if abs(p["f_hz"] - (2 + 0.01 * p["rpm"])) <= tr.resolution_hz]
+    assert len(on0) >= 0.9 * len(tr.t)  # the chirp is found in (almost) every column
+    assert all(p["branch"] == 0 for p in on0)
+    assert all(p["branch"] == 1 for p in tr.points if abs(p["f_hz"] - 11.0) <= tr.resolution_hz)
+    assert np.all(np.diff(tr.rpm) > 0) and tr.rpm[0] > 30 and tr.rpm[-1] < 120
+
+
+def test_compare_and_run_share_the_window_default():
+    from drillstring.cosim.compare import analyse_run, window_start
+
+    t = np.arange(0, 20, 1e-3)
+    sig = {"bit.omega": (t, np.sin(2 * np.pi * 3.0 * t), "rad/s")}
+    a = analyse_run(sig, t, np.full(t.size, 120 / RPM_PER_RAD_S), load_campbell_data())
+    assert a.t_start == window_start(t, None) == pytest.approx(t[-1] / 2)
+    assert a.spectra[0].t_start >= t[-1] / 2 - 1e-3 and a.ramp is None
+
+
+RPM_PER_RAD_S = 60 / (2 * math.pi)
+
+
+def load_campbell_data():
+    return CampbellData(np.array([0.0, 200.0]), (
+        Branch(0, np.array([2.0, 4.0]), np.zeros(2), ("F", "F"), ("forward",) * 2),))
 
 
 def test_campbell_file_errors_are_named(tmp_path):
