@@ -137,17 +137,19 @@ def plot_overlay(path, signals: dict, spectra: list[Spectrum], campbell: Campbel
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = {"F": "tab:red", "T": "tab:orange", "L": "tab:cyan"}
+    colours = {"F": "tab:blue", "T": "tab:green", "L": "tab:orange"}  # as the Campbell PNGs
     main = _main_signal(spectra) if ramp is None else next((sp for sp in spectra if sp.signal == ramp[0]), None)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [3, 2]})
-    fig.subplots_adjust(left=0.06, right=0.98, top=0.9, bottom=0.11, wspace=0.22)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.5 if ramp is not None else 5),
+                                   gridspec_kw={"width_ratios": [3, 2]})
+    fig.subplots_adjust(left=0.06, right=0.98, top=0.9, bottom=0.11 if ramp is None else 0.2, wspace=0.22)
     if ramp is not None:
         name, tr = ramp
         fm = fmax or tr.f[-1]
         keep = tr.f <= fm
         order = np.argsort(tr.rpm)
-        ax1.pcolormesh(tr.rpm[order], tr.f[keep], 10 * np.log10(tr.S[keep][:, order] + 1e-300), shading="nearest",
-                       cmap="viridis")
+        db = 10 * np.log10(tr.S[keep][:, order] + 1e-300)
+        ax1.pcolormesh(tr.rpm[order], tr.f[keep], db, shading="nearest", cmap="gray_r",
+                       vmin=np.percentile(db, 50), vmax=db.max())
         r_lo, r_hi = float(np.min(tr.rpm)), float(np.max(tr.rpm))
         if campbell is not None:
             rr = np.linspace(max(r_lo, campbell.speeds_rpm[0]), min(r_hi, campbell.speeds_rpm[-1]), 200)
@@ -157,22 +159,29 @@ def plot_overlay(path, signals: dict, spectra: list[Spectrum], campbell: Campbel
                          color=colours.get(str(b.type[j]), "w"))
         rr = np.linspace(r_lo, r_hi, 50)
         for k in (1, 2, 3):
-            ax1.plot(rr, k * rr / 60, "--", color="w", lw=0.8)
-            if k * r_hi / 60 <= fm:
-                ax1.annotate(f"{k}\u00d7\u03a9", (r_hi, k * r_hi / 60), xytext=(-22, 3), textcoords="offset points",
-                             color="w", fontsize=8)
+            ax1.plot(rr, k * rr / 60, "--", color="k", lw=0.8)
+            x_lab = min(r_hi, 60 * 0.97 * fm / k)
+            ax1.annotate(f"{k}\u00d7\u03a9", (x_lab, k * x_lab / 60), xytext=(-24, 2), textcoords="offset points",
+                         color="k", fontsize=8)
         pts = tr.points
         hit = [p for p in pts if p["branch"] >= 0]
-        miss = [p for p in pts if p["branch"] < 0]
-        ax1.plot([p["rpm"] for p in miss], [p["f_hz"] for p in miss], "o", mfc="none", mec="w", ms=4,
-                 label="peak, no branch within tolerance")
-        ax1.plot([p["rpm"] for p in hit], [p["f_hz"] for p in hit], "o", color="k", mec="w", ms=4,
+        miss = [p for p in pts if p["branch"] < 0 and p["label"] != "unresolved"]
+        unres = [p for p in pts if p["label"] == "unresolved"]
+        ax1.plot([p["rpm"] for p in miss], [p["f_hz"] for p in miss], "o", mfc="none", mec="tab:red", ms=3.5,
+                 mew=0.8, label="peak, no branch within tolerance")
+        ax1.plot([p["rpm"] for p in unres], [p["f_hz"] for p in unres], "s", mfc="none", mec="tab:purple", ms=3.5,
+                 mew=0.8, label="peak, unresolved (two branches within the resolution)")
+        ax1.plot([p["rpm"] for p in hit], [p["f_hz"] for p in hit], "o", color="tab:red", ms=3.5,
                  label="peak matched to a branch")
+        for t_, lab in (("F", "F bending"), ("T", "T torsion"), ("L", "L axial")):
+            ax1.plot([], [], "-", color=colours[t_], label=f"Campbell {lab}")
         ax1.set_xlim(r_lo, r_hi)
         ax1.set_ylim(0, fm)
-        ax1.legend(fontsize=7, loc="upper left")
+        fig.legend(*ax1.get_legend_handles_labels(), loc="lower left", ncol=3, fontsize=7, frameon=False,
+                   bbox_to_anchor=(0.05, 0.0))
         ax1.set(xlabel="rotary speed [rpm] (surface, column mean)", ylabel="frequency [Hz]",
-                title=f"waterfall of {name} against speed (dB); Campbell branches solid, k\u00d7\u03a9 dashed",)
+                title=f"waterfall of {name} against speed (PSD in dB, darker = more); Campbell branches, "
+                      f"k\u00d7\u03a9 dashed")
         ax1.title.set_fontsize(9)
     elif main is not None:
         t, x, unit = signals[main.signal]

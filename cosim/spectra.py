@@ -178,7 +178,7 @@ def welch(x, fs: float, nperseg: int | None = None):
                      scaling="density")
 
 
-def spectrogram(x, fs: float, nperseg: int | None = None):
+def spectrogram(x, fs: float, nperseg: int | None = None, noverlap: int | None = None):
     """Spectrogram of ``x``: ``(f [Hz], t [s from the first sample], S (n_f, n_t))``.
 
     Default segment: the largest power of two up to a quarter of the record (with 3/4 overlap,
@@ -187,7 +187,7 @@ def spectrogram(x, fs: float, nperseg: int | None = None):
     """
     x = np.asarray(x, float)
     n = nperseg or max(16, min(len(x), 2 ** int(np.floor(np.log2(max(len(x) / 4, 16))))))
-    return sps.spectrogram(x, fs=fs, window="hann", nperseg=n, noverlap=(3 * n) // 4,
+    return sps.spectrogram(x, fs=fs, window="hann", nperseg=n, noverlap=(3 * n) // 4 if noverlap is None else noverlap,
                            detrend="linear", scaling="density")
 
 
@@ -349,10 +349,12 @@ def track_ramp(t, x, rpm_t, campbell: "CampbellData | None", fmax: float | None 
                n_peaks: int = 4) -> RampTrack:
     """Spectrogram of ``x (t)`` against the rotary speed, peaks per column matched to the
     branches at the column's mean speed (:func:`match_branch`; speeds outside the Campbell
-    range: unmatched)."""
+    range: unmatched). Segments of the largest power of two up to an eighth of the record with
+    7/8 overlap (a column every 1/64 of the record or so: the speed moves little between them)."""
     t, x, rpm_t = np.asarray(t, float), np.asarray(x, float), np.asarray(rpm_t, float)
     fs = 1.0 / float(np.median(np.diff(t)))
-    f, tc, S = spectrogram(x, fs)
+    nseg = max(16, min(len(x), 2 ** int(np.floor(np.log2(max(len(x) / 8, 16))))))
+    f, tc, S = spectrogram(x, fs, nperseg=nseg, noverlap=(7 * nseg) // 8)
     n = int(round(fs / (f[1] - f[0])))
     res = float(f[1] - f[0])
     tc = tc + t[0]
