@@ -214,7 +214,7 @@ def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
     res = run_cosim(fmu, sc, tmp_path / "run.mcap", progress=False, campbell=campbell,
                     compare_from=0.0)
     assert not res.failed
-    out = compare(tmp_path / "run.mcap", tmp_path / "camp", tmp_path / "cmp")
+    out = compare(tmp_path / "run.mcap", tmp_path / "camp", tmp_path / "cmp", t_start=0.0)  # the whole free response
     tops = {}
     for p in out["peaks"]:
         if p["signal"].startswith("lateral@") and (p["signal"] not in tops
@@ -224,5 +224,12 @@ def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
     biggest = max(p["psd"] for p in tops.values())
     moving = {s: p for s, p in tops.items() if p["psd"] > 1e-6 * biggest}
     assert moving
+    at = {b["branch"]: b for b in out["branches_at_rpm"]}
     for sig, p in moving.items():
-        assert p["branch"] >= 0 and p["type"] == "F" and abs(p["rel_error"]) < 0.02, (sig, p)
+        # a mode within its tolerance, or unresolved between the forward/backward pair of one
+        # bending mode (split by less than the 10 s record resolves): within 2 % of a candidate
+        assert p["label"] in ("mode", "unresolved"), (sig, p)
+        cands = [p["branch"]] if p["label"] == "mode" else p["candidates"]
+        assert cands and all(at[b]["type"] == "F" for b in cands), (sig, p)
+        err = min(abs(p["frequency_hz"] - at[b]["f_hz"]) / at[b]["f_hz"] for b in cands)
+        assert err < 0.02, (sig, p)
