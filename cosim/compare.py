@@ -147,9 +147,12 @@ def plot_overlay(path, signals: dict, spectra: list[Spectrum], campbell: Campbel
         fm = fmax or tr.f[-1]
         keep = tr.f <= fm
         order = np.argsort(tr.rpm)
-        db = 10 * np.log10(tr.S[keep][:, order] + 1e-300)
-        ax1.pcolormesh(tr.rpm[order], tr.f[keep], db, shading="nearest", cmap="gray_r",
-                       vmin=np.percentile(db, 50), vmax=db.max())
+        # each column in dB below its own maximum above two bins (the slow drift of the lowest
+        # bins would whiten everything else): the ridges of every speed show
+        S = tr.S[keep][:, order]
+        above = tr.f[keep] >= 2 * tr.resolution_hz
+        db = 10 * np.log10(S / np.maximum(S[above].max(axis=0, keepdims=True), 1e-300) + 1e-30)
+        ax1.pcolormesh(tr.rpm[order], tr.f[keep], db, shading="nearest", cmap="gray_r", vmin=-30.0, vmax=0.0)
         r_lo, r_hi = float(np.min(tr.rpm)), float(np.max(tr.rpm))
         if campbell is not None:
             rr = np.linspace(max(r_lo, campbell.speeds_rpm[0]), min(r_hi, campbell.speeds_rpm[-1]), 200)
@@ -180,7 +183,7 @@ def plot_overlay(path, signals: dict, spectra: list[Spectrum], campbell: Campbel
         fig.legend(*ax1.get_legend_handles_labels(), loc="lower left", ncol=3, fontsize=7, frameon=False,
                    bbox_to_anchor=(0.05, 0.0))
         ax1.set(xlabel="rotary speed [rpm] (surface, column mean)", ylabel="frequency [Hz]",
-                title=f"waterfall of {name} against speed (PSD in dB, darker = more); Campbell branches, "
+                title=f"waterfall of {name} against speed (PSD, dB below each column's max, 0 to -30 dB); branches, "
                       f"k\u00d7\u03a9 dashed")
         ax1.title.set_fontsize(9)
     elif main is not None:
