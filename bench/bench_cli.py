@@ -53,17 +53,20 @@ def main() -> None:
         wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
         print(f"{label:40s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  (best of {a.repeat}) [{load_avg()}]")
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     import drillstring.cli.main  # noqa: F401
-    t_cli = time.perf_counter() - t0
+    t_cli, c_cli = time.perf_counter() - t0, time.process_time() - c0
     from drillstring.report import campbell_report
 
-    t_stage = time.perf_counter() - t0 - t_cli
+    t_stage, c_stage = time.perf_counter() - t0 - t_cli, time.process_time() - c0 - c_cli
     timings: dict = {}
     campbell_report.run_campbell("paper-3d", a.out, timings=timings)
-    print(f"campbell paper-3d split [s]: imports cli {t_cli:.3f}, stage modules {t_stage:.3f}, "
-          + ", ".join(f"{k} {v:.3f}" for k, v in timings.items())
-          + f", total {t_cli + t_stage + sum(timings.values()):.3f} [{load_avg()}]")
+    stages = [k for k in timings if not k.endswith("_cpu")]
+    for kind, first, suffix in (("wall", (t_cli, t_stage), ""), ("cpu", (c_cli, c_stage), "_cpu")):
+        vals = {k: timings[k + suffix] for k in stages}
+        print(f"campbell paper-3d split, {kind} [s]: imports cli {first[0]:.3f}, stage modules {first[1]:.3f}, "
+              + ", ".join(f"{k} {v:.3f}" for k, v in vals.items())
+              + f", total {sum(first) + sum(vals.values()):.3f} [{load_avg()}]")
 
     from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict
     from drillstring.model.pipeline import build_model
@@ -73,15 +76,15 @@ def main() -> None:
     data = tomllib.loads((EXAMPLES_DIR / "academic-1.toml").read_text())
     data["mesh"]["max_element_length"] = 0.055  # 11 m tube: 200 elements
     best = {}
-    for _ in range(a.repeat):
-        t0 = time.perf_counter()
+    for _ in range(a.repeat):  # CPU seconds of this process (the machine may be shared)
+        t0 = time.process_time()
         case = case_from_dict(data, EXAMPLES_DIR)
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         model = build_model(case)
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         for k, v in (("case", t1 - t0), ("mesh+assembly", t2 - t1), ("total", t2 - t0)):
             best[k] = min(best.get(k, 1e9), v)
-    print(f"tube with {model.mesh.n_nodes - 1} elements: case load {best['case']:.4f} s, mesh + assembly "
+    print(f"tube with {model.mesh.n_nodes - 1} elements (CPU): case load {best['case']:.4f} s, mesh + assembly "
           f"{best['mesh+assembly']:.4f} s, total {best['total']:.4f} s (best of {a.repeat}; target 0.1 s) "
           f"[{load_avg()}]")
 

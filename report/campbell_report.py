@@ -256,8 +256,8 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     and last speed) or a list of speeds [rpm] where the unreduced problem is solved too;
     mode_rpm : speed of the mode-shape plot (default: the case's static speed); selection :
     modes by type or frequency band (:class:`drillstring.model.mode_select.ModeSelection`);
-    timings : a dict that receives the seconds of each stage (``load``, ``model``, ``static``,
-    ``linearize``, ``campbell``, ``write``, ``plots``).
+    timings : a dict that receives the wall seconds of each stage (``load``, ``model``, ``static``,
+    ``linearize``, ``campbell``, ``write``, ``plots``) and their CPU seconds (``load_cpu``, ...).
 
     Writes ``campbell.json``, ``campbell.csv``, ``static.json`` (the quasi-static state it
     linearises around) and (``plots``) ``campbell.png``, ``campbell_alpha.png``,
@@ -300,13 +300,15 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
 
 
 class _Clock:
-    """Stage timer: ``clock(name)`` stores the seconds since the previous call in ``timings``."""
+    """Stage timer: ``clock(name)`` adds the wall seconds since the previous call to
+    ``timings[name]`` and the process CPU seconds to ``timings[name + "_cpu"]``."""
 
     def __init__(self, timings: dict | None):
-        self.timings, self.t = timings, time.perf_counter()
+        self.timings, self.t, self.c = timings, time.perf_counter(), time.process_time()
 
     def __call__(self, name: str) -> None:
-        now = time.perf_counter()
+        now, cpu = time.perf_counter(), time.process_time()
         if self.timings is not None:
             self.timings[name] = self.timings.get(name, 0.0) + now - self.t
-        self.t = now
+            self.timings[name + "_cpu"] = self.timings.get(name + "_cpu", 0.0) + cpu - self.c
+        self.t, self.c = now, cpu
