@@ -79,3 +79,86 @@ def test_bad_case_gives_one_line_error_exit_2_and_no_traceback(tmp_path, key):
     assert len(lines) == 1 and "Traceback" not in out.stderr
     assert field in lines[0]
     assert not (tmp_path / "o" / "static.json").exists()
+
+
+def test_scenarios_lists_the_built_in_scenarios_with_their_descriptions():
+    from drillstring.cosim.scenario import list_scenarios
+
+    out = run("scenarios")
+    assert out.returncode == 0, out.stderr
+    names = [line.split()[0] for line in out.stdout.splitlines()]
+    assert names == list_scenarios() and "rpm-ramp" in names
+    assert all(len(line.split()) > 1 for line in out.stdout.splitlines())  # each has its description
+
+
+def test_out_naming_an_existing_file_is_a_one_line_error(tmp_path):
+    f = tmp_path / "taken.json"
+    f.write_text("{}")
+    for cmd in (("static", "academic-1"), ("campbell", "academic-1")):
+        out = run(*cmd, "--out", str(f))
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert "--out: got" in out.stderr and "an existing file; expected a folder" in out.stderr
+
+
+@pytest.mark.parametrize("damage", ["random", "corrupt_chunk"])
+def test_compare_refuses_a_damaged_mcap_in_one_line(tmp_path, damage):
+    import numpy as np
+
+    from drillstring.cosim.mcap_log import McapLog
+
+    path = tmp_path / "run.mcap"
+    rng = np.random.default_rng(0)
+    if damage == "random":
+        path.write_bytes(rng.bytes(50_000))
+    else:
+        with McapLog(path, start_ns=0) as log:
+            for k in range(20_000):
+                log.scalars("/surface", k * 1e-3, (float(k), 1.0, 2.0, 0.0))
+        from mcap.reader import make_reader
+
+        with open(path, "rb") as fh:  # damage the middle of the first chunk's compressed records
+            chunk = make_reader(fh).get_summary().chunk_indexes[0]
+        data = bytearray(path.read_bytes())
+        mid = chunk.chunk_start_offset + chunk.chunk_length // 2
+        data[mid:mid + 2000] = rng.bytes(2000)
+        path.write_bytes(bytes(data))
+    (tmp_path / "camp").mkdir()
+    out = run("compare", str(path), "--campbell", str(tmp_path / "camp"), "--out", str(tmp_path / "cmp"))
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert "Traceback" not in out.stderr and "run.mcap" in out.stderr
+    assert not (tmp_path / "cmp" / "compare.json").exists()
+
+
+def test_export_fmu_help_default_is_the_fmu_default():
+    from drillstring.cli.export_fmu import DEFAULT_MODES
+    from drillstring.fmu.reduced import DEFAULT_MODES as FMU_DEFAULT
+
+    assert DEFAULT_MODES == FMU_DEFAULT
+
+
+def test_campbell_of_a_renamed_case_takes_its_defaults_from_the_content_and_lists_every_critical_speed(tmp_path):
+    from drillstring.model.case_load import EXAMPLES_DIR
+
+    text = (EXAMPLES_DIR / "academic-3.toml").read_text().replace('name = "academic-3"', 'name = "my-well"', 1)
+    (tmp_path / "my-well.toml").write_text(text)
+    out = run("campbell", str(tmp_path / "my-well.toml"), "--out", str(tmp_path / "c"), "--no-plots")
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / "c" / "campbell.json").read_text())
+    assert data["case"] == "my-well"
+    assert data["speeds_rpm"][-1] >= 4 * 250.0  # four times the case's 250 rpm at least
+    assert data["unstable_ranges"], "academic-3's whirl instability must show with the defaults"
+    listed = [line for line in out.stdout.splitlines() if line.strip().startswith("critical:")]
+    assert len(listed) == len(data["critical_speeds"])
+    static = json.loads((tmp_path / "c" / "static.json").read_text())  # the state it linearises around
+    assert static["rpm"] == pytest.approx(data["static_rpm"])
+
+
+def test_campbell_types_option_keeps_the_torsional_and_axial_modes(tmp_path):
+    out = run("campbell", "academic-1", "--out", str(tmp_path), "--types", "T,L", "--modes", "4",
+              "--speeds", "0:500:3", "--no-plots")
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / "campbell.json").read_text())
+    assert len(data["modes"]) == 4
+    assert {m["type"][0] for m in data["modes"]} <= {"T", "L"}
+    bad = run("campbell", "academic-1", "--out", str(tmp_path), "--types", "X")
+    assert bad.returncode == 2 and "--types: got 'X'" in bad.stderr
