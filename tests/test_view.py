@@ -24,7 +24,7 @@ import pytest
 from drillstring.cosim.mcap_log import McapLog
 from drillstring.cosim.sink import write_campbell
 from drillstring.cosim.spectra import Branch, CampbellData
-from drillstring.cosim.view import PANELS, RPM, type_colours, view
+from drillstring.cosim.view import PANELS, RPM_PER_RAD_S, type_colours, view
 from drillstring.cosim.view_string import load_shape, magnification, string_state
 
 from rerun.chunk import RrdReader  # noqa: E402
@@ -76,7 +76,7 @@ def write_log(path: Path) -> None:
         for k in range(N):
             t = k * H
             log.scalars("/bit", t, (10.0 + k, 1000.0 + k, 2e4, 1e-3 * math.sin(2 * math.pi * 7 * t), 0.0, 0.1))
-            log.scalars("/surface", t, (rpm_at(k) / RPM, rpm_at(k) / RPM, 3e3, 0.0))
+            log.scalars("/surface", t, (rpm_at(k) / RPM_PER_RAD_S, rpm_at(k) / RPM_PER_RAD_S, 3e3, 0.0))
             log.scalars("/hook", t, (1e6, 4e4, 5.0))
             if k % EVERY == 0:
                 log.profile(t, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
@@ -180,7 +180,7 @@ def test_contact_force_is_the_fmu_wall_law():
 def test_scalar_series_are_in_display_units_one_unit_per_panel(rrd):
     _, chunks = _chunks(rrd)
     got = rows(chunks, "/series/speed/bit", "Scalars:scalars")
-    np.testing.assert_allclose([v[0] for _, v in got], (10.0 + np.arange(N)) * RPM, rtol=1e-12)
+    np.testing.assert_allclose([v[0] for _, v in got], (10.0 + np.arange(N)) * RPM_PER_RAD_S, rtol=1e-12)
     np.testing.assert_allclose([t for t, _ in got], np.arange(N) * H * 1e9, rtol=0, atol=1)
     tob = rows(chunks, "/series/torque/tob", "Scalars:scalars")
     np.testing.assert_allclose([v[0] for _, v in tob], 1e-3 * (1000.0 + np.arange(N)), rtol=1e-12)
