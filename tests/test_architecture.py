@@ -6,9 +6,9 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("model", "fmu", "cosim", "report", "cli")
+PACKAGES = ("model", "fmu", "cosim", "report", "sweep", "cli")
 #: layer of each package: a module may import only from its own layer or lower ones
-LAYER = {"model": 0, "fmu": 1, "cosim": 2, "report": 3, "cli": 4}
+LAYER = {"model": 0, "fmu": 1, "cosim": 2, "report": 3, "sweep": 3, "cli": 4}
 
 
 def _module_name(path: Path) -> str:
