@@ -38,16 +38,27 @@ def uptime() -> str:
     return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 
 
+def _warm():
+    import drillstring.sweep.engine  # noqa: F401  (the worker's one-time import)
+    return True
+
+
 def sweep(fmu, sc, grid, out, workers):
+    """Time one sweep on a fresh LocalCluster whose workers have imported the package (their
+    start is reported apart: ``start``)."""
+    import time
     shutil.rmtree(out, ignore_errors=True)
+    t0 = time.perf_counter()
     with dask_client(workers) as client:
+        client.run(_warm)
+        start = time.perf_counter() - t0
         res = run_sweep(fmu, sc, parse_grid(grid), out, client, case_name="paper-3d", progress=False)
     ds = res.dataset
     n = int(ds["status"].size)
     t_pt = ds["wall_time"].values.ravel()
     over = (res.wall_time * workers - np.nansum(t_pt)) / n
     failed = int((ds["status"] == 2).sum())
-    return dict(n=n, wall=res.wall_time, rate=60 * n / res.wall_time, t_point=float(np.nanmean(t_pt)),
+    return dict(start=start, n=n, wall=res.wall_time, rate=60 * n / res.wall_time, t_point=float(np.nanmean(t_pt)),
                 overhead=over, failed=failed, ds=ds)
 
 
@@ -67,7 +78,7 @@ def main():
     r = {}
     for w in (1, 2):
         r[w] = s = sweep(fmu, sc, grid, out / f"w{w}", w)
-        print(f"{w} worker(s): {s['n']} points in {s['wall']:.1f} s = {s['rate']:.1f} points/min; point run "
+        print(f"{w} worker(s) (cluster start {s['start']:.1f} s, apart): {s['n']} points in {s['wall']:.1f} s = {s['rate']:.1f} points/min; point run "
               f"{s['t_point']:.2f} s (x{a.duration / s['t_point']:.0f} real time); per-point overhead "
               f"{s['overhead']:.3f} s = {100 * s['overhead'] / s['t_point']:.1f} % ({s['failed']} failed) | {uptime()}")
     print(f"speed-up 2 vs 1 worker: {r[2]['rate'] / r[1]['rate']:.2f} | {uptime()}")

@@ -16,6 +16,7 @@ import numpy as np
 TYPE_COLOURS = {"F": "tab:blue", "T": "tab:green", "L": "tab:orange"}
 _RGB = {"F": (31, 119, 180), "T": (44, 160, 44), "L": (255, 127, 14)}
 ORDER_MARKERS = "o^sDv<>p"
+SSI_TOP = 2.0  # top of the map's colour scale (full stick-slip is SSI >~ 1)
 
 
 def _plt():
@@ -43,15 +44,14 @@ def plot_stick_slip_map(ds, out: Path) -> Path:
     ssi = d["ssi"].values
     fig, ax = plt.subplots(figsize=(8, 6))
     if rpm.size > 1 and wob.size > 1:
-        mesh = ax.pcolormesh(rpm, wob, ssi, shading="nearest", cmap="viridis", vmin=0,
-                             vmax=max(1.5, np.nanmax(ssi) if np.isfinite(ssi).any() else 1.5))
+        mesh = ax.pcolormesh(rpm, wob, ssi, shading="nearest", cmap="viridis", vmin=0, vmax=SSI_TOP)
         if np.isfinite(ssi).sum() >= 4:
             cs = ax.contour(rpm, wob, np.nan_to_num(ssi, nan=-1.0), levels=[0.5, 1.0], colors=["w", "r"],
                             linewidths=[1.2, 2.0])
             ax.clabel(cs, fmt={0.5: "SSI 0.5", 1.0: "SSI 1"}, fontsize=8)
     else:
-        mesh = ax.scatter(*np.meshgrid(rpm, wob), c=ssi, cmap="viridis", vmin=0, s=80)
-    fig.colorbar(mesh, ax=ax, label="stick-slip index SSI [-]")
+        mesh = ax.scatter(*np.meshgrid(rpm, wob), c=ssi, cmap="viridis", vmin=0, vmax=SSI_TOP, s=80)
+    fig.colorbar(mesh, ax=ax, label=f"stick-slip index SSI [-] (saturated at {SSI_TOP:g})", extend="max")
     R, W = np.meshgrid(rpm, wob)
     wh = d["whirl"].values == 1
     ax.scatter(R[wh], W[wh], marker="o", s=70, facecolors="none", edgecolors="m", linewidths=1.5,
