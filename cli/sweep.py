@@ -27,7 +27,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--modes", type=int, default=None, help="modes of the exported FMU and of the Campbell lines")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="fixed FMU parameter")
     p.add_argument("--whirl-threshold", default=None,
-                   help="bit lateral displacement marking whirl (default: half the bit's radial clearance)")
+                   help="bit lateral displacement marking whirl (default: 1.25 x the bit's radial clearance)")
     p.add_argument("--orders", default="1", help="orders of the Campbell critical-speed lines (default 1)")
     p.add_argument("--no-campbell", action="store_true", help="no Campbell lines on the map")
     g = p.add_mutually_exclusive_group()

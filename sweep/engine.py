@@ -36,6 +36,10 @@ from drillstring.sweep.metrics import METRICS, MetricsAccumulator
 from drillstring.sweep.store import Lock, PointStore, require
 
 RPM = 2 * math.pi / 60
+#: default whirl threshold = WHIRL_FACTOR x the radial clearance at the bit: a bit resting on the
+#: wall sits at about the clearance (the soft wall law lets it in a little), whirl and impacts
+#: throw it beyond that
+WHIRL_FACTOR = 1.25
 #: per-point bookkeeping variables stored next to :data:`METRICS`
 RUN_VARS = {"t_end": ("s", "simulated time reached"), "wall_time": ("s", "wall time of the point on its worker")}
 
@@ -200,9 +204,9 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
     fmu_path : the drillstring FMU; scenario : the base scenario (its duration as run);
     axes : the grid (:func:`drillstring.sweep.grid.parse_grid`); client : a ``distributed.Client``;
     parameters : fixed FMU parameters (the grid's over them); t_from : start of the metrics window
-    [s] after the scenario start (default: half the run); whirl_threshold : [m] (default: half the
-    radial clearance at the bit, NaN if the FMU does not say); campbell : critical speeds at the
-    case depth (``{"orders": [...], "critical": [{"order", "rpm", "type"}]}``) kept as an attribute;
+    [s] after the scenario start (default: half the run); whirl_threshold : [m] (default: the
+    radial clearance at the bit x :data:`WHIRL_FACTOR`, NaN if the FMU does not say); campbell : critical
+    speeds at the case depth (``{"orders": [...], "critical": [{"order", "rpm", "type"}]}``) kept as an attribute;
     retries : Dask retries of a point whose worker was lost; stop : ``stop(n_stored_now) -> bool``
     checked after each stored point (ends the sweep early, as Ctrl-C does).
     """
@@ -214,7 +218,7 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
     out.mkdir(parents=True, exist_ok=True)
     data = Path(fmu_path).read_bytes()
     token = fmu_token(data)
-    thr = bit_clearance(data) / 2 if whirl_threshold is None else float(whirl_threshold)
+    thr = WHIRL_FACTOR * bit_clearance(data) if whirl_threshold is None else float(whirl_threshold)
     params = dict(parameters or {})
     coords = {a.key: (a.values, a.unit) for a in axes}
     variables = {k: (u, d, ()) for k, (u, d) in {**METRICS, **RUN_VARS}.items()}

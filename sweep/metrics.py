@@ -10,7 +10,7 @@ name                      unit   meaning
 ``stick_fraction``        -      fraction of the window the bit is stuck (:class:`EventDetector`: below 5 % of the set-point, released at 10 %)
 ``bounce_fraction``       -      fraction of the window the bit is off bottom (WOB <= 0 with a positive WOB set-point)
 ``lateral_max``           m      largest lateral (radial) bit displacement ``bit_lateral``
-``whirl``                 -      1 when ``lateral_max`` exceeds the whirl threshold (half the radial clearance at the bit), else 0
+``whirl``                 -      1 when ``lateral_max`` exceeds the whirl threshold (1.25 x the radial clearance at the bit), else 0
 ``contact_force_p99``     N      99th percentile over time of the largest wall contact force ``contact_force_max``
 ``contact_force_max``     N      its maximum
 ``torque_mean``           N m    mean surface torque ``torque_surface``
