@@ -31,7 +31,7 @@ import numpy as np
 from drillstring.cosim.scenario import Scenario, parse_scenario
 from drillstring.cosim.system import build_system, step_loop
 from drillstring.model.errors import CaseError
-from drillstring.sweep.grid import GridAxis
+from drillstring.sweep.grid import GridAxis, integer_keys
 from drillstring.sweep.metrics import METRICS, MetricsAccumulator
 from drillstring.sweep.store import Lock, PointStore, require
 
@@ -189,8 +189,8 @@ def grid_points(axes: tuple[GridAxis, ...], index: tuple[int, ...]):
     sv, fv = {}, {}
     for a, i in zip(axes, index):
         (sv if a.kind == "scenario" else fv)[a.key] = a.values[i]
-    return sv, {k: (int(round(v)) if k in ("bit_law", "kick_mode", "init_equilibrium") else v)
-                for k, v in fv.items()}
+    ints = integer_keys()
+    return sv, {k: (int(v) if k in ints else v) for k, v in fv.items()}
 
 
 def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir, client, *,

@@ -46,6 +46,11 @@ def fmu_keys() -> dict[str, tuple[str, str]]:
             if v.causality == "parameter" and v.name not in _NOT_KEYS}
 
 
+def integer_keys() -> set[str]:
+    """The FMU parameters of type Integer (their grid values must be whole numbers)."""
+    return {v.name for v in variable_table(1, 1) if v.causality == "parameter" and v.kind == "Integer"}
+
+
 @dataclass(frozen=True)
 class GridAxis:
     """One axis: ``key``, its ``values`` in ``unit``, ``kind`` (``scenario``, ``fmu`` or
@@ -128,7 +133,10 @@ def transient_axis(spec: str) -> GridAxis:
     else:
         raise CaseError("--grid", key, f"a key among {', '.join(SCENARIO_KEYS)} or an FMU parameter "
                         f"({', '.join(fmu)}); see docs/sweep.md")
-    return GridAxis(key, expand(key, items, n, unit), unit, kind, spec)
+    vals = expand(key, items, n, unit)
+    if key in integer_keys() and any(v != round(v) for v in vals):
+        raise CaseError(f"--grid {key}", ",".join(f"{v:g}" for v in vals), "whole numbers (an Integer FMU parameter)")
+    return GridAxis(key, vals, unit, kind, spec)
 
 
 def parse_grid(specs, axis=transient_axis) -> tuple[GridAxis, ...]:

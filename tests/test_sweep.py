@@ -165,6 +165,7 @@ def test_a_folder_holding_another_sweep_is_refused(fmu, client, local_map):
     ("wob=5m:10m:3", "another dimension"),
     ("rpm=40 rpm:2 kN:3", "another dimension"),
     ("rpm", "KEY=A:B:N"),
+    ("bit_law=0:1:3", "whole numbers"),
 ])
 def test_bad_grid_is_one_line_and_exit_2(grid, words, capsys, tmp_path):
     code = main(["sweep", "paper-3d", "--scenario", "bench-60s", "--grid", grid, "--out", str(tmp_path)])
