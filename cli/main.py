@@ -11,10 +11,11 @@ import sys
 import warnings
 from importlib.metadata import PackageNotFoundError, version
 
-from drillstring.cli import campbell, compare, examples, export_fmu, run, scenarios, static, view
+from drillstring.cli import (campbell, campbell_sweep, compare, examples, export_fmu, run, scenarios, static, sweep,
+                             view)
 from drillstring.model.errors import CaseError, ConvergenceError, SurveyCheckWarning
 
-COMMANDS = (examples, scenarios, static, campbell, export_fmu, run, view, compare)
+COMMANDS = (examples, scenarios, static, campbell, export_fmu, run, view, compare, sweep, campbell_sweep)
 
 
 class _Version(argparse.Action):
