@@ -1,46 +1,29 @@
 """The top-drive controller as a native FMI 2.0 / 3.0 Co-Simulation FMU (no Python inside).
 
 The model core ``fmu/c/controller/controller_model.c`` implements the model-core API
-``fmu/c/model_core.h``, so the project's generic FMI layers ``fmu/c/fmi2_cs.c`` and
-``fmu/c/fmi3_cs.c`` serve it unchanged: the build copies them and the API header next to the
-controller core. The control law is the one of :mod:`drillstring.cosim.controller` (the same
-floating-point operations; docs/cosim.md, "Top-drive controller").
-
-As for the drillstring FMU (:mod:`drillstring.fmu.variables`, :mod:`drillstring.fmu.model_description`,
-:mod:`drillstring.fmu.build`), one variable table (:func:`variable_table`) generates both model
-descriptions and the C value-reference header ``fmu/c/controller/variables.h``
-(``python -m cosim.controller_fmu`` rewrites it; a test checks that it is current). The GUID /
-instantiation token is a hash of the C sources and that header. The FMU is generic (no
-resources): gains, limits, mode and the initial integrator value are parameters.
+``fmu/c/model_core.h``; this module gives only what is the controller's own: its variable table
+(:func:`variable_table`: value references, starts, ranges and output dependencies), its C header
+``fmu/c/controller/variables.h`` (``python -m cosim.controller_fmu`` rewrites it; a test checks
+that it is current), the parameters reproducing a :class:`ControllerParams`, and its
+:class:`drillstring.fmu.build.FmuSpec`. Model description, build description, FMI layers,
+compiler flags, token, documentation, licence and archive come from the one FMU toolchain
+(:mod:`drillstring.fmu.build`), the same as for the drillstring FMU. The control law is the one
+of :mod:`drillstring.cosim.controller` (the same floating-point operations; docs/cosim.md,
+"Top-drive controller"). The FMU is generic (no resources): gains, limits, mode and the initial
+integrator value are parameters.
 """
 from __future__ import annotations
 
-import datetime as _dt
-import hashlib
-import shutil
-import subprocess
-import tempfile
-import uuid
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from drillstring.cosim.controller import MODES, ControllerParams
-from drillstring.fmu.build import C_DIR, HEADERS, PLATFORM_DIR, WRAPPER, BuildError, zip_dir
-from drillstring.fmu.variables import Variable
+from drillstring.fmu.build import C_DIR, FmuSpec, package, token
+from drillstring.fmu.documentation import index_html
+from drillstring.fmu.variables import Variable, c_tables
 
 MODEL_IDENTIFIER = "topdrive_controller"
 CORE_DIR = C_DIR / "controller"
-CORE_SOURCES = ("controller_model.c",)
-
-#: units of the controller variables: name -> SI base-unit exponents
-UNITS: dict[str, dict[str, int]] = {
-    "s": {"s": 1},
-    "rad/s": {"rad": 1, "s": -1},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "rad/(s.N.m)": {"rad": 1, "kg": -1, "m": -2, "s": 1},
-}
+CORE_FILES = (CORE_DIR / "controller_model.c",)
 
 _P = ControllerParams()
 # name, kind, causality, variability, unit, start, description
@@ -69,15 +52,32 @@ _TABLE: tuple[tuple, ...] = (
     ("torque_init", "Real", "parameter", "fixed", "N.m", 0.0,
      "initial integrator value I(t0) and mean torque T_bar(t0): the static surface torque (bumpless start)"),
 )
-#: outputs -> the inputs they depend on at the same time (direct feedthrough)
+#: outputs -> the inputs they depend on at the same time (direct feedthrough; torque_surface acts
+#: on torque_motor and omega_ref in soft torque only, the declaration covers both modes). The
+#: mean torque and the integrator are states: they change only in doStep.
 DEPENDS = {"torque_motor": ("omega_set", "omega_surface", "torque_surface", "torque_ff"),
-           "omega_ref": ("omega_set", "torque_surface"), "torque_mean": ("torque_surface",),
-           "integral": ()}
+           "omega_ref": ("omega_set", "torque_surface"), "torque_mean": (), "integral": ()}
+#: accepted ranges (inclusive) of the inputs and parameters
+RANGES = {"omega_set": (-60.0, 60.0), "omega_surface": (-1.0e3, 1.0e3), "torque_surface": (-1.0e8, 1.0e8),
+          "torque_ff": (-1.0e7, 1.0e7), "mode": (0, 1), "kp": (1.0e-6, 1.0e9), "ki": (0.0, 1.0e10),
+          "k_torque": (0.0, 1.0), "tau_torque": (1.0e-4, 1.0e4), "torque_limit": (1.0, 1.0e7),
+          "torque_init": (-1.0e7, 1.0e7)}
+#: DefaultExperiment: the drillstring FMU's
+EXPERIMENT = {"startTime": 0.0, "stopTime": 10.0, "tolerance": 1.0e-4, "stepSize": 1.0e-3}
+DESCRIPTION = "top-drive speed controller: PI with anti-windup and torque limit, or soft torque"
+LAW = """<pre>omega_ref = omega_set                                       (mode 0, PI)
+omega_ref = omega_set - k_torque (torque_surface - T_bar)   (mode 1, soft torque)
+e = omega_ref - omega_surface
+raw = kp e + I + torque_ff,   torque_motor = min(max(raw, -torque_limit), torque_limit)
+over [t, t + h], inputs held:  I += ki e h  unless the command is saturated in the direction of e
+                               T_bar += (1 - exp(-h / tau_torque)) (torque_surface - T_bar)
+I(t0) = T_bar(t0) = torque_init</pre>"""
 
 
 def variable_table() -> tuple[Variable, ...]:
     """The controller FMU variables; value references 1, 2, ... in table order."""
-    return tuple(Variable(name, i, kind, caus, var, unit, start, desc)
+    return tuple(Variable(name, i, kind, caus, var, unit, start, desc, *RANGES.get(name, (None, None)),
+                          DEPENDS.get(name, ()))
                  for i, (name, kind, caus, var, unit, start, desc) in enumerate(_TABLE, start=1))
 
 
@@ -91,137 +91,29 @@ def fmu_parameters(params: ControllerParams, torque0: float = 0.0) -> dict:
 def c_header() -> str:
     """C header with the value references and the per-variable tables of the controller core."""
     rows = variable_table()
-    caus = {"input": 0, "output": 1, "parameter": 2}
-    var = {"continuous": 0, "discrete": 1, "fixed": 2, "tunable": 3}
-    n = len(rows)
     lines = ["/* Generated by cosim/controller_fmu.py: do not edit. Value references of the top-drive",
              "   controller FMU. */", "#ifndef CTL_VARIABLES_H", "#define CTL_VARIABLES_H", "",
              "enum ctl_vr {"]
     lines += [f"    VR_{v.name.upper()} = {v.vr}," for v in rows]
-    lines += [f"    VR_N_VARS = {n}", "};", "",
-              "/* per variable, index vr-1: start, 1 if Integer, causality (0 input, 1 output, 2 parameter),",
-              "   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable) */",
-              f"static const double CTL_START[{n}] = {{"
-              + ", ".join(repr(float(v.start or 0.0)) for v in rows) + "};",
-              f"static const unsigned char CTL_IS_INT[{n}] = {{"
-              + ", ".join("1" if v.kind == "Integer" else "0" for v in rows) + "};",
-              f"static const unsigned char CTL_CAUSALITY[{n}] = {{"
-              + ", ".join(str(caus[v.causality]) for v in rows) + "};",
-              f"static const unsigned char CTL_VARIABILITY[{n}] = {{"
-              + ", ".join(str(var[v.variability]) for v in rows) + "};",
-              "#endif", ""]
+    lines += [f"    VR_N_VARS = {len(rows)}", "};", ""]
+    lines += c_tables(rows, "CTL")
+    lines += ["#endif", ""]
     return "\n".join(lines)
 
 
-def guid() -> str:
-    """GUID / instantiation token: a UUID from the C sources (core and wrappers) and the header."""
-    h = hashlib.sha256(c_header().encode())
-    for p in [CORE_DIR / n for n in CORE_SOURCES] + [C_DIR / "model_core.h", C_DIR / WRAPPER[2], C_DIR / WRAPPER[3]]:
-        h.update(p.read_bytes())
-    return "{" + str(uuid.UUID(bytes=h.digest()[:16])) + "}"
-
-
-def _num(x, kind: str) -> str:
-    return str(int(x)) if kind == "Integer" else repr(float(x))
-
-
-def _head(fmi_version: int, token: str) -> list[str]:
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    key = "guid" if fmi_version == 2 else "instantiationToken"
-    desc = "top-drive speed controller: PI with anti-windup and torque limit, or soft torque"
-    x = ['<?xml version="1.0" encoding="UTF-8"?>',
-         f'<fmiModelDescription fmiVersion="{fmi_version}.0" modelName="{MODEL_IDENTIFIER}" {key}="{token}"',
-         f'  description={quoteattr(desc)} generationTool="drillstring toolkit (cosim/controller_fmu.py)"',
-         f'  generationDateAndTime="{now}" variableNamingConvention="flat"'
-         + (' numberOfEventIndicators="0">' if fmi_version == 2 else ">")]
-    if fmi_version == 2:
-        x += [f'  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"',
-              '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">',
-              '    <SourceFiles>']
-        x += [f'      <File name="{s}"/>' for s in ("controller_model.c", WRAPPER[2])]
-        x += ['    </SourceFiles>', '  </CoSimulation>']
-    else:
-        x += [f'  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"',
-              '    canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false"'
-              ' providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false"/>']
-    x.append("  <UnitDefinitions>")
-    for name, exps in UNITS.items():
-        attrs = " ".join(f'{k}="{v}"' for k, v in exps.items())
-        x.append(f'    <Unit name="{name}"><BaseUnit {attrs}/></Unit>')
-    x += ["  </UnitDefinitions>", '  <LogCategories>', '    <Category name="logStatusError"/>',
-          '    <Category name="logStatusWarning"/>', '    <Category name="logStatusFatal"/>', '  </LogCategories>',
-          '  <DefaultExperiment startTime="0.0" stepSize="0.001"/>', '  <ModelVariables>']
-    return x
-
-
-def model_description(fmi_version: int, token: str | None = None) -> str:
-    """``modelDescription.xml`` of the controller FMU for FMI ``fmi_version`` (2 or 3)."""
-    if fmi_version not in (2, 3):
-        raise ValueError(f"fmi_version: got {fmi_version!r}; expected 2 or 3")
+def controller_spec() -> FmuSpec:
+    """The :class:`FmuSpec` of the controller FMU."""
     rows = variable_table()
-    x = _head(fmi_version, token or guid())
-    index = {v.name: i for i, v in enumerate(rows, start=1)}  # FMI 2 ScalarVariable index
-    if fmi_version == 3:
-        x.append('    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"'
-                 ' description="simulation time" unit="s"/>')
-    for v in rows:
-        unit = f' unit="{v.unit}"' if v.kind == "Real" and v.unit else ""
-        start = "" if v.start is None else f' start="{_num(v.start, v.kind)}"'
-        attrs = (f'name="{v.name}" valueReference="{v.vr}" causality="{v.causality}" '
-                 f'variability="{v.variability}" description={quoteattr(v.description)}')
-        if fmi_version == 2:
-            x.append(f'    <ScalarVariable {attrs}><{v.kind}{unit}{start}/></ScalarVariable>')
-        else:
-            x.append(f'    <{"Float64" if v.kind == "Real" else "Int32"} {attrs}{unit}{start}/>')
-    x += ['  </ModelVariables>', '  <ModelStructure>']
-    outs = [v for v in rows if v.causality == "output"]
-    if fmi_version == 2:
-        dep = lambda v: " ".join(str(index[n]) for n in DEPENDS[v.name])
-        x.append('    <Outputs>')
-        x += [f'      <Unknown index="{index[v.name]}" dependencies="{dep(v)}"/>' for v in outs]
-        x += ['    </Outputs>', '    <InitialUnknowns>']
-        x += [f'      <Unknown index="{index[v.name]}"/>' for v in outs]
-        x.append('    </InitialUnknowns>')
-    else:
-        vrs = {v.name: v.vr for v in rows}
-        dep = lambda v: " ".join(str(vrs[n]) for n in DEPENDS[v.name])
-        x += [f'    <Output valueReference="{v.vr}" dependencies="{dep(v)}"/>' for v in outs]
-        x += [f'    <InitialUnknown valueReference="{v.vr}"/>' for v in outs]
-    x += ['  </ModelStructure>', '</fmiModelDescription>', '']
-    return "\n".join(x)
+    return FmuSpec(model_identifier=MODEL_IDENTIFIER, model_name=MODEL_IDENTIFIER, description=DESCRIPTION,
+                   variables=rows, core_files=CORE_FILES, header=c_header(), experiment=EXPERIMENT,
+                   annotation=('<controller xmlns="urn:drillstring:controller" modes="0: PI, 1: soft torque" '
+                               'discardRollsBack="true"/>'),
+                   documentation=index_html("top-drive controller FMU", DESCRIPTION, rows, (("Law", LAW),)))
 
 
-def build_description_fmi3(token: str) -> str:
-    """FMI 3.0 ``sources/buildDescription.xml``."""
-    return f'''<?xml version="1.0" encoding="UTF-8"?>
-<fmiBuildDescription fmiVersion="3.0">
-  <BuildConfiguration modelIdentifier="{MODEL_IDENTIFIER}" description="C99; link with -lm">
-    <SourceFileSet language="C99">
-      <SourceFile name="controller_model.c"/>
-      <SourceFile name="{WRAPPER[3]}"/>
-      <PreprocessorDefinition name="DS_GUID" value={quoteattr(token)}/>
-    </SourceFileSet>
-  </BuildConfiguration>
-</fmiBuildDescription>
-'''
-
-
-def write_sources(directory: Path, fmi_version: int) -> Path:
-    """Copy the controller core, the generic FMI layer and its headers, and write the generated
-    ``variables.h`` and ``ds_config.h`` (GUID)."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    for name in CORE_SOURCES:
-        shutil.copy2(CORE_DIR / name, directory / name)
-    shutil.copy2(C_DIR / WRAPPER[fmi_version], directory / WRAPPER[fmi_version])
-    for name in HEADERS[fmi_version]:
-        shutil.copy2(C_DIR / f"fmi{fmi_version}" / name, directory / name)
-    for lic in (C_DIR / f"fmi{fmi_version}").glob("*.txt"):
-        shutil.copy2(lic, directory / lic.name)
-    (directory / "variables.h").write_text(c_header())
-    shutil.copy2(C_DIR / "model_core.h", directory / "model_core.h")
-    (directory / "ds_config.h").write_text(f'#define DS_GUID "{guid()}"\n')
-    return directory
+def guid() -> str:
+    """GUID / instantiation token (:func:`drillstring.fmu.build.token`)."""
+    return token(controller_spec())
 
 
 def build_controller_fmu(out_path, fmi_version: int = 2) -> Path:
@@ -234,27 +126,7 @@ def build_controller_fmu(out_path, fmi_version: int = 2) -> Path:
     BuildError
         gcc missing or failing (the message holds its output).
     """
-    if fmi_version not in (2, 3):
-        raise ValueError(f"fmi_version: got {fmi_version!r}; expected 2 or 3")
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    if gcc is None:
-        raise BuildError("gcc: not found; expected a C99 compiler on PATH")
-    token = guid()
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        src = write_sources(root / "sources", fmi_version)
-        (root / "modelDescription.xml").write_text(model_description(fmi_version, token))
-        if fmi_version == 3:
-            (src / "buildDescription.xml").write_text(build_description_fmi3(token))
-        so = root / "binaries" / PLATFORM_DIR[fmi_version] / f"{MODEL_IDENTIFIER}.so"
-        so.parent.mkdir(parents=True)
-        cmd = [gcc, "-O2", "-fPIC", "-shared", "-std=c99", "-fvisibility=hidden", "-Wall", "-Wl,-Bsymbolic",
-               "-I", str(src), str(src / "controller_model.c"), str(src / WRAPPER[fmi_version]),
-               "-o", str(so), "-lm"]
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode != 0:
-            raise BuildError(f"gcc failed ({res.returncode}): {res.stderr.strip()}")
-        return zip_dir(root, Path(out_path))
+    return package(controller_spec(), out_path, fmi_version)
 
 
 def cached_controller_fmu(cache_dir, fmi_version: int = 2) -> Path:

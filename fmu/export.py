@@ -1,24 +1,46 @@
 """Export a drillstring case as an FMI 2.0 or 3.0 Co-Simulation FMU.
 
 ``export_fmu`` runs the chain load_case -> mesh -> assemble -> static -> linearize -> reduce,
-writes ``resources/`` (``drillstring.bin`` for the C core, ``profile.npz`` for Python-side
-reconstruction of profiles), compiles the generic shared library and zips it with the model
-description and the C sources.  ``package_fmu`` does the packaging for any ReducedModel.
+and ``package_fmu`` packages any ReducedModel: ``resources/`` (``drillstring.bin`` for the C
+core, ``profile.npz`` for Python-side reconstruction of profiles), the generic drillstring core
+``fmu/c/drillstring_model.c`` and the FMU toolchain of :mod:`drillstring.fmu.build` (model
+description, sources, binary, documentation, licence, reproducible archive).
 """
 from __future__ import annotations
 
-import tempfile
+import hashlib
+import io
+from html import escape
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .build import PLATFORM_DIR, compile_library, guid, write_sources, zip_dir
-from .model_description import (MODEL_IDENTIFIER, build_description_fmi3, model_description_fmi2,
-                                model_description_fmi3)
+from .build import C_DIR, FmuSpec, package
+from .documentation import index_html
+from .model_description import MODEL_IDENTIFIER
 from .reduce import reduce_case
-from .reduced import DEFAULT_MODES, ReducedModel, write_resources
-from .variables import variable_table
+from .reduced import DEFAULT_MODES, ReducedModel, to_bytes
+from .variables import c_header, variable_table
 
+#: The drillstring model core (compiled with the generic FMI layer).
+CORE_FILES = (C_DIR / "drillstring_model.c",)
+#: DefaultExperiment of every export: 10 s at the integrator's default tolerance (rtol) and a
+#: 1 ms communication step (the step of the project's scenarios).
+EXPERIMENT = {"startTime": 0.0, "stopTime": 10.0, "tolerance": 1.0e-4, "stepSize": 1.0e-3}
+
+EQUATIONS = """<p>Reduced nonlinear drillstring in modal coordinates q (n modes) about the quasi-static
+state, in the frame turning at the top-drive speed &Omega;:</p>
+<pre>m q'' + (s_d c0 + &Omega; g) q' + (k0 + &Omega;^2 k2) q + r_theta d&Omega;/dt
+     = f_bias + sum_j P_j^T F_j(P_j q, P_j q', &Omega;) + P_bit^T F_bit
+d&Omega;/dt = (omega_td_set - &Omega;)/tau_td               (drive_mode 0)
+         = (torque_motor - T_td(q))/J_td               (drive_mode 1)</pre>
+<p>F_j: wall contact at candidate node j (penalty normal force with damping, regularised Coulomb
+friction); F_bit: bit-rock contact (axial penalty around the rock position set by wob_set, torque
+on bit by bit_law 0 or 1). Integrator: trapezoidal rule (Newmark average acceleration) with adaptive
+internal steps (local error control with rtol, largest step h_max) inside each communication step.
+An integrator failure returns Discard with the state rolled back to the start of the step.
+Full equations: docs/fmu.md of the drillstring toolkit.</p>"""
 
 
 def defaults_of(rm: ReducedModel) -> dict[str, float]:
@@ -27,8 +49,71 @@ def defaults_of(rm: ReducedModel) -> dict[str, float]:
             "c_bit": rm.c_bit}
 
 
+def resource_id(data: bytes) -> int:
+    """Identity of ``drillstring.bin``: its FNV-1a 64 checksum, the file's last 8 bytes (the C core
+    verifies it against the content when it loads the file)."""
+    return int.from_bytes(data[-8:], "little")
+
+
+def _annotation(rm: ReducedModel, case_hash: str, res_sha: str, profile: dict | None) -> str:
+    md = None if profile is None or "md" not in profile else np.asarray(profile["md"])
+    cand = np.asarray(rm.cand_nodes, int)
+    attrs = (f'case={quoteattr(rm.name)} caseHash="{case_hash}" resourcesSha256="{res_sha}" nModes="{rm.n}" '
+             f'nCandidates="{rm.nc}" nOutputNodes="{rm.n_out}" drivemodes="0: speed set-point, 1: motor torque" '
+             f'omega0="{rm.Omega0!r}" surfaceTorque="{rm.T_s!r}" wobStatic="{rm.WOB_s!r}" hookLoad="{rm.H_s!r}" '
+             f'discardRollsBack="true"')
+    parts = [f'<drillstring xmlns="urn:drillstring:fmu" {attrs}>']
+    if "omega2" in (profile or {}):
+        f = np.sqrt(np.maximum(np.asarray(profile["omega2"], float), 0.0)) / (2 * np.pi)
+        parts.append(f'<modes frequenciesHz="{" ".join(f"{x:.6g}" for x in f)}"/>')
+    if cand.size == rm.nc:
+        parts.append(f'<candidates nodes="{" ".join(str(int(j)) for j in cand)}"'
+                     + (f' md="{" ".join(f"{md[j]:.6g}" for j in cand)}"' if md is not None else "") + "/>")
+        out = cand[np.asarray(rm.out_idx, int)] if rm.n_out else np.zeros(0, int)
+        parts.append(f'<outputNodes nodes="{" ".join(str(int(j)) for j in out)}"/>')
+    parts.append("</drillstring>")
+    return "".join(parts)
+
+
+def drillstring_spec(rm: ReducedModel, profile: dict | None = None, description: str | None = None,
+                     case_hash: str = "") -> FmuSpec:
+    """The :class:`FmuSpec` of the drillstring FMU of ``rm``."""
+    variables = variable_table(rm.n, rm.n_out, defaults_of(rm))
+    desc = description or f"reduced nonlinear drillstring '{rm.name}' (n = {rm.n} modes, {rm.nc} contact candidates)"
+    data = to_bytes(rm)
+    resources = {"drillstring.bin": data}
+    if profile is not None:
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **profile)
+        resources["profile.npz"] = _stable_npz(buf.getvalue())
+    res_sha = hashlib.sha256(data).hexdigest()
+    case_html = (f"<p>Case <b>{escape(rm.name)}</b>{' (sha256 ' + case_hash + ')' if case_hash else ''}: "
+                 f"n = {rm.n} modes, {rm.nc} wall-contact candidate nodes, {rm.n_out} output nodes; static speed "
+                 f"{rm.Omega0:.6g} rad/s, surface torque {rm.T_s:.6g} N m, WOB {rm.WOB_s:.6g} N, hook load "
+                 f"{rm.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
+    return FmuSpec(
+        model_identifier=MODEL_IDENTIFIER, model_name="drillstring", description=desc, variables=variables,
+        core_files=CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(data),
+        experiment=EXPERIMENT, annotation=_annotation(rm, case_hash, res_sha, profile),
+        documentation=index_html(f"drillstring FMU: {rm.name}", desc, variables,
+                                 (("Equations", EQUATIONS), ("Case", case_html))))
+
+
+def _stable_npz(data: bytes) -> bytes:
+    """``np.savez_compressed`` output with fixed entry dates (byte-reproducible)."""
+    import zipfile
+    src = zipfile.ZipFile(io.BytesIO(data))
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(src.namelist()):
+            info = zipfile.ZipInfo(name, (1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, src.read(name))
+    return out.getvalue()
+
+
 def package_fmu(rm: ReducedModel, out_path: str | Path, fmi_version: int = 2, profile: dict | None = None,
-                description: str | None = None) -> Path:
+                description: str | None = None, case_hash: str = "") -> Path:
     """Write ``rm`` as an FMU archive at ``out_path`` and return the path.
 
     Parameters
@@ -40,26 +125,25 @@ def package_fmu(rm: ReducedModel, out_path: str | Path, fmi_version: int = 2, pr
     fmi_version : {2, 3}
     profile : dict of arrays, optional
         Written to ``resources/profile.npz`` (mode shapes and mesh for profile reconstruction).
+    case_hash : str, optional
+        SHA-256 of the case the model was reduced from (vendor annotation and documentation).
     """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version: got {fmi_version!r}; expected 2 or 3")
-    variables = variable_table(rm.n, rm.n_out, defaults_of(rm))
-    desc = description or f"reduced nonlinear drillstring '{rm.name}' (n = {rm.n} modes, {rm.nc} contact candidates)"
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        write_resources(rm, root / "resources")
-        if profile is not None:
-            np.savez_compressed(root / "resources" / "profile.npz", **profile)
-        g = guid()
-        if fmi_version == 2:
-            (root / "modelDescription.xml").write_text(model_description_fmi2(variables, g, desc))
-        else:
-            (root / "modelDescription.xml").write_text(model_description_fmi3(variables, g, desc))
-            (root / "sources").mkdir()
-            (root / "sources" / "buildDescription.xml").write_text(build_description_fmi3(g))
-        write_sources(root / "sources", fmi_version)
-        compile_library(fmi_version, root / "binaries" / PLATFORM_DIR[fmi_version] / f"{MODEL_IDENTIFIER}.so")
-        return zip_dir(root, Path(out_path))
+    return package(drillstring_spec(rm, profile, description, case_hash), out_path, fmi_version)
+
+
+def case_hash_of(case) -> str:
+    """SHA-256 of a case: of its files (case file and survey) for a path or example name, of its
+    JSON dump for a Case object."""
+    from drillstring.model.case_load import case_files
+    h = hashlib.sha256()
+    if isinstance(case, (str, Path)):
+        for f in case_files(case):
+            h.update(f.read_bytes())
+    else:
+        h.update(case.model_dump_json().encode())
+    return h.hexdigest()
 
 
 def export_fmu(case, out_path: str | Path, fmi_version: int = 2, n_modes: int = DEFAULT_MODES, **reduce_kw) -> Path:
@@ -72,4 +156,4 @@ def export_fmu(case, out_path: str | Path, fmi_version: int = 2, n_modes: int = 
         ``out_path``.
     """
     rm, profile = reduce_case(case, n_modes=n_modes, **reduce_kw)
-    return package_fmu(rm, out_path, fmi_version, profile=profile)
+    return package_fmu(rm, out_path, fmi_version, profile=profile, case_hash=case_hash_of(case))

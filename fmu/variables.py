@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-#: Units declared in the model description: name -> SI base-unit exponents.
+#: Units of every FMU of the toolchain (the drillstring's and the controller's): name -> SI
+#: base-unit exponents; a model description declares the ones its variables use.
 UNITS: dict[str, dict[str, int]] = {
     "s": {"s": 1},
     "m": {"m": 1},
@@ -27,6 +28,9 @@ UNITS: dict[str, dict[str, int]] = {
     "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1},
     "Pa": {"kg": 1, "m": -1, "s": -2},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "rad/(s.N.m)": {"rad": 1, "kg": -1, "m": -2, "s": 1},
 }
 
 
@@ -37,7 +41,10 @@ class Variable:
     ``kind`` is ``"Real"`` (Float64 in FMI 3) or ``"Integer"`` (Int32); ``causality`` one of
     ``input``, ``output``, ``parameter``; ``variability`` ``continuous``, ``discrete``, ``fixed``
     or ``tunable``; ``unit`` a key of :data:`UNITS` or ``""`` (dimensionless); ``start`` the
-    start value (inputs and parameters), ``None`` for outputs.
+    start value (inputs and parameters), ``None`` for outputs; ``min``/``max`` the accepted range
+    of an input or parameter (inclusive; a value outside is rejected with an error); ``depends``
+    the inputs an output depends on directly, at the same communication point without a doStep
+    (FMI ``ModelStructure`` dependencies; ``()``: none).
     """
 
     name: str
@@ -48,6 +55,9 @@ class Variable:
     unit: str
     start: float | int | None
     description: str
+    min: float | int | None = None
+    max: float | int | None = None
+    depends: tuple[str, ...] = ()
 
 
 # name, kind, causality, variability, unit, default start, description
@@ -109,7 +119,32 @@ _FIXED: tuple[tuple, ...] = (
      "initial modal velocity qd_i = kick_qd for i = kick_mode (0: none); a free-response test input"),
     ("kick_qd", "Real", "parameter", "fixed", "", 0.0, "initial modal velocity of mode kick_mode"),
     ("substeps", "Real", "output", "discrete", "", None, "cumulative number of accepted internal integrator steps"),
+    ("max_substeps", "Integer", "parameter", "tunable", "", 2000000,
+     "largest number of internal steps in one doStep; beyond it (or below the smallest internal step) "
+     "doStep returns Discard with the state rolled back to the start of the step"),
 )
+
+#: Accepted ranges (inclusive) of the inputs and parameters: physical bounds of a drilling rig
+#: and of the model's validity, so that a host cannot drive the integrator into nonsense
+#: (a value outside is rejected: Error, with the variable, the value and the range logged).
+#: ``"n"`` is the number of modes of the export.
+RANGES: dict[str, tuple[float, float | str]] = {
+    "omega_td_set": (-60.0, 60.0), "torque_motor": (-1.0e6, 1.0e6), "wob_set": (-1.0e7, 1.0e7),
+    "drive_mode": (0, 1), "tau_td": (1.0e-4, 100.0), "J_td": (1.0e-3, 1.0e6), "mu_scale": (0.0, 10.0),
+    "damping_scale": (0.0, 1000.0), "contact_damping_scale": (0.0, 1000.0), "bit_law": (0, 1),
+    "mu_bs": (0.0, 5.0), "mu_bd": (0.0, 5.0), "v_rb": (1.0e-6, 1.0), "cut_eps": (0.0, 1.0e10),
+    "cut_zeta": (1.0e-3, 10.0), "cut_mu_gamma": (0.0, 10.0), "rop": (0.0, 1.0), "omega_reg": (1.0e-6, 10.0),
+    "k_bit": (0.0, 1.0e13), "c_bit": (0.0, 1.0e10), "rtol": (1.0e-14, 0.1), "h_max": (1.0e-8, 1.0),
+    "ssi_window": (1.0e-3, 1.0e4), "init_equilibrium": (0, 1), "kick_mode": (0, "n"),
+    "kick_qd": (-1.0e3, 1.0e3), "max_substeps": (1, 1000000000),
+}
+#: Direct feedthrough: output -> the inputs it depends on at the same communication point. Every
+#: other output is a function of the state only (inputs act through the integration): the speeds
+#: and torques through the top-drive equation, wob/tob hold the bit force of the last step. The
+#: energy is evaluated when read, its bit-rock term with the current wob_set (rock position).
+DEPENDS: dict[str, tuple[str, ...]] = {"energy": ("wob_set",)}
+#: Largest number of modes the C core accepts (the C table's bound of ``kick_mode``).
+N_MODES_MAX = 5000
 
 #: Number of variables whose value reference is the same in every export.
 N_FIXED = len(_FIXED)
@@ -146,7 +181,11 @@ def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None =
             start = d[name]
         if start is not None:
             start = int(start) if kind == "Integer" else float(start)
-        out.append(Variable(name, len(out) + 1, kind, caus, var, unit, start, desc))
+        lo, hi = RANGES.get(name, (None, None))
+        if hi == "n":
+            hi = n_modes
+        out.append(Variable(name, len(out) + 1, kind, caus, var, unit, start, desc, lo, hi,
+                            DEPENDS.get(name, ())))
     for k in range(1, n_out + 1):
         out.append(Variable(f"lateral_{k}", len(out) + 1, "Real", "output", "continuous", "m", None,
                             f"radial displacement at output node {k}"))
@@ -160,6 +199,34 @@ def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None =
         out.append(Variable(f"qd_{i}", len(out) + 1, "Real", "output", "continuous", "", None,
                             f"modal velocity {i}"))
     return tuple(out)
+
+
+_CAUS = {"input": 0, "output": 1, "parameter": 2}
+_VARI = {"continuous": 0, "discrete": 1, "fixed": 2, "tunable": 3}
+
+
+def c_tables(rows: tuple[Variable, ...], prefix: str, what: str = "variable", note: str = "") -> list[str]:
+    """C tables of ``rows`` (index vr - 1) for a model core: ``<prefix>_START``, ``_MIN``, ``_MAX``
+    (no bound: +-DBL_MAX), ``_IS_INT``, ``_CAUSALITY``, ``_VARIABILITY`` and ``_NAME``, the data of
+    the generic checks in ``model_core.h`` (:c:func:`ds_check_set`). Shared by every FMU of the
+    toolchain (the drillstring and the controller)."""
+    n = len(rows)
+    big = repr(1.7976931348623157e308)
+
+    def num(x, default):
+        return default if x is None else repr(float(x))
+    return [
+        f"/* per {what}, index vr-1: start{' (' + note + ')' if note else ''}, accepted range [min, max],",
+        "   1 if Integer, causality (0 input, 1 output, 2 parameter),",
+        "   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable), name */",
+        f"static const double {prefix}_START[{n}] = {{{', '.join(num(v.start, '0.0') for v in rows)}}};",
+        f"static const double {prefix}_MIN[{n}] = {{{', '.join(num(v.min, '-' + big) for v in rows)}}};",
+        f"static const double {prefix}_MAX[{n}] = {{{', '.join(num(v.max, big) for v in rows)}}};",
+        f"static const unsigned char {prefix}_IS_INT[{n}] = {{{', '.join('1' if v.kind == 'Integer' else '0' for v in rows)}}};",
+        f"static const unsigned char {prefix}_CAUSALITY[{n}] = {{{', '.join(str(_CAUS[v.causality]) for v in rows)}}};",
+        f"static const unsigned char {prefix}_VARIABILITY[{n}] = {{{', '.join(str(_VARI[v.variability]) for v in rows)}}};",
+        f"static const char *const {prefix}_NAME[{n}] = {{{', '.join(chr(34) + v.name + chr(34) for v in rows)}}};",
+    ]
 
 
 def c_header() -> str:
@@ -178,24 +245,9 @@ def c_header() -> str:
         "/* per-node and modal blocks: lateral_k = VR_DYN_BASE + k-1, contact_force_k = VR_DYN_BASE + n_out + k-1,",
         "   q_i = VR_DYN_BASE + 2 n_out + i-1, qd_i = VR_DYN_BASE + 2 n_out + n + i-1 */",
     ]
-    caus = {"input": 0, "output": 1, "parameter": 2}
-    var = {"continuous": 0, "discrete": 1, "fixed": 2, "tunable": 3}
-    starts, kinds, causes, varis = [], [], [], []
-    for v in variable_table(0, 0):
-        starts.append(repr(float(v.start)) if isinstance(v.start, (int, float)) else "0.0")
-        kinds.append("1" if v.kind == "Integer" else "0")
-        causes.append(str(caus[v.causality]))
-        varis.append(str(var[v.variability]))
-    lines += [
-        "/* per fixed variable, index vr-1: start (case-dependent ones are overridden from resources),",
-        "   1 if Integer, causality (0 input, 1 output, 2 parameter),",
-        "   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable) */",
-        f"static const double DS_START[{N_FIXED}] = {{{', '.join(starts)}}};",
-        f"static const unsigned char DS_IS_INT[{N_FIXED}] = {{{', '.join(kinds)}}};",
-        f"static const unsigned char DS_CAUSALITY[{N_FIXED}] = {{{', '.join(causes)}}};",
-        f"static const unsigned char DS_VARIABILITY[{N_FIXED}] = {{{', '.join(varis)}}};",
-        "#endif", "",
-    ]
+    lines += c_tables(variable_table(N_MODES_MAX, 0)[:N_FIXED], "DS", "fixed variable",
+                      "case-dependent starts are overridden from resources")
+    lines += ["#endif", ""]
     return "\n".join(lines)
 
 

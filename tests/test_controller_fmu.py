@@ -200,11 +200,10 @@ def test_bad_parameters_inputs_and_states_fail_with_a_logged_reason(ctl, tmp_pat
     with pytest.raises(FMICallException):
         f.doStep(0.0, 1e-3)
     assert "fmi3DoStep: not allowed in state Instantiated" in msgs[-1]
-    f.setFloat64([vr["kp"]], [-1.0])
+    with pytest.raises(FMICallException):  # outside the declared range: rejected, nothing set
+        f.setFloat64([vr["kp"]], [-1.0])
+    assert msgs[-1] == "kp: got -1; expected 1e-06 <= kp <= 1000000000"
     f.enterInitializationMode(startTime=0.0)
-    with pytest.raises(FMICallException):
-        f.exitInitializationMode()
-    assert msgs[-1] == "kp: got -1; expected > 0"
     f.setFloat64([vr["kp"]], [1.0e4])
     f.exitInitializationMode()
     with pytest.raises(FMICallException):

@@ -72,6 +72,7 @@ typedef struct {
     double *pn;            /* |P_j|_F^2: scale of candidate j's rank-3 term in A */
     double pn_bit;         /* |P_w|^2 + |P_theta|^2 at the bit */
     double *dblk;          /* one block for the derived doubles */
+    uint64_t resource_id;  /* FNV-1a checksum of drillstring.bin (its last 8 bytes) */
 } DSModel;
 
 struct DSInstance {
@@ -82,6 +83,7 @@ struct DSInstance {
     DSModel M;
     /* state block: everything that defines the future of the run (copied by Get/SetFMUstate) */
     double *S;
+    double *S0; /* the state at the start of the current doStep (rollback after a failed step) */
     size_t L;
     size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_ap, o_hp, o_jvalid, o_jstale, o_eta,
         o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux,
@@ -126,37 +128,16 @@ static uint64_t fnv1a(const unsigned char *p, size_t n) {
     return h;
 }
 
-static int hexval(char c) {
-    if (c >= '0' && c <= '9') return c - '0';
-    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-    return -1;
-}
-
-/* file:// URI or path -> path of drillstring.bin (malloc'ed) */
-static char *resource_file(const char *loc) {
-    const char *p = loc;
-    size_t n, i, k = 0;
+/* resources directory (a native path) -> path of drillstring.bin (malloc'ed) */
+static char *resource_file(const char *dir) {
+    size_t k;
     char *out;
-    if (!loc) return NULL;
-    if (strncmp(p, "file://", 7) == 0) {
-        p += 7;
-        if (strncmp(p, "localhost/", 10) == 0) p += 9;
-    } else if (strncmp(p, "file:", 5) == 0) {
-        p += 5;
-    }
-    n = strlen(p);
-    out = (char *)malloc(n + 32);
+    if (!dir) return NULL;
+    k = strlen(dir);
+    out = (char *)malloc(k + 32);
     if (!out) return NULL;
-    for (i = 0; i < n; i++) {
-        if (p[i] == '%' && i + 2 < n + 0 && hexval(p[i + 1]) >= 0 && hexval(p[i + 2]) >= 0) {
-            out[k++] = (char)(hexval(p[i + 1]) * 16 + hexval(p[i + 2]));
-            i += 2;
-        } else {
-            out[k++] = p[i];
-        }
-    }
-    while (k > 0 && out[k - 1] == '/') k--;
+    memcpy(out, dir, k);
+    while (k > 1 && (out[k - 1] == '/' || out[k - 1] == '\\')) k--;
     memcpy(out + k, "/drillstring.bin", 17);
     return out;
 }
@@ -218,6 +199,7 @@ static int load_model(DSInstance *d, const char *loc) {
         free(buf); free(path); return DS_ERROR;
     }
     memcpy(&stored, buf + need - 8, 8);
+    M->resource_id = stored;
     if (fnv1a(buf, need - 8) != stored) {
         ds_log(d, DS_ERROR, "logStatusError", "resource file %s: checksum mismatch (corrupt)", path);
         free(buf); free(path); return DS_ERROR;
@@ -1398,14 +1380,18 @@ int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
     return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + 2 * d->M.n);
 }
 
+static const DSVarTable VARS = {VR_N_FIXED, DS_MIN, DS_MAX, DS_IS_INT, DS_CAUSALITY, DS_VARIABILITY, DS_NAME};
+
+uint64_t ds_resource_id(const DSInstance *d) { return d->M.resource_id; }
+
 int ds_set(DSInstance *d, unsigned vr, double value) {
     int mode = ds_mode(d);
-    if (ds_check_set(d, vr, value, VR_N_FIXED, DS_CAUSALITY, DS_VARIABILITY, DS_IS_INT) != DS_OK) return DS_ERROR;
+    if (ds_check_set(d, vr, value, &VARS) != DS_OK) return DS_ERROR;
     if (VAL(d, vr) != value && (mode == DS_MODE_STEP || mode == DS_MODE_INIT)) {
         /* the cached consistent acceleration (and maybe the iteration matrix) no longer holds:
            1 = only the top-drive equation changed, 2 = the forces changed */
         int drive_only = vr == VR_OMEGA_TD_SET || vr == VR_TORQUE_MOTOR || vr == VR_TAU_TD || vr == VR_J_TD;
-        int no_effect = vr == VR_RTOL || vr == VR_H_MAX || vr == VR_SSI_WINDOW;
+        int no_effect = vr == VR_RTOL || vr == VR_H_MAX || vr == VR_SSI_WINDOW || vr == VR_MAX_SUBSTEPS;
         if (!no_effect) {
             double lvl = drive_only ? 1.0 : 2.0;
             if (d->S[d->o_dirty] < lvl) d->S[d->o_dirty] = lvl;
@@ -1584,8 +1570,21 @@ int ds_exit_init(DSInstance *d) {
     return DS_OK;
 }
 
+/* the integrator could not complete the step from t: back to the state at t (the copy S0 taken
+   when the step began), Discard */
+static int step_discarded(DSInstance *d, double t, double at, double ht) {
+    int i;
+    ds_log(d, DS_DISCARD, "logStatusDiscard",
+           "integrator failed at t = %.9g (step size %g, rtol %g, max_substeps %.0f): step from t = %.9g discarded, "
+           "state rolled back to it; retry with a shorter communication step", at, ht, VAL(d, VR_RTOL),
+           VAL(d, VR_MAX_SUBSTEPS), t);
+    memcpy(d->S, d->S0, sizeof(double) * d->L);
+    for (i = 0; i < 2 * (d->M.n + 1); i++) d->piv[i] = (int)d->S[d->o_piv + i];
+    return DS_DISCARD;
+}
+
 int ds_do_step(DSInstance *d, double t, double H) {
-    double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0;
+    double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0, max_sub = VAL(d, VR_MAX_SUBSTEPS);
     long nsub = 0;
     int nfail = 0; /* consecutive Newton failures in this doStep */
     if (!(H > 0.0) || !isfinite(H)) {
@@ -1596,7 +1595,8 @@ int ds_do_step(DSInstance *d, double t, double H) {
         ds_log(d, DS_ERROR, "logStatusError", "currentCommunicationPoint: got %.17g; expected the FMU time %.17g", t, d->S[1]);
         return DS_ERROR;
     }
-    if (check_params(d) != DS_OK) return DS_ERROR;
+    if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; } /* a model error */
+    memcpy(d->S0, d->S, sizeof(double) * d->L);
     /* the consistent acceleration of the current state was computed at the end of the last step;
        inputs changed since then: redo it (only the top-drive equation: shift a by m^-1 r_theta) */
     if (d->S[d->o_dirty] >= 2.0) consistent_accel(d);
@@ -1640,11 +1640,7 @@ int ds_do_step(DSInstance *d, double t, double H) {
             d->S[d->o_eta] = 1.0;
         }
         if (r != 2) nfail = 0;
-        if (ht < 1e-13 * (1.0 + fabs(t)) || ++nsub > 2000000) {
-            ds_log(d, DS_ERROR, "logStatusError", "integrator failed at t = %.9g: step size %g too small (rtol %g)",
-                   t + elapsed, ht, VAL(d, VR_RTOL));
-            return DS_ERROR;
-        }
+        if (ht < 1e-13 * (1.0 + fabs(t)) || (double)++nsub > max_sub) return step_discarded(d, t, t + elapsed, ht);
     }
     d->S[d->o_h] = ht;
     d->S[1] = t + H;
@@ -1666,6 +1662,7 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     layout(d);
     select_kernels(d);
     d->S = (double *)calloc(d->L, sizeof(double));
+    d->S0 = (double *)calloc(d->L, sizeof(double));
     d->y = (double *)calloc(d->M.R4, sizeof(double));
     d->yd = (double *)calloc(d->M.R4, sizeof(double));
     d->Yx = (double *)calloc(d->M.R4, sizeof(double));
@@ -1685,7 +1682,7 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->js = (int *)calloc((size_t)nc + 1, sizeof(int));
     d->Dls = (double *)calloc(15 * ((size_t)nc + 1), sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
-    if (!d->S || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
+    if (!d->S || !d->S0 || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
         !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->B || !d->js || !d->Dls || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
@@ -1717,7 +1714,7 @@ void ds_free(DSInstance *d) {
                 a[10], d->simd);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv);
-    free(d->S); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
+    free(d->S); free(d->S0); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
     free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);

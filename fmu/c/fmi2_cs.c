@@ -1,13 +1,52 @@
-/* FMI 2.0 Co-Simulation wrapper of the drillstring model core.
- * Every entry point checks the instance and its state first; wrong-state calls return fmi2Error
- * with a logged reason. DS_GUID is defined at build time (hash of the C sources). */
+/* FMI 2.0 Co-Simulation layer of a model core (model_core.h): the drillstring and the controller.
+ * Every entry point checks the instance and its state first; wrong-state calls and invalid
+ * arguments return fmi2Error with a logged reason and change nothing. A failure of the model
+ * itself puts the instance in the Error state (only Get*, SetFMUstate, Reset, FreeInstance then);
+ * an integrator failure in doStep returns fmi2Discard with the state rolled back to the start of
+ * the step. The GUID is checked against DS_SOURCE_ID (ds_config.h, generated at build time) and
+ * the identity of the resources (ds_check_token). */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
 #include "model_core.h"
 
-#include "ds_config.h" /* generated at build time: #define DS_GUID "..." */
+#include "ds_config.h" /* generated at build time: #define DS_SOURCE_ID "..." */
+
+static int hexval(char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* fmuResourceLocation (a file URI, RFC 3986: file:///dir, file://localhost/dir or file:/dir,
+   percent-encoded) -> native path (malloc'ed); a location without scheme is taken as a path */
+static char *uri_to_path(const char *loc) {
+    const char *p = loc;
+    size_t n, i, k = 0;
+    char *out;
+    if (!loc) return NULL;
+    if (strncmp(p, "file://", 7) == 0) {
+        p += 7;
+        if (strncmp(p, "localhost/", 10) == 0) p += 9;
+    } else if (strncmp(p, "file:", 5) == 0) {
+        p += 5;
+    }
+    n = strlen(p);
+    out = (char *)malloc(n + 1);
+    if (!out) return NULL;
+    for (i = 0; i < n; i++) {
+        if (p[i] == '%' && i + 2 < n && hexval(p[i + 1]) >= 0 && hexval(p[i + 2]) >= 0) {
+            out[k++] = (char)(hexval(p[i + 1]) * 16 + hexval(p[i + 2]));
+            i += 2;
+        } else {
+            out[k++] = p[i];
+        }
+    }
+    out[k] = 0;
+    return out;
+}
 
 typedef struct {
     DSInstance *ds;
@@ -58,6 +97,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     Comp *k;
+    char *path;
     (void)visible;
     if (!functions || !functions->logger) return NULL;
     if (!instanceName || !instanceName[0]) {
@@ -70,16 +110,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                           "fmi2Instantiate: this FMU supports Co-Simulation only");
         return NULL;
     }
-    if (!fmuGUID || strcmp(fmuGUID, DS_GUID) != 0) {
-        functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: GUID %s does not match the binary (%s)", fmuGUID ? fmuGUID : "(null)", DS_GUID);
-        return NULL;
-    }
     k = (Comp *)calloc(1, sizeof(Comp));
     if (!k) return NULL;
     k->cb = *functions;
-    k->ds = ds_new(instanceName, fmuResourceLocation, log_adapter, k, loggingOn);
+    path = uri_to_path(fmuResourceLocation);
+    if (fmuResourceLocation && !path) { free(k); return NULL; }
+    k->ds = ds_new(instanceName, path, log_adapter, k, loggingOn);
+    free(path);
     if (!k->ds) { free(k); return NULL; }
+    if (ds_check_token(k->ds, fmuGUID, DS_SOURCE_ID) != DS_OK) { ds_free(k->ds); free(k); return NULL; }
     return k;
 }
 
@@ -300,7 +339,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (bad(c, "fmi2DoStep", M_STEP)) return fmi2Error;
     d = ((Comp *)c)->ds;
     r = ds_do_step(d, currentCommunicationPoint, communicationStepSize);
-    return r == DS_OK ? fmi2OK : fmi2Error;
+    return r == DS_OK ? fmi2OK : r == DS_DISCARD ? fmi2Discard : fmi2Error;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -1,13 +1,18 @@
-/* FMI 3.0 Co-Simulation wrapper of the drillstring model core.
- * Every entry point checks the instance and its state first; wrong-state calls return fmi3Error
- * with a logged reason. DS_GUID (the instantiationToken) is defined at build time. */
+/* FMI 3.0 Co-Simulation layer of a model core (model_core.h): the drillstring and the controller.
+ * Every entry point checks the instance and its state first; wrong-state calls and invalid
+ * arguments return fmi3Error with a logged reason and change nothing. A failure of the model
+ * itself puts the instance in the Error state; an integrator failure in doStep returns fmi3Discard
+ * with the state rolled back to the start of the step. resourcePath is a native path (passed on
+ * as it is). The instantiationToken is checked against DS_SOURCE_ID (ds_config.h) and the
+ * identity of the resources (ds_check_token). The independent variable time (value reference 0)
+ * is readable with fmi3GetFloat64; Get/Set of zero variables of any type return fmi3OK. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
 #include "model_core.h"
 
-#include "ds_config.h" /* generated at build time: #define DS_GUID "..." */
+#include "ds_config.h" /* generated at build time: #define DS_SOURCE_ID "..." */
 
 typedef struct {
     DSInstance *ds;
@@ -89,11 +94,6 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", "fmi3InstantiateCoSimulation: missing instance name");
         return NULL;
     }
-    if (!instantiationToken || strcmp(instantiationToken, DS_GUID) != 0) {
-        if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                                   "fmi3InstantiateCoSimulation: instantiationToken does not match the binary");
-        return NULL;
-    }
     if (eventModeUsed || nRequiredIntermediateVariables > 0) {
         if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                                    "fmi3InstantiateCoSimulation: event mode and intermediate variables are not supported");
@@ -105,6 +105,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     k->logMessage = logMessage;
     k->ds = ds_new(instanceName, resourcePath, log_adapter, k, loggingOn);
     if (!k->ds) { free(k); return NULL; }
+    if (ds_check_token(k->ds, instantiationToken, DS_SOURCE_ID) != DS_OK) { ds_free(k->ds); free(k); return NULL; }
     return k;
 }
 
@@ -150,7 +151,9 @@ static fmi3Status get_values(fmi3Instance c, const fmi3ValueReference vr[], size
     size_t i;
     if (bad(c, fn, M_INIT | M_STEP | M_TERM | M_ERR)) return fmi3Error;
     d = ((Inst *)c)->ds;
+    if (nvr > 0 && (!vr || !out)) { ds_log(d, DS_ERROR, "logStatusError", "%s: null array", fn); return fmi3Error; }
     for (i = 0; i < nvr; i++) {
+        if (vr[i] == 0 && !integer) { out[i] = ds_time(d); continue; } /* the independent variable time */
         if (!ds_is_valid_vr(d, vr[i], integer)) {
             ds_log(d, DS_ERROR, "logStatusError", "%s: value reference %u is not a %s variable", fn, vr[i], integer ? "Int32" : "Float64");
             return fmi3Error;
@@ -165,7 +168,12 @@ static fmi3Status set_values(fmi3Instance c, const fmi3ValueReference vr[], size
     size_t i;
     if (bad(c, fn, M_INST | M_INIT | M_STEP)) return fmi3Error;
     d = ((Inst *)c)->ds;
+    if (nvr > 0 && (!vr || !val)) { ds_log(d, DS_ERROR, "logStatusError", "%s: null array", fn); return fmi3Error; }
     for (i = 0; i < nvr; i++) {
+        if (vr[i] == 0 && !integer) {
+            ds_log(d, DS_ERROR, "logStatusError", "%s: time (value reference 0) is the independent variable; cannot be set", fn);
+            return fmi3Error;
+        }
         if (!ds_is_valid_vr(d, vr[i], integer)) {
             ds_log(d, DS_ERROR, "logStatusError", "%s: value reference %u is not a %s variable", fn, vr[i], integer ? "Int32" : "Float64");
             return fmi3Error;
@@ -269,7 +277,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
     if (lastSuccessfulTime) *lastSuccessfulTime = ds_time(d);
-    return r == DS_OK ? fmi3OK : fmi3Error;
+    return r == DS_OK ? fmi3OK : r == DS_DISCARD ? fmi3Discard : fmi3Error;
 }
 
 /* ---- not supported by a Co-Simulation-only FMU without events (generated stubs) ---- */
@@ -279,122 +287,146 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
 }
 
 fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetFloat32", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetFloat32");
 }
 
 fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetInt8", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetInt8");
 }
 
 fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetUInt8", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetUInt8");
 }
 
 fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetInt16", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetInt16");
 }
 
 fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetUInt16", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetUInt16");
 }
 
 fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetUInt32", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetUInt32");
 }
 
 fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetInt64", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetInt64");
 }
 
 fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetUInt64", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetUInt64");
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Boolean values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetBoolean", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetBoolean");
 }
 
 fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3String values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetString", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetString");
 }
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)valueSizes; (void)values; (void)nValues;
+    (void)valueReferences; (void)valueSizes; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetBinary", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetBinary");
 }
 
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Clock values[]) {
-    (void)valueReferences; (void)nValueReferences; (void)values;
+    (void)valueReferences; (void)values;
+    if (nValueReferences == 0) return bad(instance, "fmi3GetClock", M_INIT | M_STEP | M_TERM | M_ERR) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3GetClock");
 }
 
 fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetFloat32", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetFloat32");
 }
 
 fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetInt8", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetInt8");
 }
 
 fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetUInt8", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetUInt8");
 }
 
 fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetInt16", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetInt16");
 }
 
 fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetUInt16", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetUInt16");
 }
 
 fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetUInt32", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetUInt32");
 }
 
 fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetInt64", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetInt64");
 }
 
 fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetUInt64", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetUInt64");
 }
 
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Boolean values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetBoolean", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetBoolean");
 }
 
 fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3String values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
+    (void)valueReferences; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetString", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetString");
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)valueSizes; (void)values; (void)nValues;
+    (void)valueReferences; (void)valueSizes; (void)values; (void)nValues;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetBinary", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetBinary");
 }
 
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Clock values[]) {
-    (void)valueReferences; (void)nValueReferences; (void)values;
+    (void)valueReferences; (void)values;
+    if (nValueReferences == 0) return bad(instance, "fmi3SetClock", M_INST | M_INIT | M_STEP) ? fmi3Error : fmi3OK;
     return unsupported(instance, "fmi3SetClock");
 }
 
@@ -429,42 +461,42 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
 }
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers;
+    (void)valueReferences; (void)intervals; (void)qualifiers;
     return unsupported(instance, "fmi3GetIntervalDecimal");
 }
 
 fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers;
+    (void)valueReferences; (void)counters; (void)resolutions; (void)qualifiers;
     return unsupported(instance, "fmi3GetIntervalFraction");
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[]) {
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
+    (void)valueReferences; (void)shifts;
     return unsupported(instance, "fmi3GetShiftDecimal");
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
+    (void)valueReferences; (void)counters; (void)resolutions;
     return unsupported(instance, "fmi3GetShiftFraction");
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 intervals[]) {
-    (void)valueReferences; (void)nValueReferences; (void)intervals;
+    (void)valueReferences; (void)intervals;
     return unsupported(instance, "fmi3SetIntervalDecimal");
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
+    (void)valueReferences; (void)counters; (void)resolutions;
     return unsupported(instance, "fmi3SetIntervalFraction");
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 shifts[]) {
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
+    (void)valueReferences; (void)shifts;
     return unsupported(instance, "fmi3SetShiftDecimal");
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
+    (void)valueReferences; (void)counters; (void)resolutions;
     return unsupported(instance, "fmi3SetShiftFraction");
 }
 
@@ -529,7 +561,7 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nConti
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues;
+    (void)valueReferences; (void)orders; (void)values; (void)nValues;
     return unsupported(instance, "fmi3GetOutputDerivatives");
 }
 

@@ -42,17 +42,21 @@ enum ds_vr {
     VR_KICK_MODE = 37,
     VR_KICK_QD = 38,
     VR_SUBSTEPS = 39,
-    VR_N_FIXED = 39,
-    VR_DYN_BASE = 40  /* lateral_1; then contact_force_k, q_i, qd_i in blocks */
+    VR_MAX_SUBSTEPS = 40,
+    VR_N_FIXED = 40,
+    VR_DYN_BASE = 41  /* lateral_1; then contact_force_k, q_i, qd_i in blocks */
 };
 
 /* per-node and modal blocks: lateral_k = VR_DYN_BASE + k-1, contact_force_k = VR_DYN_BASE + n_out + k-1,
    q_i = VR_DYN_BASE + 2 n_out + i-1, qd_i = VR_DYN_BASE + 2 n_out + n + i-1 */
-/* per fixed variable, index vr-1: start (case-dependent ones are overridden from resources),
+/* per fixed variable, index vr-1: start (case-dependent starts are overridden from resources), accepted range [min, max],
    1 if Integer, causality (0 input, 1 output, 2 parameter),
-   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable) */
-static const double DS_START[39] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 1000.0, 1.0, 1.0, 1.0, 0.0, 0.8, 0.5, 0.005, 60000000.0, 0.6, 0.6, 0.005, 0.05, 100000000.0, 100000.0, 0.0001, 0.001, 5.0, 1.0, 0.0, 0.0, 0.0};
-static const unsigned char DS_IS_INT[39] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0};
-static const unsigned char DS_CAUSALITY[39] = {0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1};
-static const unsigned char DS_VARIABILITY[39] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 2, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 2, 2, 2, 2, 1};
+   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable), name */
+static const double DS_START[40] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 1000.0, 1.0, 1.0, 1.0, 0.0, 0.8, 0.5, 0.005, 60000000.0, 0.6, 0.6, 0.005, 0.05, 100000000.0, 100000.0, 0.0001, 0.001, 5.0, 1.0, 0.0, 0.0, 0.0, 2000000.0};
+static const double DS_MIN[40] = {-60.0, -1000000.0, -10000000.0, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, 0.0, 0.0001, 0.001, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-06, 0.0, 0.001, 0.0, 0.0, 1e-06, 0.0, 0.0, 1e-14, 1e-08, 0.001, 0.0, 0.0, -1000.0, -1.7976931348623157e+308, 1.0};
+static const double DS_MAX[40] = {60.0, 1000000.0, 10000000.0, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.0, 100.0, 1000000.0, 10.0, 1000.0, 1000.0, 1.0, 5.0, 5.0, 1.0, 10000000000.0, 10.0, 10.0, 1.0, 10.0, 10000000000000.0, 10000000000.0, 0.1, 1.0, 10000.0, 1.0, 5000.0, 1000.0, 1.7976931348623157e+308, 1000000000.0};
+static const unsigned char DS_IS_INT[40] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 1};
+static const unsigned char DS_CAUSALITY[40] = {0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 2};
+static const unsigned char DS_VARIABILITY[40] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 2, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 2, 2, 2, 2, 1, 3};
+static const char *const DS_NAME[40] = {"omega_td_set", "torque_motor", "wob_set", "omega_bit", "omega_surface", "torque_surface", "tob", "wob", "hook_load", "bit_lateral", "bit_axial", "contact_force_max", "n_contacts", "ssi", "energy", "drive_mode", "tau_td", "J_td", "mu_scale", "damping_scale", "contact_damping_scale", "bit_law", "mu_bs", "mu_bd", "v_rb", "cut_eps", "cut_zeta", "cut_mu_gamma", "rop", "omega_reg", "k_bit", "c_bit", "rtol", "h_max", "ssi_window", "init_equilibrium", "kick_mode", "kick_qd", "substeps", "max_substeps"};
 #endif

@@ -98,8 +98,12 @@ int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
     return vr >= 1 && vr <= VR_N_VARS && CTL_IS_INT[vr - 1] == (want_integer ? 1 : 0);
 }
 
+static const DSVarTable VARS = {VR_N_VARS, CTL_MIN, CTL_MAX, CTL_IS_INT, CTL_CAUSALITY, CTL_VARIABILITY, CTL_NAME};
+
+uint64_t ds_resource_id(const DSInstance *d) { (void)d; return 0; } /* no resources */
+
 int ds_set(DSInstance *d, unsigned vr, double value) {
-    if (ds_check_set(d, vr, value, VR_N_VARS, CTL_CAUSALITY, CTL_VARIABILITY, CTL_IS_INT) != DS_OK) return DS_ERROR;
+    if (ds_check_set(d, vr, value, &VARS) != DS_OK) return DS_ERROR;
     VAL(d, vr) = value;
     return DS_OK;
 }
@@ -152,7 +156,7 @@ int ds_do_step(DSInstance *d, double t, double h) {
                d->S[O_TIME]);
         return DS_ERROR;
     }
-    if (check_params(d) != DS_OK) return DS_ERROR;
+    if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; } /* a model error */
     e = omega_ref(d) - VAL(d, VR_OMEGA_SURFACE);
     (void)command(d, e, &sat);
     if (!((double)sat * e > 0.0)) d->S[O_I] += VAL(d, VR_KI) * e * h; /* anti-windup */

@@ -22,10 +22,14 @@ enum ctl_vr {
     VR_N_VARS = 15
 };
 
-/* per variable, index vr-1: start, 1 if Integer, causality (0 input, 1 output, 2 parameter),
-   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable) */
+/* per variable, index vr-1: start, accepted range [min, max],
+   1 if Integer, causality (0 input, 1 output, 2 parameter),
+   variability (0 continuous, 1 discrete, 2 fixed, 3 tunable), name */
 static const double CTL_START[15] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 20000.0, 20000.0, 2e-05, 2.0, 100000.0, 0.0};
+static const double CTL_MIN[15] = {-60.0, -1000.0, -100000000.0, -10000000.0, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, -1.7976931348623157e+308, 0.0, 1e-06, 0.0, 0.0, 0.0001, 1.0, -10000000.0};
+static const double CTL_MAX[15] = {60.0, 1000.0, 100000000.0, 10000000.0, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.7976931348623157e+308, 1.0, 1000000000.0, 10000000000.0, 1.0, 10000.0, 10000000.0, 10000000.0};
 static const unsigned char CTL_IS_INT[15] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0};
 static const unsigned char CTL_CAUSALITY[15] = {0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2};
 static const unsigned char CTL_VARIABILITY[15] = {0, 0, 0, 0, 0, 0, 0, 0, 2, 3, 3, 3, 3, 3, 2};
+static const char *const CTL_NAME[15] = {"omega_set", "omega_surface", "torque_surface", "torque_ff", "torque_motor", "omega_ref", "torque_mean", "integral", "mode", "kp", "ki", "k_torque", "tau_torque", "torque_limit", "torque_init"};
 #endif
