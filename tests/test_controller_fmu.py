@@ -252,8 +252,8 @@ def test_master_with_controller_fmu_equals_the_python_unit(ctl, lumped_fmu, tmp_
                                rtol=0, atol=1e-8)
 
 
-def test_ssp_holds_both_fmus_and_the_master_wiring(ctl, lumped_fmu, tmp_path):
-    from drillstring.cosim.ssp import read_ssp, system_parameter_set, write_ssp
+def test_ssp_holds_both_fmus_the_element_wiring_and_per_component_values(ctl, lumped_fmu, tmp_path):
+    from drillstring.cosim.ssp import component_values, read_ssp, write_ssp
     rm, fmu = lumped_fmu
     ssp = write_ssp(tmp_path / "st.ssp", fmu, _closed_loop_scenario("soft_torque"),
                     controller_fmu=ctl[2])
@@ -263,16 +263,26 @@ def test_ssp_holds_both_fmus_and_the_master_wiring(ctl, lumped_fmu, tmp_path):
     assert {"resources/drillstring.fmu", "resources/controller.fmu"} <= set(names)
     ends = {(c.startElement, c.startConnector, c.endElement, c.endConnector)
             for c in ssd.system.connections}
-    assert {("controller", "torque_motor", "drillstring", "torque_motor"),
-            ("drillstring", "omega_surface", "controller", "omega_surface"),
-            ("drillstring", "torque_surface", "controller", "torque_surface"),
-            (None, "omega_set", "controller", "omega_set"),
-            (None, "torque_pulse", "controller", "torque_ff"),
-            (None, "wob_set", "drillstring", "wob_set")} <= ends
-    params = {p.name: p.value for p in system_parameter_set(ssp).parameters}
-    assert params["drillstring.drive_mode"] == "1" and params["controller.mode"] == "1"
-    assert float(params["controller.torque_init"]) == rm.T_s  # bumpless: the static torque
-    assert float(params["controller.k_torque"]) == 3e-4
+    # only element-to-element connections: the FMU-to-FMU part of the master's wiring
+    assert ends == {("controller", "torque_motor", "drillstring", "torque_motor"),
+                    ("drillstring", "omega_surface", "controller", "omega_surface"),
+                    ("drillstring", "torque_surface", "controller", "torque_surface")}
+    assert ssd.system.connectors == []  # no system-level connectors
+    vals = component_values(ssp)
+    assert vals["drillstring"]["drive_mode"] == "1" and vals["controller"]["mode"] == "1"
+    assert float(vals["controller"]["torque_init"]) == rm.T_s  # bumpless: the static torque
+    assert float(vals["controller"]["k_torque"]) == 3e-4
+    # the scenario's set-points at t0 as start values of the inputs the scenario feeds
+    assert float(vals["controller"]["omega_set"]) == rm.Omega0  # no initial given: the FMU's
+    assert float(vals["controller"]["torque_ff"]) == 0.0
+    assert float(vals["drillstring"]["wob_set"]) == rm.WOB_s
+
+
+def _tracking_scenario(mode: str, target: float):
+    return parse_scenario({
+        "name": mode, "duration": "6 s", "step": "1 ms",
+        "drive": {"mode": mode, "kp": 2e4, "ki": 2e4, "k_torque": 3e-4, "tau_torque": "0.5 s"},
+        "rpm": {"initial": f"{target} rad/s"}})
 
 
 @pytest.mark.parametrize("mode", ["pi", "soft_torque"])
@@ -280,21 +290,21 @@ def test_fmpy_ssp_simulation_tracks_the_speed_set_point(ctl, lumped_fmu, tmp_pat
     from fmpy.ssp.simulation import simulate_ssp
     from drillstring.cosim.ssp import system_parameter_set, write_ssp
     rm, fmu = lumped_fmu
-    ssp = write_ssp(tmp_path / f"{mode}.ssp", fmu, _closed_loop_scenario(mode),
+    target = 8.0  # the scenario's set-point, away from the string's start speed
+    ssp = write_ssp(tmp_path / f"{mode}.ssp", fmu, _tracking_scenario(mode, target),
                     parameters={"mu_bs": 0.5}, controller_fmu=ctl[2])
-    target = 8.0
-    r = simulate_ssp(str(ssp), stop_time=6.0, step_size=1e-3,
-                     parameter_set=system_parameter_set(ssp),
-                     input={"omega_set": lambda t: float(np.interp(t, [0.5, 1.5], [6.0, target])),
-                            "wob_set": lambda t: rm.WOB_s})
-    t, om = r["time"], r["omega_surface"]
-    assert abs(om[t < 0.4].mean() - rm.Omega0) < 0.01 * rm.Omega0  # started at the case speed
-    # integral action: no steady error. The ramp lag ~ J_td * 2 rad/s^2 / kp = 0.1 rad/s decays
-    # with the slow closed-loop pole ki/kp = 1/s: 0.1 e^-3.5 = 3e-3 rad/s after t = 5 s, plus
-    # the ripple of the lightly damped string torsion; bound 1e-2 rad/s (0.13 %)
+    r = simulate_ssp(str(ssp), stop_time=6.0, step_size=1e-3, parameter_set=system_parameter_set(ssp))
+    t, om = r["time"], r["drillstring.omega_surface"]
+    # started at the case speed (fmpy's row 0 holds the values after its first 1 ms step)
+    assert abs(om[0] - rm.Omega0) < 0.01 * rm.Omega0
+    assert abs(rm.Omega0 - target) > 1.0  # so reaching the target is the controller's doing
+    # integral action: no steady error. The 2 rad/s step (25 % of the set-point) decays with the
+    # slow closed-loop pole ki/kp = 1/s to ~2 e^-5 = 1e-2 rad/s at t = 5 s (soft torque: slower,
+    # its torque feedback softens the loop), plus the ripple of the lightly damped string
+    # torsion: within 1 % of the set-point from t = 5 s on
     late = t >= 5.0
-    assert np.max(np.abs(om[late] - target)) < 1e-2
-    assert abs(r["omega_bit"][late].mean() - target) < 0.05 * target  # the string follows
+    assert np.max(np.abs(om[late] - target)) < 0.01 * target
+    assert abs(r["drillstring.omega_bit"][late].mean() - target) < 0.05 * target  # the string follows
 
 
 def test_controller_fmu_messages_and_failures_reach_the_log_under_its_name(ctl, lumped_fmu, tmp_path,

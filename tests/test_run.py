@@ -335,25 +335,23 @@ def test_ctrl_c_stops_cleanly_with_a_complete_log(toy_fmu, tmp_path):
     assert len(log.series["/bit"]["sim_time"]) == steps + 1
 
 
-def test_ssp_is_schema_valid_and_fmpy_runs_the_same_system(toy_fmu, tmp_path):
+def test_ssp_is_schema_valid_and_fmpy_runs_it_with_the_scenario_start_values(toy_fmu, tmp_path):
     from fmpy.ssp.simulation import simulate_ssp
-    from drillstring.cosim.ssp import read_ssp, write_ssp
-    sc = _sc(duration="1 s", rpm={"initial": "60 rpm", "changes": [
-        {"at": "0.2 s", "to": "90 rpm", "ramp": "0.3 s"}]}, wob={"initial": "50 kN"})
+    from drillstring.cosim.ssp import component_values, read_ssp, system_parameter_set, write_ssp
+    sc = _sc(duration="1 s", rpm={"initial": "90 rpm", "changes": [
+        {"at": "0.2 s", "to": "120 rpm", "ramp": "0.3 s"}]}, wob={"initial": "40 kN"})
     ssp = write_ssp(tmp_path / "sys.ssp", toy_fmu, sc)
     ssd = read_ssp(ssp)  # validates against the SSP 1.0 schema
-    comps = [e for e in ssd.system.elements]
-    assert [c.name for c in comps] == ["drillstring"]
-    ends = {(c.startElement, c.startConnector, c.endElement, c.endConnector)
-            for c in ssd.system.connections}
-    assert (None, "omega_set", "drillstring", "omega_td_set") in ends
-    assert ("drillstring", "omega_bit", None, "omega_bit") in ends
-    inputs = {"omega_set": lambda t: 2 * math.pi, "wob_set": lambda t: 4e4}
-    ref = simulate_ssp(str(ssp), stop_time=0.1, step_size=1e-3, input=inputs)
-    # fmpy's SSP master passes connector values on after each step (inputs start at 0): the
-    # toy's wob output echoes its wob_set input, so from row 1 on it shows the system input
-    np.testing.assert_array_equal(ref["wob"][1:], 4e4)
-    np.testing.assert_array_equal(ref["hook_load"][1:], 2e5 - 4e4)
+    assert [c.name for c in ssd.system.elements] == ["drillstring"]
+    assert ssd.system.connections == [] and ssd.system.connectors == []  # one FMU, nothing to wire
+    vals = component_values(ssp)["drillstring"]
+    # the scenario's set-points at t0 (not the toy's starts 2 pi rad/s, 50 kN) as start values
+    assert float(vals["omega_td_set"]) == 90 * 2 * math.pi / 60 and float(vals["wob_set"]) == 4e4
+    ref = simulate_ssp(str(ssp), stop_time=0.1, step_size=1e-3, parameter_set=system_parameter_set(ssp))
+    # the toy's wob output echoes its wob_set input, its hook load is 2e5 - wob_set: the bound
+    # start value is applied (and not overwritten: the input is no signal connector)
+    np.testing.assert_array_equal(ref["drillstring.wob"], 4e4)
+    np.testing.assert_array_equal(ref["drillstring.hook_load"], 2e5 - 4e4)
 
 
 def test_master_equals_fmpy_simulate_fmu_on_the_same_inputs(toy_fmu, tmp_path):
@@ -382,9 +380,9 @@ def test_ssp_records_the_controller_in_torque_drives(toy_fmu, tmp_path):
     sc = _sc(drive={"mode": "soft_torque", "kp": 1e4})
     read_ssp(write_ssp(tmp_path / "st.ssp", toy_fmu, sc))
     xml = zf.ZipFile(tmp_path / "st.ssp").read("SystemStructure.ssd").decode()
-    assert 'type="org.drillstring.controller"' in xml and 'mode="soft_torque"' in xml
-    assert 'startConnector="torque_motor" endElement="drillstring"' in xml
-    assert '<ssv:Parameter name="drillstring.drive_mode"><ssv:Integer value="1"/>' in xml
+    assert 'type="org.drillstring.scenario"' in xml and 'drive="soft_torque"' in xml
+    assert 'startElement="controller" startConnector="torque_motor" endElement="drillstring"' in xml
+    assert '<ssv:Parameter name="drive_mode"><ssv:Integer value="1"/>' in xml
 
 
 def test_cli_run_with_a_given_fmu(toy_fmu, tmp_path, capsys):
