@@ -274,14 +274,21 @@ def render_markdown(n_modes_example: int = 2, n_out_example: int = 2) -> str:
         "Physics, laws and units: `docs/fmu.md`. Shown for n_out = "
         f"{n_out_example}, n = {n_modes_example}.",
         "",
-        "| vr | name | type | causality | variability | unit | start | description |",
-        "|---:|---|---|---|---|---|---|---|",
+        "Inputs and parameters outside [min, max] are rejected (Error naming the variable, the value and the",
+        "range). 'depends on': the inputs an output changes with at the same communication point",
+        "(ModelStructure dependencies; '-': none, a function of the state).",
+        "",
+        "| vr | name | type | causality | variability | unit | start | min | max | depends on | description |",
+        "|---:|---|---|---|---|---|---|---|---|---|---|",
     ]
     case_dependent = {"omega_td_set", "torque_motor", "wob_set", "k_bit", "c_bit"}
     for v in rows:
         start = "case" if v.name in case_dependent else ("" if v.start is None else f"{v.start:g}")
+        lo = "" if v.min is None else f"{v.min:g}"
+        hi = "" if v.max is None else ("n" if v.name == "kick_mode" else f"{v.max:g}")
+        dep = (", ".join(f"`{d}`" for d in v.depends) or "-") if v.causality == "output" else ""
         txt.append(f"| {v.vr} | `{v.name}` | {v.kind} | {v.causality} | {v.variability} | "
-                   f"{v.unit or '-'} | {start} | {v.description} |")
+                   f"{v.unit or '-'} | {start} | {lo} | {hi} | {dep} | {v.description} |")
     return "\n".join(txt) + "\n"
 
 

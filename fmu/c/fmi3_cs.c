@@ -185,12 +185,14 @@ static fmi3Status set_values(fmi3Instance c, const fmi3ValueReference vr[], size
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Float64 values[], size_t nValues) {
+    (void)nValueReferences;
     if (nValues != nValueReferences) return unsupported(instance, "fmi3GetFloat64 with arrays");
     return get_values(instance, valueReferences, nValueReferences, values, 0, "fmi3GetFloat64");
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Float64 values[], size_t nValues) {
+    (void)nValueReferences;
     if (nValues != nValueReferences) return unsupported(instance, "fmi3SetFloat64 with arrays");
     return set_values(instance, valueReferences, nValueReferences, values, 0, "fmi3SetFloat64");
 }
@@ -461,41 +463,49 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
 }
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)intervals; (void)qualifiers;
     return unsupported(instance, "fmi3GetIntervalDecimal");
 }
 
 fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)counters; (void)resolutions; (void)qualifiers;
     return unsupported(instance, "fmi3GetIntervalFraction");
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)shifts;
     return unsupported(instance, "fmi3GetShiftDecimal");
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)counters; (void)resolutions;
     return unsupported(instance, "fmi3GetShiftFraction");
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 intervals[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)intervals;
     return unsupported(instance, "fmi3SetIntervalDecimal");
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)counters; (void)resolutions;
     return unsupported(instance, "fmi3SetIntervalFraction");
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 shifts[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)shifts;
     return unsupported(instance, "fmi3SetShiftDecimal");
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+    (void)nValueReferences;
     (void)valueReferences; (void)counters; (void)resolutions;
     return unsupported(instance, "fmi3SetShiftFraction");
 }
@@ -561,6 +571,7 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nConti
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
+    (void)nValueReferences;
     (void)valueReferences; (void)orders; (void)values; (void)nValues;
     return unsupported(instance, "fmi3GetOutputDerivatives");
 }
