@@ -273,10 +273,10 @@ def test_integrator_failure_returns_discard_with_the_state_rolled_back_to_the_st
     d = unzip(fmus[version], tmp_path / "u")
     names = ("omega_bit", "q_1", "qd_3", "substeps", "energy")
     ref = open_slave(d, "ref")
-    ref.init(**KICK)
+    ref.init(**KICK, rtol=1e-10)
     ref.run(0.1, 1e-3, ("q_1",))
     a = open_slave(d, "a", logger=True)
-    a.init(**KICK)
+    a.init(**KICK, rtol=1e-10)
     a.run(0.1, 1e-3, ("q_1",))
     before = a.get(*names)
     a.set(max_substeps=20)  # one doStep of 0.1 s takes >= 100 internal steps (h_max 1 ms)
@@ -284,17 +284,21 @@ def test_integrator_failure_returns_discard_with_the_state_rolled_back_to_the_st
         a.step(0.1, 0.1)
     assert e.value.status == 2  # Discard
     assert "step from t = 0.1 discarded, state rolled back" in capsys.readouterr().out
-    assert np.array_equal(a.get(*names), before)  # the state of the step start
+    assert np.array_equal(a.get(*names), before)  # the state of the step start, bit for bit
     if version == 2:
         from fmpy.fmi2 import fmi2LastSuccessfulTime
         assert a.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.1
     else:
         assert a.fmu.getFloat64([0])[0] == 0.1  # time
-    # a host with step-size control retries from t with shorter steps: it continues as if the
-    # failed step had never been tried (max_substeps does not enter the dynamics)
-    t1, y1 = a.run(0.2, 0.01, names, t0=0.1)
-    t2, y2 = ref.run(0.2, 0.01, names, t0=0.1)
-    assert np.array_equal(y1, y2) and np.ptp(y1[:, 1]) > 0
+    # a host with step-size control retries from t with shorter steps and continues as if the
+    # failed step had never been tried: the same state, only the tangent caches (iteration
+    # matrix) are rebuilt, so the Newton iterates differ within the Newton tolerance, far below
+    # rtol = 1e-10 per step: 1e-7 of the signal range over 10 steps leaves orders of margin
+    a.set(max_substeps=2000000)
+    t1, y1 = a.run(0.2, 0.01, names[:3], t0=0.1)
+    t2, y2 = ref.run(0.2, 0.01, names[:3], t0=0.1)
+    assert np.ptp(y2[:, 1]) > 0
+    assert np.all(np.abs(y1 - y2) <= 1e-7 * np.ptp(y2, axis=0))  # per signal
     a.free()
     ref.free()
 

@@ -1570,16 +1570,27 @@ int ds_exit_init(DSInstance *d) {
     return DS_OK;
 }
 
-/* the integrator could not complete the step from t: back to the state at t (the copy S0 taken
-   when the step began), Discard */
+/* Rollback copy of a doStep. The state block minus the tangent caches [o_Kt, o_ssi) (tangent
+   blocks, frozen local tangents, LU slots and pivots: ~85 % of the block, rebuilt when needed):
+   time, inputs, parameters, q, q', q'', Omega, step sizes, stick-slip window, outputs, counters
+   and cached projections. Copied when a doStep starts (paper-3d: 11 kB instead of 80 kB). */
+static void save_step_start(DSInstance *d) {
+    memcpy(d->S0, d->S, sizeof(double) * d->o_Kt);
+    memcpy(d->S0 + d->o_ssi, d->S + d->o_ssi, sizeof(double) * (d->L - d->o_ssi));
+}
+
+/* the integrator could not complete the step from t: back to the state at t (the copy of
+   save_step_start; the tangent caches are marked invalid and rebuilt by the next step), Discard */
 static int step_discarded(DSInstance *d, double t, double at, double ht) {
-    int i;
     ds_log(d, DS_DISCARD, "logStatusDiscard",
            "integrator failed at t = %.9g (step size %g, rtol %g, max_substeps %.0f): step from t = %.9g discarded, "
            "state rolled back to it; retry with a shorter communication step", at, ht, VAL(d, VR_RTOL),
            VAL(d, VR_MAX_SUBSTEPS), t);
-    memcpy(d->S, d->S0, sizeof(double) * d->L);
-    for (i = 0; i < 2 * (d->M.n + 1); i++) d->piv[i] = (int)d->S[d->o_piv + i];
+    memcpy(d->S, d->S0, sizeof(double) * d->o_Kt);
+    memcpy(d->S + d->o_ssi, d->S0 + d->o_ssi, sizeof(double) * (d->L - d->o_ssi));
+    d->S[d->o_jvalid] = 0.0;                           /* tangents rebuilt at the next step */
+    d->S[d->o_slot] = d->S[d->o_slot + 2] = -1.0;      /* LU slots refactored */
+    d->S[d->o_eta] = 1.0;
     return DS_DISCARD;
 }
 
@@ -1596,7 +1607,7 @@ int ds_do_step(DSInstance *d, double t, double H) {
         return DS_ERROR;
     }
     if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; } /* a model error */
-    memcpy(d->S0, d->S, sizeof(double) * d->L);
+    save_step_start(d);
     /* the consistent acceleration of the current state was computed at the end of the last step;
        inputs changed since then: redo it (only the top-drive equation: shift a by m^-1 r_theta) */
     if (d->S[d->o_dirty] >= 2.0) consistent_accel(d);
