@@ -27,7 +27,7 @@ import zipfile
 from pathlib import Path
 
 from .model_description import build_description, model_description
-from .spec import C_DIR, WRAPPER, FmuSpec, generation_tool  # noqa: F401 - re-exported
+from .spec import C_DIR, WRAPPER, FmuSpec
 
 HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
