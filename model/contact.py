@@ -65,7 +65,9 @@ class NodalContact:
 
     ``F (m, 2)`` lateral force (normal + friction) on the string [N], ``T (m,)`` friction torque
     about the string axis [N m], ``J (m, 3, 2)`` derivatives of (F_x, F_y, T) with respect to
-    (u, v), ``f (m,)`` normal force ``K_c(G) G`` (positive in contact) [N], ``r (m,)`` [m].
+    (u, v), ``f (m,)`` normal force ``K_c(G) G`` (positive in contact) [N], ``r (m,)`` [m],
+    ``F_z (m,)`` axial friction force along the nodal z axis (downhole) [N] and ``J_z (m, 2)`` its
+    derivatives with respect to (u, v) [N/m].
     """
 
     F: np.ndarray
@@ -73,19 +75,54 @@ class NodalContact:
     J: np.ndarray
     f: np.ndarray
     r: np.ndarray
+    F_z: np.ndarray | float = 0.0
+    J_z: np.ndarray | float = 0.0
 
 
-def static_contact(u, v, j0, R_e, mu_s, law: ContactLaw, sense: float) -> NodalContact:
+def friction_direction(sense, Omega, trip_speed, R_e):
+    """Components of the unit sliding direction at the contact: ``(c_t, c_a)``, each ``(m,)`` [-].
+
+    The contact point of a string turning at ``Omega`` [rad/s] about +z and moving axially at
+    ``trip_speed`` [m/s] (along +z, downhole positive) slides on the wall with velocity
+    ``v = (v_a, v_t) = (trip_speed, Omega R_e)`` (axial, circumferential along ``t = z x n``).
+    Coulomb friction of magnitude ``mu f`` acts against it (the established torque-and-drag
+    practice for rotation while tripping):
+
+    ``F_friction = -mu f (c_a z + c_t t)``, ``c_a = v_a / |v|``, ``c_t = v_t / |v|``.
+
+    ``sense = 0`` means no friction (``(0, 0)``). With ``trip_speed = 0`` this is
+    ``(sign(Omega), 0)``: the quasi-static state of paper §3.1. At ``|v| = 0`` with friction on
+    the circumferential component is ``sense`` (the paper's limit of a slow rotation).
+
+    Parameters
+    ----------
+    sense : float, 0 = no friction; Omega : rad/s; trip_speed : m/s; R_e : (m,) contact radius [m].
+    """
+    R_e = np.asarray(R_e, dtype=float)
+    if sense == 0:
+        z = np.zeros_like(R_e)
+        return z, z
+    v_t = Omega * R_e
+    v_a = np.full_like(R_e, float(trip_speed))
+    speed = np.hypot(v_t, v_a)
+    moving = speed > 0.0
+    safe = np.where(moving, speed, 1.0)
+    return np.where(moving, v_t / safe, float(sense)), np.where(moving, v_a / safe, 0.0)
+
+
+def static_contact(u, v, j0, R_e, mu_s, law: ContactLaw, sense, axial=0.0) -> NodalContact:
     """Quasi-static contact forces (paper §3.1) and their exact Jacobian (eq. 7).
 
-    ``F_cns = -K_c(G) G n``, ``F_cts = -sense mu_s K_c(G) G t``, ``T_cts = -sense mu_s K_c(G) G R_e``
-    with ``n = (u, v)/r``, ``t = (-v, u)/r`` and ``sense`` = sign of the rotary speed (0: no
-    friction, the static case).
+    ``F_cns = -K_c(G) G n``, ``F_cts = -sense mu_s K_c(G) G t``, ``T_cts = -sense mu_s K_c(G) G R_e``,
+    ``F_z = -axial mu_s K_c(G) G`` with ``n = (u, v)/r``, ``t = (-v, u)/r``; ``sense`` = sign of
+    the rotary speed (0: no friction, the static case) or, with an axial motion, the components
+    ``(sense, axial) = (c_t, c_a)`` of the unit sliding direction (:func:`friction_direction`).
 
     Parameters
     ----------
     u, v : (m,) lateral displacements [m]; j0, R_e : (m,) clearance and outer radius [m];
-    mu_s : (m,) static friction coefficient; law : ContactLaw; sense : -1, 0 or +1.
+    mu_s : (m,) static friction coefficient; law : ContactLaw; sense : -1, 0, +1 or (m,) c_t;
+    axial : 0 or (m,) c_a.
     """
     r = np.hypot(u, v)
     r_safe = np.where(r > 0.0, r, 1.0)
@@ -107,7 +144,9 @@ def static_contact(u, v, j0, R_e, mu_s, law: ContactLaw, sense: float) -> NodalC
     J[..., 1, 1] = -(dg * ny * v + g) - m * dg * ny * u
     J[..., 2, 0] = -m * df * nx * R_e
     J[..., 2, 1] = -m * df * ny * R_e
-    return NodalContact(F=np.stack([Fx, Fy], axis=-1), T=T, J=J, f=f, r=r)
+    a = axial * mu_s
+    J_z = np.stack([-a * df * nx, -a * df * ny], axis=-1)
+    return NodalContact(F=np.stack([Fx, Fy], axis=-1), T=T, J=J, f=f, r=r, F_z=-a * f, J_z=J_z)
 
 
 def contact_law(case) -> ContactLaw:

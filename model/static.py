@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .contact import ContactLaw, static_contact
+from .contact import ContactLaw, friction_direction, static_contact
 from .errors import ConvergenceError  # noqa: F401  (raised here; re-exported)
 from .loads import bit_loads, element_to_nodal_rotations, gravity_load
 from .mesh import Mesh
@@ -89,22 +89,26 @@ class StaticProblem:
     fixed: np.ndarray
     law: ContactLaw
     nodes: np.ndarray  # indices of the nodes with a stop
-    sense: float  # sign of Omega when friction is on, else 0
+    sense: float  # sign of Omega when friction is on (+1 at Omega = 0 with a trip speed), else 0
     Omega: float
+    trip_speed: float = 0.0  # axial speed of the string, + downhole [m/s]; friction: contact.friction_direction
 
 
 def contact_forces(p: StaticProblem, delta: np.ndarray):
     """Global contact force vector and its sparse Jacobian ``dF_cs/d delta`` (eqs. 7-8)."""
     n = p.nodes
     m = p.mesh
-    c = static_contact(delta[6 * n], delta[6 * n + 1], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, p.sense)
+    c_t, c_a = friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius[n])
+    c = static_contact(delta[6 * n], delta[6 * n + 1], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, c_t, c_a)
     F = np.zeros(m.n_dofs)
     F[6 * n] = c.F[:, 0]
     F[6 * n + 1] = c.F[:, 1]
+    F[6 * n + 2] = c.F_z
     F[6 * n + 5] = c.T
-    rows = (6 * n[:, None, None] + np.array([0, 1, 5])[None, :, None]) * np.ones((1, 1, 2), int)
-    cols = (6 * n[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 3, 1), int)
-    J = sp.csr_matrix((c.J.ravel(), (rows.ravel(), cols.ravel())), shape=(m.n_dofs, m.n_dofs))
+    Jn = np.concatenate([c.J[:, :2], c.J_z[:, None], c.J[:, 2:]], axis=1)  # rows (u, v, w, theta_z)
+    rows = (6 * n[:, None, None] + np.array([0, 1, 2, 5])[None, :, None]) * np.ones((1, 1, 2), int)
+    cols = (6 * n[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 4, 1), int)
+    J = sp.csr_matrix((Jn.ravel(), (rows.ravel(), cols.ravel())), shape=(m.n_dofs, m.n_dofs))
     return F, J, c
 
 
@@ -225,7 +229,7 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
         friction=p.sense != 0,
         radial_displacement=r,
         normal_force=f,
-        friction_force=np.abs(p.sense) * m.mu_s * np.abs(f),
+        friction_force=np.hypot(*friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius)) * m.mu_s * np.abs(f),
         friction_torque=T,
         in_contact=(r > m.clearance) & m.can_contact,
         axial_force=axial,
@@ -240,11 +244,12 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
 
 
 def static_problem(mesh: Mesh, K_a: sp.spmatrix, free, fixed, law: ContactLaw, g: float, wob: float,
-                   tob: float, Omega: float, friction: bool = True) -> StaticProblem:
-    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``."""
-    sense = float(np.sign(Omega)) if friction else 0.0
+                   tob: float, Omega: float, friction: bool = True, trip_speed: float = 0.0) -> StaticProblem:
+    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``;
+    friction against the sliding velocity (``Omega`` [rad/s], ``trip_speed`` [m/s], + downhole)."""
+    sense = (float(np.sign(Omega)) or float(trip_speed != 0.0)) if friction else 0.0
     F_s = gravity_load(mesh, g) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
     return StaticProblem(
         mesh=mesh, K=sp.csr_matrix(K_a), F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
-        nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega),
+        nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega), trip_speed=float(trip_speed),
     )
