@@ -10,10 +10,10 @@ import argparse
 import sys
 from importlib.metadata import PackageNotFoundError, version
 
-from drillstring.cli import campbell, compare, examples, export_fmu, run, static, view
+from drillstring.cli import campbell, compare, examples, export_fmu, run, static, tnd, view
 from drillstring.model.errors import CaseError, ConvergenceError
 
-COMMANDS = (examples, static, campbell, export_fmu, run, view, compare)
+COMMANDS = (examples, static, tnd, campbell, export_fmu, run, view, compare)
 
 
 def build_parser() -> argparse.ArgumentParser:

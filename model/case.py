@@ -280,6 +280,10 @@ class Loads(_Model):
     wob: Annotated[float, _si("force"), Field(ge=0)] = 0.0
     tob: Annotated[float, _si("torque"), Field(ge=0)] = 0.0
     rpm: Annotated[float, BeforeValidator(_rpm)] = 0.0  # rev/min (the key names the unit)
+    # torque and drag (drillstring tnd): magnitudes; the operation gives the direction
+    trip_speed: Annotated[float, _si("velocity"), Field(gt=0)] = 0.3  # [m/s] tripping in and out
+    trip_rpm: Annotated[float, BeforeValidator(_rpm), Field(ge=0)] = 0.0  # rev/min while tripping
+    rop: Annotated[float, _si("velocity"), Field(gt=0)] = 10.0 / 3600.0  # [m/s] on bottom (drill, slide)
 
     @property
     def Omega(self) -> float:
@@ -303,6 +307,23 @@ class Boundary(_Model):
         return self
 
 
+def _unit_of(dimension: str) -> BeforeValidator:
+    def check(v: Any) -> Any:
+        if not isinstance(v, str):
+            raise CaseError("", v, f"a unit of {dimension} as a string, e.g. 'kN' or 'klbf'")
+        to_si(f"1 {v}", dimension)
+        return v
+    return BeforeValidator(check)
+
+
+class Display(_Model):
+    """Units of the plots (outputs stay SI): ``force`` (e.g. "kN", "klbf"), ``torque``
+    (e.g. "kN*m", "kft.lbf")."""
+
+    force: Annotated[str, _unit_of("force")] = "kN"
+    torque: Annotated[str, _unit_of("torque")] = "kN*m"
+
+
 class MeshControls(_Model):
     max_element_length: PosLength = 1.0
 
@@ -322,6 +343,7 @@ class Case(_Model):
     loads: Loads = Loads()
     boundary: Boundary = Boundary()
     mesh: MeshControls = MeshControls()
+    display: Display = Display()
 
     @model_validator(mode="wrap")
     @classmethod
