@@ -20,8 +20,9 @@ def add_parser(sub) -> None:
     p.add_argument("--trip-rpm", help="rotation while tripping [rev/min] (default: loads.trip_rpm, 0)")
     p.add_argument("--rop", help="rate of penetration while drilling and sliding, e.g. '20 m/h' (default: loads.rop)")
     p.add_argument("--measured", help="CSV of measured hook loads, header md,hook_load (units in brackets allowed)")
-    p.add_argument("--warm-iter", type=int, default=6,
-                   help="Newton iterations tried from the neighbouring state before the cold solve (0: none)")
+    p.add_argument("--warm-iter", type=int, default=0,
+                   help="FE: Newton iterations tried from the neighbouring state before the cold solve (default 0: none)")
+    p.add_argument("--jobs", type=int, default=1, help="FE: processes solving the depths in parallel (default 1)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=run)
 
@@ -46,6 +47,8 @@ def run(args) -> int:
                 raise err.at(f"--{key.replace('_', '-')}") from None
     if args.warm_iter < 0:
         raise CaseError("--warm-iter", args.warm_iter, "an integer >= 0")
+    if args.jobs < 1:
+        raise CaseError("--jobs", args.jobs, "an integer >= 1")
 
     def progress(i, n):
         print(f"\rFE: depth {i}/{n}", end="", file=sys.stderr, flush=True)
@@ -54,7 +57,7 @@ def run(args) -> int:
 
     data = run_tnd(args.case, args.out, depths=args.depths, friction=args.friction, operations=args.operations,
                    model=args.model, measured=args.measured, plots=not args.no_plots, warm_iter=args.warm_iter,
-                   progress=progress if sys.stderr.isatty() else None, **over)
+                   jobs=args.jobs, progress=progress if sys.stderr.isatty() else None, **over)
     d = data["depths_md"]
     parts = []
     for name in data["models"]:

@@ -76,15 +76,16 @@ def soft_string(s: SoftString, F_bit, T_bit, c_a, c_t) -> SoftStringResult:
     s : SoftString, arrays ``(n_el, *batch)``.
     F_bit : effective tension at the bit [N] (``-WOB`` on bottom, 0 off bottom), broadcast to batch.
     T_bit : torque at the bit (TOB) [N m]; c_a, c_t : components of the unit sliding direction
-        (axial + downhole, circumferential + with the rotation) [-], broadcast to batch.
+        (axial + downhole, circumferential + with the rotation) [-], broadcast against
+        ``(n_el, *batch)`` (per element when the friction radius varies: ``v_t = Omega r``).
 
     Returns
     -------
     SoftStringResult
     """
     batch = np.broadcast_shapes(s.length.shape[1:], s.t_lo.shape[1:-1], s.t_up.shape[1:-1], s.w.shape[1:],
-                                s.r.shape[1:], s.mu.shape[1:], np.shape(F_bit), np.shape(T_bit), np.shape(c_a),
-                                np.shape(c_t))
+                                s.r.shape[1:], s.mu.shape[1:], np.shape(F_bit), np.shape(T_bit))
+    batch = np.broadcast_shapes((s.length.shape[0],) + batch, np.shape(c_a), np.shape(c_t))[1:]
     n = s.length.shape[0]
     tb = s.t_lo + s.t_up
     tb = tb / np.linalg.norm(tb, axis=-1, keepdims=True)

@@ -252,7 +252,12 @@ def soft_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inpu
     mu_case = _section_mu(case, mid)
     mus = np.stack([mu_case if f is None else np.full_like(mu_case, f) for f in friction], axis=1)  # (n, F, D)
     motions = [operation_motion(op, inputs) for op in operations]
-    c_a, c_t = np.array([sliding_direction(m) for m in motions]).T
+    # unit sliding direction per element and operation: (axial, Omega r) / |.|, shape (n_el, n_op, 1, 1)
+    v_a = np.array([m.axial for m in motions])[None, :]
+    v_t = np.array([m.Omega for m in motions])[None, :] * r_fric[:, None]
+    speed = np.hypot(v_a, v_t)
+    safe = np.where(speed > 0, speed, 1.0)
+    c_a, c_t = (np.where(speed > 0, v / safe, 0.0)[:, :, None, None] for v in (v_a, v_t))
     F_bit = np.array([-m.wob for m in motions])
     T_bit = np.array([m.tob for m in motions])
     geo = SoftString(  # batch axes (operation, friction, depth), broadcast in the march
@@ -260,7 +265,7 @@ def soft_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inpu
         w=w[:, None, None, None], r=r_fric[:, None, None, None], mu=mus[:, None, :, :],
     )
     o = (slice(None), None, None)
-    res = soft_string(geo, F_bit[o], T_bit[o], c_a[o], c_t[o])
+    res = soft_string(geo, F_bit[o], T_bit[o], c_a, c_t)
     # profiles at the deepest depth, top-down MD order
     alive = length[:, -1] > 0
     md_nodes = np.concatenate([[depths[-1]], md_up[:, -1]])
@@ -378,14 +383,16 @@ def fe_profile(dm: DepthModel, st: StaticState, inputs: TndInputs) -> Profile:
 
 def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs: TndInputs | None = None,
              settings: StaticSettings = StaticSettings(), trajectory: Trajectory | None = None,
-             progress=None, warm_iter: int = 6) -> TndResult:
+             progress=None, warm_iter: int = 0, jobs: int = 1) -> TndResult:
     """FE hook load and surface torque for every depth (deepest first), operation and friction.
 
     Each solve first tries a warm start (``warm_iter`` iterations, 0: none, see :func:`fe_state`):
     the previous depth's state of the same operation and friction carried over by MD
     (:func:`map_state`); at the deepest depth the first operation's state for the others.
     ``progress(i, n)`` is called after each depth; ``info`` counts solves, Newton iterations
-    and warm starts that converged.
+    and warm starts that converged. Warm starts are off by default: at the nominal stop stiffness
+    they did not converge on paper-3d (docs/tnd.md). ``jobs > 1`` solves interleaved subsets of
+    the depths in that many processes (each depth is independent when no warm start is used).
 
     Raises
     ------
@@ -395,6 +402,8 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
     t0 = time.perf_counter()
     depths = check_depths(case, depths)
     inputs = inputs or TndInputs.from_case(case)
+    if jobs > 1 and depths.size > 1:
+        return _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0)
     traj = trajectory or build_trajectory(case)
     n_o, n_f, n_d = len(operations), len(friction), depths.size
     hook = np.zeros((n_o, n_f, n_d))
@@ -433,3 +442,31 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
                      hook_load=hook, surface_torque=torque, profiles=profiles,
                      info={"seconds": time.perf_counter() - t0, "solves": iters, "newton_iterations": newton,
                            "warm_starts_converged": warm_ok})
+
+
+def _fe_chunk(case, depths, operations, friction, inputs, settings, warm_iter):
+    return fe_sweep(case, depths, operations, friction, inputs, settings, warm_iter=warm_iter)
+
+
+def _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0) -> TndResult:
+    """:func:`fe_sweep` over interleaved subsets of the depths in ``jobs`` processes, merged."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunks = [np.arange(depths.size)[::-1][k::jobs] for k in range(min(jobs, depths.size))]
+    with ProcessPoolExecutor(len(chunks), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(_fe_chunk, case, depths[c], operations, friction, inputs, settings, warm_iter)
+                   for c in chunks]
+        parts = [f.result() for f in futures]
+    shape = (len(operations), len(friction), depths.size)
+    hook, torque = np.zeros(shape), np.zeros(shape)
+    info = {"solves": 0, "newton_iterations": 0, "warm_starts_converged": 0}
+    for c, r in zip(chunks, parts):
+        order = np.argsort(depths[c])
+        hook[:, :, c[order]] = r.hook_load
+        torque[:, :, c[order]] = r.surface_torque
+        for k in info:
+            info[k] += r.info[k]
+    info.update(seconds=time.perf_counter() - t0, jobs=len(chunks))
+    return TndResult(model="fe", depths=depths, operations=tuple(operations), friction=tuple(friction),
+                     hook_load=hook, surface_torque=torque, profiles=parts[0].profiles, info=info)

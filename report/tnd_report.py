@@ -280,7 +280,7 @@ def _save(fig, path: Path) -> Path:
 
 def run_tnd(case_name: str, out_dir: str | Path, depths: str | None = None, friction: str | None = None,
             operations: str | None = None, model: str = "both", measured: str | None = None,
-            plots: bool = True, warm_iter: int = 6, progress=None, **overrides) -> dict:
+            plots: bool = True, warm_iter: int = 0, jobs: int = 1, progress=None, **overrides) -> dict:
     """Load ``case_name``, sweep the depths with the chosen models, write ``tnd.json``,
     ``tnd.csv`` and the PNGs into ``out_dir``. ``overrides``: trip_speed [m/s], rpm, trip_rpm
     [rev/min], rop [m/s], wob [N], tob [N m] replacing the case's ``[loads]``."""
@@ -305,7 +305,7 @@ def run_tnd(case_name: str, out_dir: str | Path, depths: str | None = None, fric
             results[name] = soft_sweep(case, d, ops, mus, inputs, trajectory=traj)
         else:
             results[name] = fe_sweep(case, d, ops, mus, inputs, trajectory=traj, progress=progress,
-                                     warm_iter=warm_iter)
+                                     warm_iter=warm_iter, jobs=jobs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = tnd_to_dict(case, inputs, results)

@@ -1,0 +1,76 @@
+"""Benchmark of torque and drag on ``paper-3d``: the broomstick sweep with both models.
+
+50 bit depths (BHA top to 2000 m) x 5 operations x 3 friction factors (0.2, 0.3, 0.4).
+Targets (issue 10 item 6): soft string under 1 s, FE under 60 s on 2 cores. Prints seconds,
+solves, Newton iterations, converged warm starts and ``uptime`` (load) before and after.
+BLAS pinned to one thread.
+
+    python bench/bench_tnd.py [--depths 50] [--fe-depths 50] [--warm-iter 0] [--jobs 2] [--repeat 3] [--no-fe]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import time
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from drillstring.model.case_load import load_case
+from drillstring.model.survey import build_trajectory
+from drillstring.model.tnd import OPERATIONS, bha_length, fe_sweep, soft_sweep
+
+
+def uptime() -> str:
+    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default="paper-3d")
+    ap.add_argument("--depths", type=int, default=50)
+    ap.add_argument("--fe-depths", type=int, default=None, help="FE depths (default: --depths)")
+    ap.add_argument("--warm-iter", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2, help="FE processes (2 cores)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-fe", action="store_true")
+    args = ap.parse_args()
+    case = load_case(args.case)
+    traj = build_trajectory(case)
+    friction = (0.2, 0.3, 0.4)
+    depths = np.linspace(bha_length(case), case.string_length, args.depths)
+    print(f"case {args.case} on {os.cpu_count()} cores; {uptime()}")
+    with threadpool_limits(1):
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            soft = soft_sweep(case, depths, OPERATIONS, friction, trajectory=traj)
+            times.append(time.perf_counter() - t0)
+        print(f"soft string: {depths.size} depths x {len(OPERATIONS)} operations x {len(friction)} friction: "
+              f"best {min(times):.3f} s of {args.repeat} (target < 1 s); {uptime()}")
+        if args.no_fe:
+            return
+        n_fe = args.fe_depths or args.depths
+        d_fe = np.linspace(bha_length(case), case.string_length, n_fe)
+        t0 = time.perf_counter()
+        fe = fe_sweep(case, d_fe, OPERATIONS, friction, trajectory=traj, warm_iter=args.warm_iter, jobs=args.jobs)
+        dt = time.perf_counter() - t0
+        i = fe.info
+        print(f"FE: {n_fe} depths x {len(OPERATIONS)} x {len(friction)}: {dt:.1f} s, {i['solves']} solves, "
+              f"{i['newton_iterations']} Newton iterations of the reported solves, "
+              f"{i['warm_starts_converged']} warm starts converged (warm_iter {args.warm_iter}), {args.jobs} processes; "
+              f"{dt / i['solves'] * 1e3:.0f} ms per solve; scaled to 50 depths: {dt * 50 / n_fe:.0f} s "
+              f"(target < 60 s); {uptime()}")
+        k = np.searchsorted(depths, d_fe[-1])
+        rel = np.abs(fe.hook_load[:, :, -1] - soft.hook_load[:, :, min(k, depths.size - 1)]) / np.abs(
+            soft.hook_load[:, :, min(k, depths.size - 1)])
+        dif = (fe.hook_load[:, :, -1] - soft.hook_load[:, :, min(k, depths.size - 1)]) / 1e3
+        print(f"FE - soft string hook load at {d_fe[-1]:.6g} m [kN] (relative) per operation (rows) and "
+              "friction 0.2, 0.3, 0.4 (columns):")
+        for op, row, rrow in zip(OPERATIONS, dif, rel):
+            print(f"  {op:10s} " + " ".join(f"{x:8.2f} ({y:6.2%})" for x, y in zip(row, rrow)))
+
+
+if __name__ == "__main__":
+    main()
