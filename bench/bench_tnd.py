@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import time
 
@@ -20,6 +21,13 @@ from threadpoolctl import threadpool_limits
 from drillstring.model.case_load import load_case
 from drillstring.model.survey import build_trajectory
 from drillstring.model.tnd import OPERATIONS, bha_length, fe_sweep, soft_sweep
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and its finished children [s] (a figure that a loaded machine
+    does not inflate, unlike the wall time)."""
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + c.ru_utime + c.ru_stime
 
 
 def uptime() -> str:
@@ -42,22 +50,25 @@ def main() -> None:
     depths = np.linspace(bha_length(case), case.string_length, args.depths)
     print(f"case {args.case} on {os.cpu_count()} cores; {uptime()}")
     with threadpool_limits(1):
-        times = []
+        times, cpu = [], []
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), cpu_seconds()
             soft = soft_sweep(case, depths, OPERATIONS, friction, trajectory=traj)
             times.append(time.perf_counter() - t0)
+            cpu.append(cpu_seconds() - c0)
         print(f"soft string: {depths.size} depths x {len(OPERATIONS)} operations x {len(friction)} friction: "
-              f"best {min(times):.3f} s of {args.repeat} (target < 1 s); {uptime()}")
+              f"best {min(times):.3f} s wall, {min(cpu):.3f} s CPU of {args.repeat} (target < 1 s); {uptime()}")
         if args.no_fe:
             return
         n_fe = args.fe_depths or args.depths
         d_fe = np.linspace(bha_length(case), case.string_length, n_fe)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_seconds()
         fe = fe_sweep(case, d_fe, OPERATIONS, friction, trajectory=traj, warm_iter=args.warm_iter, jobs=args.jobs)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, cpu_seconds() - c0
         i = fe.info
-        print(f"FE: {n_fe} depths x {len(OPERATIONS)} x {len(friction)}: {dt:.1f} s, {i['solves']} solves, "
+        print(f"FE: {n_fe} depths x {len(OPERATIONS)} x {len(friction)}: {dt:.1f} s wall, {dc:.1f} s CPU "
+              f"({dc / i['solves'] * 1e3:.0f} ms CPU per solve; 50 depths on 2 cores, CPU-bound: "
+              f"{dc * 50 / n_fe / 2:.0f} s), {i['solves']} solves, "
               f"{i['newton_iterations']} Newton iterations of the reported solves, "
               f"{i['warm_starts_converged']} warm starts converged (warm_iter {args.warm_iter}), {args.jobs} processes; "
               f"{dt / i['solves'] * 1e3:.0f} ms per solve; scaled to 50 depths: {dt * 50 / n_fe:.0f} s "

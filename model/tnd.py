@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from drillstring.model import elements as el
-from drillstring.model.assembly import assemble, dofs_from_held, element_rotations  # noqa: F401
+from drillstring.model.assembly import assemble, dofs_from_held
 from drillstring.model.case import Case
 from drillstring.model.contact import contact_law
 from drillstring.model.errors import CaseError, ConvergenceError

@@ -221,7 +221,8 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
         ax.plot(measured[1] / fs, measured[0], "kx", ms=6, mew=1.5)
         extra.append(Line2D([], [], color="k", marker="x", lw=0, label="measured"))
     ax.axvline(0, color="0.6", lw=0.8)
-    ax.set(xlabel=f"hook load [{fu}]", ylabel="bit depth MD [m]", title=f"{case.name}: hook load (broomstick)")
+    one = "" if len(first.friction) > 1 else f", {_friction_label(first.friction[0])}"
+    ax.set(xlabel=f"hook load [{fu}]", ylabel="bit depth MD [m]", title=f"{case.name}: hook load (broomstick){one}")
     ax.invert_yaxis()
     ax.grid(alpha=0.3)
     _legend(ax, results, first.operations, extra)
@@ -231,7 +232,7 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
     fig, ax = plt.subplots(figsize=(9, 6))
     _curves(ax, results, "surface_torque", rotating, ts)
     ax.set(xlabel=f"surface torque [{tu_txt}]", ylabel="bit depth MD [m]",
-           title=f"{case.name}: surface torque (rotating operations)")
+           title=f"{case.name}: surface torque (rotating operations){one}")
     ax.set_xlim(left=0)
     ax.invert_yaxis()
     ax.grid(alpha=0.3)
