@@ -182,7 +182,7 @@ def _legend(ax, results: dict[str, TndResult], ops, extra=()):
     if len(first.friction) > 1:
         h += [Line2D([], [], color="k", ls=STYLES[j % 4], label=_friction_label(f)) for j, f in enumerate(first.friction)]
     if len(results) > 1:
-        h += [Line2D([], [], color="k", marker=MARKERS[m], ms=4, lw=1 if m == "soft" else 0.8, label=LABELS[m])
+        h += [Line2D([], [], color="k", marker=MARKERS[m], ms=4, lw=1.4 if m == "soft" else 0.8, label=LABELS[m])
               for m in results]
     h += list(extra)
     ax.legend(handles=h, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
@@ -237,6 +237,9 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
     ax.invert_yaxis()
     ax.grid(alpha=0.3)
     _legend(ax, results, rotating)
+    if "fe" in results:
+        fig.text(0.01, 0.005, "FE: the geometrically linear model's torque does not follow the bend; in a curved "
+                 "well it is below TOB + the wall friction torques (docs/tnd.md)", fontsize=7, color="0.3")
     files.append(_save(fig, out / "surface_torque.png"))
 
     for name, r in results.items():
