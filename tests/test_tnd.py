@@ -34,9 +34,9 @@ A = math.pi / 4 * (OD**2 - ID**2)
 W = (RHO_S - RHO_F) * G * A  # buoyed weight per length [N/m]
 
 
-def pipe_case(inc_deg: float, length: float = 1000.0, h: float = 5.0, **loads) -> object:
+def pipe_case(inc_deg: float, length: float = 1000.0, h: float = 5.0, display=None, **loads) -> object:
     """A plain pipe (no tool joints) in a straight well at ``inc_deg``, mud inside and outside."""
-    return case_from_dict({
+    return case_from_dict({**({"display": display} if display else {}),
         "name": f"tangent-{inc_deg:g}",
         "well": {"survey": {"md": [0.0, length], "inc": [inc_deg, inc_deg], "azi": [30.0, 30.0], "angle_unit": "deg"},
                  "sections": [{"kind": "open_hole", "bottom_md": length, "inner_diameter": HOLE}]},
@@ -288,3 +288,11 @@ def test_fe_sweep_in_two_processes_gives_the_same_states_as_in_one():
     assert np.allclose(two.hook_load, one.hook_load, rtol=1e-12, atol=0)
     assert np.allclose(two.surface_torque, one.surface_torque, rtol=1e-12, atol=1e-9)
     assert np.array_equal(two.profiles[("trip-out", 0)].tension, one.profiles[("trip-out", 0)].tension)
+
+
+def test_display_units_are_checked_for_their_dimension():
+    assert pipe_case(30.0, display={"force": "klbf", "torque": "kft.lbf"}).display.force == "klbf"
+    with pytest.raises(ValueError, match="display.force"):
+        pipe_case(30.0, display={"force": "m"})
+    with pytest.raises(ValueError, match="display.torque"):
+        pipe_case(30.0, display={"torque": "kN"})
