@@ -311,7 +311,10 @@ def _unit_of(dimension: str) -> BeforeValidator:
     def check(v: Any) -> Any:
         if not isinstance(v, str):
             raise CaseError("", v, f"a unit of {dimension} as a string, e.g. 'kN' or 'klbf'")
-        to_si(f"1 {v}", dimension)
+        try:
+            to_si(f"1 {v}", dimension)
+        except CaseError as err:
+            raise CaseError("", v, f"a unit of {dimension} ({err.expected.partition('; ')[2] or err.expected})") from None
         return v
     return BeforeValidator(check)
 
