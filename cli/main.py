@@ -12,10 +12,10 @@ import warnings
 from importlib.metadata import PackageNotFoundError, version
 
 from drillstring.cli import (campbell, campbell_sweep, compare, examples, export_fmu, run, scenarios, static, sweep,
-                             view)
+                             tnd, view)
 from drillstring.model.errors import CaseError, ConvergenceError, SurveyCheckWarning
 
-COMMANDS = (examples, scenarios, static, campbell, export_fmu, run, view, compare, sweep, campbell_sweep)
+COMMANDS = (examples, scenarios, static, tnd, campbell, export_fmu, run, view, compare, sweep, campbell_sweep)
 
 
 class _Version(argparse.Action):

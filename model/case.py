@@ -314,6 +314,10 @@ class Loads(_Model):
     wob: Annotated[float, _si("weight"), Field(ge=0, le=1.0e7)] = 0.0  # a force, or a mass x standard gravity
     tob: Annotated[float, _si("torque"), Field(ge=0, le=1.0e6)] = 0.0
     rpm: Annotated[float, BeforeValidator(_rpm), Field(ge=-1.0e4, le=1.0e4)] = 0.0  # rev/min (the key names the unit)
+    # torque and drag (drillstring tnd): magnitudes; the operation gives the direction
+    trip_speed: Annotated[float, _si("velocity"), Field(gt=0)] = 0.3  # [m/s] tripping in and out
+    trip_rpm: Annotated[float, BeforeValidator(_rpm), Field(ge=0)] = 0.0  # rev/min while tripping
+    rop: Annotated[float, _si("velocity"), Field(gt=0)] = 10.0 / 3600.0  # [m/s] on bottom (drill, slide)
 
     @property
     def Omega(self) -> float:
@@ -332,6 +336,26 @@ class Boundary(_Model):
             if len(set(names)) != len(names):
                 raise CaseError(end, list(names), "each dof name at most once")
         return self
+
+
+def _unit_of(dimension: str) -> BeforeValidator:
+    def check(v: Any) -> Any:
+        if not isinstance(v, str):
+            raise CaseError("", v, f"a unit of {dimension} as a string, e.g. 'kN' or 'klbf'")
+        try:
+            to_si(f"1 {v}", dimension)
+        except CaseError as err:
+            raise CaseError("", v, f"a unit of {dimension} ({err.expected.partition('; ')[2] or err.expected})") from None
+        return v
+    return BeforeValidator(check)
+
+
+class Display(_Model):
+    """Units of the plots (outputs stay SI): ``force`` (e.g. "kN", "klbf"), ``torque``
+    (e.g. "kN*m", "kft.lbf")."""
+
+    force: Annotated[str, _unit_of("force")] = "kN"
+    torque: Annotated[str, _unit_of("torque")] = "kN*m"
 
 
 class MeshControls(_Model):
@@ -368,6 +392,7 @@ class Case(_Model):
     boundary: Boundary = Boundary()
     mesh: MeshControls = MeshControls()
     static: StaticOptions = StaticOptions()
+    display: Display = Display()
 
     @model_validator(mode="wrap")
     @classmethod

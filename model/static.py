@@ -26,7 +26,7 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from .assembly import assemble, elastic_stiffness, rotation_triads
-from .contact import ContactLaw, static_contact
+from .contact import ContactLaw, friction_direction, static_contact
 from .elements import geometric_axial
 from .errors import ConvergenceError  # noqa: F401  (raised here; re-exported)
 from .loads import bit_loads, element_to_nodal_rotations, gravity_load
@@ -115,24 +115,28 @@ class StaticProblem:
     fixed: np.ndarray
     law: ContactLaw
     nodes: np.ndarray  # indices of the nodes with a stop
-    sense: float  # sign of Omega when friction is on, else 0
+    sense: float  # sign of Omega when friction is on (+1 at Omega = 0 with a trip speed), else 0
     Omega: float
     reading: str = "paper"  # rotation reading of K, F_s and the reported torque (assembly.rotation_triads)
     stiffening: bool = False  # add K_GF of the state's own axial force
+    trip_speed: float = 0.0  # axial speed of the string, + downhole [m/s]; friction: contact.friction_direction
 
 
 def contact_forces(p: StaticProblem, delta: np.ndarray):
     """Global contact force vector and its sparse Jacobian ``dF_cs/d delta`` (eqs. 7-8)."""
     n = p.nodes
     m = p.mesh
-    c = static_contact(delta[6 * n], delta[6 * n + 1], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, p.sense)
+    c_t, c_a = friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius[n])
+    c = static_contact(delta[6 * n], delta[6 * n + 1], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, c_t, c_a)
     F = np.zeros(m.n_dofs)
     F[6 * n] = c.F[:, 0]
     F[6 * n + 1] = c.F[:, 1]
+    F[6 * n + 2] = c.F_z
     F[6 * n + 5] = c.T
-    rows = (6 * n[:, None, None] + np.array([0, 1, 5])[None, :, None]) * np.ones((1, 1, 2), int)
-    cols = (6 * n[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 3, 1), int)
-    J = sp.csr_matrix((c.J.ravel(), (rows.ravel(), cols.ravel())), shape=(m.n_dofs, m.n_dofs))
+    Jn = np.concatenate([c.J[:, :2], c.J_z[:, None], c.J[:, 2:]], axis=1)  # rows (u, v, w, theta_z)
+    rows = (6 * n[:, None, None] + np.array([0, 1, 2, 5])[None, :, None]) * np.ones((1, 1, 2), int)
+    cols = (6 * n[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 4, 1), int)
+    J = sp.csr_matrix((Jn.ravel(), (rows.ravel(), cols.ravel())), shape=(m.n_dofs, m.n_dofs))
     return F, J, c
 
 
@@ -335,7 +339,7 @@ def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
         friction=p.sense != 0,
         radial_displacement=r,
         normal_force=f,
-        friction_force=np.abs(p.sense) * m.mu_s * np.abs(f),
+        friction_force=np.hypot(*friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius)) * m.mu_s * np.abs(f),
         friction_torque=T,
         in_contact=(r > m.clearance) & m.can_contact,
         axial_force=axial,
@@ -384,19 +388,20 @@ def element_axial_torque(m: Mesh, u: np.ndarray, reading: str = "paper") -> tupl
 
 def static_problem(mesh: Mesh, K_a: sp.spmatrix | None, free, fixed, law: ContactLaw, g: float, wob: float,
                    tob: float, Omega: float, friction: bool = True, reading: str = "paper",
-                   stiffening: bool = False) -> StaticProblem:
-    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``.
+                   stiffening: bool = False, trip_speed: float = 0.0) -> StaticProblem:
+    """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``;
+    friction against the sliding velocity (``Omega`` [rad/s], ``trip_speed`` [m/s], + downhole).
 
     ``reading``: how nodal rotations enter the elements and the loads (``"paper"`` or
     ``"bend"``, ``model.assembly.rotation_triads``); ``K_a`` is the elastic stiffness in the
     paper reading (``Matrices.K_a``), or None to assemble it; in the ``"bend"`` reading it is
     always assembled. ``stiffening``: add ``K_GF`` of the state's axial force (module docstring).
     """
-    sense = float(np.sign(Omega)) if friction else 0.0
+    sense = (float(np.sign(Omega)) or float(trip_speed != 0.0)) if friction else 0.0
     F_s = gravity_load(mesh, g, reading) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
     K = elastic_stiffness(mesh, reading) if (K_a is None or reading != "paper") else sp.csr_matrix(K_a)
     return StaticProblem(
         mesh=mesh, K=K, F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
         nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega), reading=reading,
-        stiffening=bool(stiffening),
+        stiffening=bool(stiffening), trip_speed=float(trip_speed),
     )
