@@ -11,6 +11,7 @@ import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,6 @@ from fmpy.fmi1 import FMICallException
 from drillstring.cosim.controller_fmu import build_controller_fmu
 from drillstring.cosim.scenario import parse_scenario
 from drillstring.fmu.export import package_fmu
-from drillstring.fmu.reduce import with_defaults
 from drillstring.fmu.validation.lumped import lumped_string
 from drillstring.fmu.validation.slave import open_slave, unzip
 
@@ -327,7 +327,7 @@ def test_a_model_error_in_dostep_enters_the_error_state(fmus, tmp_path, version,
 
 # ---------------------------------------------------------------- 7. instantiation token
 def test_the_token_covers_the_resources_and_mixed_exports_are_refused_at_instantiation(fmus, tmp_path, capsys):
-    other = package_fmu(with_defaults(fmus["rm"], k_bit=2.0 * fmus["rm"].k_bit, name="other"), tmp_path / "o.fmu", 2)
+    other = package_fmu(replace(fmus["rm"], k_bit=2.0 * fmus["rm"].k_bit, name="other"), tmp_path / "o.fmu", 2)
     ta = read_model_description(str(fmus[2])).guid
     tb = read_model_description(str(other)).guid
     assert ta != tb and ta[:20] == tb[:20]  # same binary sources, other resources
