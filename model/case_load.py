@@ -150,6 +150,17 @@ def list_examples() -> list[str]:
     return sorted(p.stem for p in EXAMPLES_DIR.glob("*.toml"))
 
 
+def case_path(path_or_name: str | Path) -> Path:
+    """The case file of a path or a built-in example name; raises CaseError when there is none."""
+    name = str(path_or_name)
+    path = Path(path_or_name)
+    if not path.is_file() and name in list_examples():
+        path = EXAMPLES_DIR / f"{name}.toml"
+    if not path.is_file():
+        raise CaseError("case", name, f"a case file path or a built-in example ({', '.join(list_examples())})")
+    return path
+
+
 def load_case(path_or_name: str | Path) -> Case:
     """Load a case file, or a built-in example by name (see :func:`list_examples`).
 
@@ -158,12 +169,7 @@ def load_case(path_or_name: str | Path) -> Case:
     CaseError
         File missing or not TOML, or any invalid value (one-line message).
     """
-    name = str(path_or_name)
-    path = Path(path_or_name)
-    if not path.is_file() and name in list_examples():
-        path = EXAMPLES_DIR / f"{name}.toml"
-    if not path.is_file():
-        raise CaseError("case", name, f"a case file path or a built-in example ({', '.join(list_examples())})")
+    name, path = str(path_or_name), case_path(path_or_name)
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
@@ -182,12 +188,7 @@ def case_files(path_or_name: str | Path) -> list[Path]:
     CaseError
         As :func:`load_case` for a missing or unreadable case file.
     """
-    name = str(path_or_name)
-    path = Path(path_or_name)
-    if not path.is_file() and name in list_examples():
-        path = EXAMPLES_DIR / f"{name}.toml"
-    if not path.is_file():
-        raise CaseError("case", name, f"a case file path or a built-in example ({', '.join(list_examples())})")
+    path = case_path(path_or_name)
     files = [path]
     try:
         well = tomllib.loads(path.read_text()).get("well", {})
