@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drillstring.cli.sweep import add_cluster_options
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("campbell-sweep", help="critical speeds against bit depth (Campbell per depth), on Dask")
@@ -17,11 +19,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--modes", type=int, default=10, help="modal basis size (default 10)")
     p.add_argument("--orders", default="1", help="excitation orders, comma-separated (default 1)")
     p.add_argument("--out", required=True, help="result folder (Zarr store, CSV, PNG, .rrd)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
-    g.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:8786")
-    p.add_argument("--retries", type=int, default=2, help="Dask retries of a point whose worker was lost")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_cluster_options(p)
     p.set_defaults(func=run)
 
 

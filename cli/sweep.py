@@ -30,11 +30,7 @@ def add_parser(subparsers) -> None:
                    help="bit lateral displacement marking whirl (default: 1.25 x the bit's radial clearance)")
     p.add_argument("--orders", default="1", help="orders of the Campbell critical-speed lines (default 1)")
     p.add_argument("--no-campbell", action="store_true", help="no Campbell lines on the map")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
-    g.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:8786")
-    p.add_argument("--retries", type=int, default=2, help="Dask retries of a point whose worker was lost")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_cluster_options(p)
     p.set_defaults(func=run)
 
 
@@ -47,6 +43,17 @@ def _orders(text: str) -> tuple[int, ...]:
     if not out or min(out) < 1:
         raise CaseError("--orders", text, "positive whole numbers, comma-separated (e.g. 1,2,3)")
     return out
+
+
+
+def add_cluster_options(p) -> None:
+    """Where a sweep runs (``--workers N`` local processes or ``--scheduler ADDRESS``), its Dask
+    retries and progress bar: the options shared by ``sweep`` and ``campbell-sweep``."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    g.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:8786")
+    p.add_argument("--retries", type=int, default=2, help="Dask retries of a point whose worker was lost")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args) -> int:
