@@ -9,7 +9,7 @@ from pathlib import Path
 
 
 def _parse_set(items) -> dict:
-    from drillstring.cosim.units import RunError
+    from drillstring.fmu.fmi_unit import RunError
 
     out = {}
     for it in items or []:
@@ -26,7 +26,7 @@ def _parse_set(items) -> dict:
 def _check_live(args) -> None:
     """Before any work: the viewer extra, the display (to spawn a viewer) and the port of ``--live``."""
     if args.connect and not args.live:
-        from drillstring.cosim.units import RunError
+        from drillstring.fmu.fmi_unit import RunError
         raise RunError(f"--connect: got {args.connect!r} without --live; expected --live --connect ADDRESS")
     if not args.live:
         return

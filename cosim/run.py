@@ -6,7 +6,7 @@ step loop without I/O that yields the samples at ``t_k = t0 + k h``
 (:class:`drillstring.cosim.sink.McapSink`). :func:`run_cosim` strings them together with the
 options of a :class:`RunOptions`.
 
-The wiring (:func:`drillstring.cosim.units.wiring`) depends on the drive: ``speed`` (the
+The wiring (:func:`drillstring.cosim.components.wiring`) depends on the drive: ``speed`` (the
 scenario's speed set-point goes to the FMU's ``omega_td_set``, FMU ``drive_mode`` 0) or ``pi`` /
 ``soft_torque`` (the controller closes the loop on ``omega_surface`` and ``torque_surface`` and
 commands ``torque_motor``, ``drive_mode`` 1). The controller is the Python unit
@@ -32,7 +32,7 @@ from tqdm import tqdm
 from drillstring.cosim.scenario import Scenario
 from drillstring.cosim.sink import McapSink
 from drillstring.cosim.system import build_system, step_loop
-from drillstring.cosim.units import FmuUnit, RunError  # noqa: F401  (the master's public names)
+from drillstring.fmu.fmi_unit import FmuUnit, RunError  # noqa: F401  (the master's public names)
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ SSP 1.0 that these hosts implement:
 * one system, no system-level connectors and no dotted names: every connection goes from an
   element's output connector to an element's input connector (``startElement`` and
   ``endElement`` always given), exactly the FMU-to-FMU connections of the master
-  (:func:`drillstring.cosim.units.wiring`);
+  (:func:`drillstring.cosim.components.wiring`);
 * the component ``drillstring`` (``resources/drillstring.fmu``) with its connected inputs, the
   logged outputs and its bound parameters as connectors; in the ``pi`` / ``soft_torque`` drives
   the component ``controller`` (the native controller FMU, :mod:`drillstring.cosim.controller_fmu`);
@@ -47,7 +47,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from drillstring.cosim.scenario import Scenario, setpoints
-from drillstring.cosim.units import FMU_OUTPUTS, wiring
+from drillstring.cosim.components import FMU_OUTPUTS, wiring
 from drillstring.fmu.variables import UNITS
 
 NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
@@ -96,13 +96,13 @@ def _value(c: SspComponent, name: str, v) -> str:
 
 def element_connections(drive: str) -> list[tuple[str, str, str, str]]:
     """``(startElement, startConnector, endElement, endConnector)`` between FMUs for a drive: the
-    connections of :func:`drillstring.cosim.units.wiring` that do not start at the scenario."""
+    connections of :func:`drillstring.cosim.components.wiring` that do not start at the scenario."""
     return [(c.start_unit, c.start_var, c.end_unit, c.end_var) for c in wiring(drive) if c.start_unit != "scenario"]
 
 
 def scenario_start_values(scenario: Scenario, drive: str, omega0: float, wob0: float) -> dict:
     """``{(element, input): value}``: the scenario set-points at the start time on the inputs the
-    scenario unit feeds (:func:`drillstring.cosim.units.wiring`); ``omega0``, ``wob0`` are the FMU's
+    scenario unit feeds (:func:`drillstring.cosim.components.wiring`); ``omega0``, ``wob0`` are the FMU's
     starts, used when the scenario gives no initial value."""
     sp = setpoints(scenario, np.array([scenario.start_time]), omega0, wob0)
     return {(c.end_unit, c.end_var): float(sp[SETPOINT_OF[c.start_var]][0])

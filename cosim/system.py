@@ -2,8 +2,8 @@
 
 :func:`build_system` wires the units of a run: the drillstring FMU, the scenario's set-points and,
 for the ``pi`` / ``soft_torque`` drives, a top-drive controller (the Python unit or the native
-controller FMU, :func:`drillstring.cosim.units.controller_unit`), connected as
-:func:`drillstring.cosim.units.wiring` says for the drive. Every unit output has a slot in one
+controller FMU, :func:`drillstring.cosim.components.controller_unit`), connected as
+:func:`drillstring.cosim.components.wiring` says for the drive. Every unit output has a slot in one
 signal vector.
 
 :func:`step_loop` steps the system with the fixed communication step ``h`` and yields one
@@ -26,8 +26,9 @@ from typing import Callable, Iterator
 import numpy as np
 
 from drillstring.cosim.scenario import Scenario
-from drillstring.cosim.units import (FMU_INPUTS, FMU_OUTPUTS, FmuUnit, RunError, ScenarioUnit, controller_unit,
-                                     set_start_torque, wiring)
+from drillstring.cosim.components import (FMU_INPUTS, FMU_OUTPUTS, ScenarioUnit, controller_unit,
+                                          set_start_torque, wiring)
+from drillstring.fmu.fmi_unit import FmuUnit, RunError
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ from .assembly import assemble
 from .contact import normal_force_magnitude
 from .elements import geometric_axial, geometric_torque
 from .loads import buoyed_weight_per_length
-from .mesh import Mesh
+from .mesh import Mesh, dofs
 from .static import ConvergenceError
 
 #: ``|a'_1|``, the first zero of Ai' (scipy.special.ai_zeros(1)[1]): vertical heavy-string buckling.
@@ -120,14 +120,15 @@ def tangent_stiffness(problem, state) -> sp.csr_matrix:
                              + geometric_torque(m.length, state.element_twist), problem.reading)
     nodes = np.flatnonzero(state.in_contact & m.can_contact)
     if nodes.size:
-        u, v = state.delta[6 * nodes], state.delta[6 * nodes + 1]
+        ix = dofs(nodes, ("u", "v"))  # (n_contact, 2) global indices
+        u, v = state.delta[ix[:, 0]], state.delta[ix[:, 1]]
         r = np.hypot(u, v)
         f, df = normal_force_magnitude(r, m.clearance[nodes], problem.law)
         n = np.stack([u, v], axis=1) / r[:, None]
         blk = df[:, None, None] * n[:, :, None] * n[:, None, :] + (np.maximum(f, 0.0) / r)[:, None, None] * (
             np.eye(2) - n[:, :, None] * n[:, None, :])
-        rows = (6 * nodes[:, None, None] + np.array([0, 1])[None, :, None]) * np.ones((1, 1, 2), int)
-        cols = (6 * nodes[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 2, 1), int)
+        rows = np.broadcast_to(ix[:, :, None], blk.shape)
+        cols = np.broadcast_to(ix[:, None, :], blk.shape)
         K = K + sp.csr_matrix((blk.ravel(), (rows.ravel(), cols.ravel())), shape=K.shape)
     free = problem.free
     return sp.csr_matrix(K)[free][:, free].tocsc()

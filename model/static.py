@@ -30,7 +30,7 @@ from .contact import ContactLaw, friction_direction, static_contact
 from .elements import geometric_axial
 from .errors import ConvergenceError  # noqa: F401  (raised here; re-exported)
 from .loads import bit_loads, element_to_nodal_rotations, gravity_load
-from .mesh import Mesh
+from .mesh import Mesh, dofs
 
 
 @dataclass(frozen=True)
@@ -127,15 +127,14 @@ def contact_forces(p: StaticProblem, delta: np.ndarray):
     n = p.nodes
     m = p.mesh
     c_t, c_a = friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius[n])
-    c = static_contact(delta[6 * n], delta[6 * n + 1], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, c_t, c_a)
+    ix = dofs(n, ("u", "v", "w", "theta_z"))  # (n_contact, 4) global indices
+    c = static_contact(delta[ix[:, 0]], delta[ix[:, 1]], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, c_t,
+                       c_a)
     F = np.zeros(m.n_dofs)
-    F[6 * n] = c.F[:, 0]
-    F[6 * n + 1] = c.F[:, 1]
-    F[6 * n + 2] = c.F_z
-    F[6 * n + 5] = c.T
+    F[ix[:, 0]], F[ix[:, 1]], F[ix[:, 2]], F[ix[:, 3]] = c.F[:, 0], c.F[:, 1], c.F_z, c.T
     Jn = np.concatenate([c.J[:, :2], c.J_z[:, None], c.J[:, 2:]], axis=1)  # rows (u, v, w, theta_z)
-    rows = (6 * n[:, None, None] + np.array([0, 1, 2, 5])[None, :, None]) * np.ones((1, 1, 2), int)
-    cols = (6 * n[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 4, 1), int)
+    rows = np.broadcast_to(ix[:, :, None], Jn.shape)
+    cols = np.broadcast_to(ix[:, None, :2], Jn.shape)
     J = sp.csr_matrix((Jn.ravel(), (rows.ravel(), cols.ravel())), shape=(m.n_dofs, m.n_dofs))
     return F, J, c
 
@@ -298,7 +297,7 @@ def _start_matrix(p: StaticProblem, settings: StaticSettings) -> sp.csr_matrix:
         return p.K
     k = p.law.k_c * min(settings.k_start, 1.0)
     d = np.zeros(p.mesh.n_dofs)
-    d[6 * p.nodes] = d[6 * p.nodes + 1] = k
+    d[dofs(p.nodes, ("u", "v"))] = k
     return (p.K + sp.diags(d)).tocsr()
 
 

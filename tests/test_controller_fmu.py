@@ -313,7 +313,7 @@ def test_controller_fmu_messages_and_failures_reach_the_log_under_its_name(ctl, 
     name, and a failing controller FMU ends the run with its own reason. Faults injected into the
     real controller unit: its logger receives a warning at t = 0.1 s; at t = 0.2 s it logs a
     reason and its doStep raises."""
-    from drillstring.cosim import units as U
+    from drillstring.fmu import fmi_unit as U
     real = U.FmuUnit.do_step
 
     def do_step(self, t, h):

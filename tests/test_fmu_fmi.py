@@ -4,6 +4,7 @@ bad inputs and resources, several instances, valgrind. Uses the lumped test stri
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -136,7 +137,7 @@ def test_wrong_state_calls_are_refused(fmus):
 @pytest.mark.parametrize("version", [2, 3])
 def test_bad_resources_fail_instantiation_without_crash(fmus, tmp_path, damage, reason, version):
     """A damaged resources/drillstring.bin: the FMU returns no instance (InstantiationError, not a
-    crash), while the same copy undamaged instantiates; FMI 3 (whose log is captured) says why."""
+    crash), while the same copy undamaged instantiates; the error carries the FMU's reason."""
     d = tmp_path / "fmu"
     shutil.copytree(fmus[1][version][1], d)
     open_slave(d).fmu.freeInstance()  # control: the copy itself is good
@@ -150,11 +151,8 @@ def test_bad_resources_fail_instantiation_without_crash(fmus, tmp_path, damage, 
         res.write_bytes(data[:100] + bytes([data[100] ^ 0xFF]) + data[101:])
     else:
         res.write_bytes(b"NOTDSFMU" + data[8:])
-    messages = []
-    with pytest.raises(InstantiationError):
-        open_slave(d, messages=messages)
-    if version == 3:
-        assert any(reason in m for m in messages), messages
+    with pytest.raises(InstantiationError, match=re.escape(reason)):
+        open_slave(d)
 
 
 def _build_host(tmp_path) -> Path:

@@ -23,7 +23,7 @@ from drillstring.cosim.controller_fmu import build_controller_fmu
 from drillstring.cosim.scenario import parse_scenario
 from drillstring.fmu.export import package_fmu
 from drillstring.fmu.validation.lumped import lumped_string
-from drillstring.fmu.validation.slave import open_slave, unzip
+from drillstring.fmu.validation.slave import InstantiationError, open_slave, unzip
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_SRC = ROOT / "fmu" / "c" / "host" / "host.c"
@@ -268,14 +268,13 @@ def test_both_fmus_built_from_sources_run_in_one_c_host_loaded_rtld_global(fmus,
 
 # ---------------------------------------------------------------- 6. Discard and the Error state
 @pytest.mark.parametrize("version", [2, 3])
-def test_integrator_failure_returns_discard_with_the_state_rolled_back_to_the_step_start(fmus, tmp_path, version,
-                                                                                      capsys):
+def test_integrator_failure_returns_discard_with_the_state_rolled_back_to_the_step_start(fmus, tmp_path, version):
     d = unzip(fmus[version], tmp_path / "u")
     names = ("omega_bit", "q_1", "qd_3", "substeps", "energy")
     ref = open_slave(d, "ref")
     ref.init(**KICK, rtol=1e-10)
     ref.run(0.1, 1e-3, ("q_1",))
-    a = open_slave(d, "a", logger=True)
+    a = open_slave(d, "a")
     a.init(**KICK, rtol=1e-10)
     a.run(0.1, 1e-3, ("q_1",))
     before = a.get(*names)
@@ -283,7 +282,7 @@ def test_integrator_failure_returns_discard_with_the_state_rolled_back_to_the_st
     with pytest.raises(FMICallException) as e:
         a.step(0.1, 0.1)
     assert e.value.status == 2  # Discard
-    assert "step from t = 0.1 discarded, state rolled back" in capsys.readouterr().out
+    assert any("step from t = 0.1 discarded, state rolled back" in m for m in a.messages), a.messages
     assert np.array_equal(a.get(*names), before)  # the state of the step start, bit for bit
     if version == 2:
         from fmpy.fmi2 import fmi2LastSuccessfulTime
@@ -304,20 +303,20 @@ def test_integrator_failure_returns_discard_with_the_state_rolled_back_to_the_st
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_a_model_error_in_dostep_enters_the_error_state(fmus, tmp_path, version, capsys):
+def test_a_model_error_in_dostep_enters_the_error_state(fmus, tmp_path, version):
     d = unzip(fmus[version], tmp_path / "u")
-    s = open_slave(d, logger=True)
+    s = open_slave(d)
     s.init()
     s.run(0.01, 1e-3, ("q_1",))
     s.set(mu_bs=0.3, mu_bd=0.6)  # each in its range, together inconsistent (mu_bd <= mu_bs)
     with pytest.raises(FMICallException) as e:
         s.step(0.01, 1e-3)
     assert e.value.status == 3
-    assert "mu_bd: got 0.6; expected <= mu_bs = 0.3" in capsys.readouterr().out
+    assert "mu_bd: got 0.6; expected <= mu_bs = 0.3" in s.messages[-1]
     for call in (lambda: s.set(mu_bd=0.2), lambda: s.step(0.01, 1e-3)):
         with pytest.raises(FMICallException):
             call()
-        assert "not allowed in state Error" in capsys.readouterr().out
+        assert "not allowed in state Error" in s.messages[-1]
     assert s.get("omega_bit")[0] == s.get("omega_bit")[0]  # Get* stays allowed (diagnostics)
     s.fmu.reset()  # the way out: reset, then a new run
     s.init()
@@ -326,16 +325,15 @@ def test_a_model_error_in_dostep_enters_the_error_state(fmus, tmp_path, version,
 
 
 # ---------------------------------------------------------------- 7. instantiation token
-def test_the_token_covers_the_resources_and_mixed_exports_are_refused_at_instantiation(fmus, tmp_path, capsys):
+def test_the_token_covers_the_resources_and_mixed_exports_are_refused_at_instantiation(fmus, tmp_path):
     other = package_fmu(replace(fmus["rm"], k_bit=2.0 * fmus["rm"].k_bit, name="other"), tmp_path / "o.fmu", 2)
     ta = read_model_description(str(fmus[2])).guid
     tb = read_model_description(str(other)).guid
     assert ta != tb and ta[:20] == tb[:20]  # same binary sources, other resources
     d = unzip(fmus[2], tmp_path / "mixed")
     zipfile.ZipFile(other).extract("resources/drillstring.bin", d)  # another export's resources
-    with pytest.raises(Exception, match="instantiate"):
-        open_slave(d, logger=True)
-    assert "the resources belong to another export" in capsys.readouterr().out
+    with pytest.raises(InstantiationError, match="instantiate failed .*the resources belong to another export"):
+        open_slave(d)
 
 
 # ---------------------------------------------------------------- 8. FMI 3 details
@@ -373,17 +371,17 @@ def test_model_description_gives_experiment_ranges_tool_and_annotation(fmus, ver
 
 
 @pytest.mark.parametrize("kind", ["drillstring", "controller"])
-def test_out_of_range_values_are_rejected_naming_variable_value_and_range(fmus, tmp_path, kind, capsys):
+def test_out_of_range_values_are_rejected_naming_variable_value_and_range(fmus, tmp_path, kind):
     d = unzip(fmus[2] if kind == "drillstring" else fmus["ctl2"], tmp_path / "u")
     name, bad = ("omega_td_set", 1.0e6) if kind == "drillstring" else ("omega_set", -1.0e3)
     md = {v.name: v for v in read_model_description(str(d)).modelVariables}
-    s = open_slave(d, logger=True)
+    s = open_slave(d)
     s.init()
     before = s.get(name)[0]
     with pytest.raises(FMICallException):
         s.set(**{name: bad})
     lo, hi = float(md[name].min), float(md[name].max)
-    assert f"{name}: got {bad:.17g}; expected {lo:.15g} <= {name} <= {hi:.15g}" in capsys.readouterr().out
+    assert f"{name}: got {bad:.17g}; expected {lo:.15g} <= {name} <= {hi:.15g}" in s.messages[-1]
     assert s.get(name)[0] == before  # nothing set
     s.step(0.0, 1e-3)  # and the instance goes on
     s.free()

@@ -1,22 +1,21 @@
-"""Co-simulation units with one step interface: the FMUs (drillstring, controller) through fmpy,
-the scenario set-points, and the wiring between them (used by :mod:`drillstring.cosim.run` and :mod:`drillstring.cosim.ssp`).
+"""The one fmpy wrapper of the toolkit: an FMI 2.0 or 3.0 Co-Simulation FMU stepped through fmpy.
 
-Interface: ``start(t0, t_stop)``, ``set_inputs(values)``, ``output_values(k)``, ``do_step(t, h)``,
-``terminate()``; ``feedthrough`` tells whether outputs depend on the inputs at the same time.
+:class:`FmuUnit` is the co-simulation unit of :mod:`drillstring.cosim` (drillstring and controller
+FMUs) and, through the thin by-name adapter :class:`drillstring.fmu.validation.slave.Slave`, the
+handle the tests and benches drive an FMU with. It reads the model description, checks the names
+it is given, captures the FMU's log messages (``messages``), and offers both the fast per-step
+path of a master (``set_inputs`` / ``output_values`` through preallocated ctypes buffers) and
+access by name (``set_values`` / ``get_values``).
 """
 from __future__ import annotations
 
 import ctypes
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from drillstring.cosim.controller import ControllerParams, TopDriveController
-from drillstring.cosim.scenario import Scenario, setpoints
-
-#: instance name -> message sink of the running FMI 2 units (see ``_fmi2_logger``)
+#: instance name -> message sink of the live FMI 2 instances (see ``_fmi2_logger``)
 _LOG_SINKS: dict = {}
 _LOGGER = None
 
@@ -32,8 +31,6 @@ def _fmi2_logger():
     """
     global _LOGGER
     if _LOGGER is None:
-        import ctypes
-
         from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
 
         def dispatch(env, instance_name, status, category, message):
@@ -59,33 +56,12 @@ class RunError(ValueError):
     """A run that cannot start or an FMU that does not fit (one line, names the variable)."""
 
 
-#: FMU variable names the master uses (docs/fmu-variables.md); missing outputs read as 0.
-FMU_INPUTS = ("omega_td_set", "torque_motor", "wob_set")
-FMU_OUTPUTS = ("omega_bit", "omega_surface", "torque_surface", "tob", "wob", "hook_load",
-               "bit_lateral", "bit_axial", "contact_force_max", "ssi")
+class InstantiationError(RunError):
+    """The FMU refused to instantiate (fmpy got a null instance); the text ends with the FMU's
+    log messages, which say why."""
 
 
-@dataclass(frozen=True)
-class Connection:
-    """``start_unit.start_var -> end_unit.end_var``."""
-    start_unit: str
-    start_var: str
-    end_unit: str
-    end_var: str
-
-
-def wiring(drive: str) -> tuple[Connection, ...]:
-    """Connections of the system for a drive mode (``speed``, ``pi`` or ``soft_torque``)."""
-    c = [Connection("scenario", "wob_set", "drillstring", "wob_set")]
-    if drive == "speed":
-        c.append(Connection("scenario", "omega_set", "drillstring", "omega_td_set"))
-    else:
-        c += [Connection("scenario", "omega_set", "controller", "omega_set"),
-              Connection("drillstring", "omega_surface", "controller", "omega_surface"),
-              Connection("drillstring", "torque_surface", "controller", "torque_surface"),
-              Connection("scenario", "torque_pulse", "controller", "torque_ff"),
-              Connection("controller", "torque_motor", "drillstring", "torque_motor")]
-    return tuple(c)
+_INTEGER_TYPES = ("Integer", "Int32", "Enumeration")
 
 
 class FmuUnit:
@@ -94,13 +70,18 @@ class FmuUnit:
     Parameters
     ----------
     path : str or Path
-        The ``.fmu`` file.
+        The ``.fmu`` file (extracted into a temporary directory, removed by :meth:`terminate`), or
+        the directory of an FMU already unzipped (used in place, kept).
     inputs, outputs : sequence of str
-        Variable names set and read each step (outputs missing in the FMU read as 0).
+        Variable names set and read each step by :meth:`set_inputs` / :meth:`output_values`
+        (outputs missing in the FMU read as 0).
     parameters : dict
         Start values set before initialisation (``int`` for Integer variables).
     name : str
         Instance name.
+
+    Life cycle: :meth:`start` (= :meth:`instantiate` + :meth:`initialize`), steps, :meth:`terminate`.
+    ``messages`` collects ``(status, text)`` of every message the instance logs.
     """
 
     feedthrough = False
@@ -108,12 +89,14 @@ class FmuUnit:
     def __init__(self, path, inputs=(), outputs=(), parameters=None, name="drillstring"):
         from fmpy import extract, read_model_description
         self.path, self.name = Path(path), name
-        if not self.path.is_file():
+        unzipped = self.path.is_dir()
+        if not (unzipped or self.path.is_file()):
             raise RunError(f"fmu: got {str(path)!r}; expected an existing .fmu file")
         self.md = read_model_description(str(self.path), validate=False)
         if self.md.coSimulation is None:
             raise RunError(f"fmu: {self.path.name} has no Co-Simulation interface")
         self.fmi3 = self.md.fmiVersion.startswith("3")
+        self.version = 3 if self.fmi3 else 2
         self.variables = {v.name: v for v in self.md.modelVariables}
         for n in inputs:
             if n not in self.variables or self.variables[n].causality != "input":
@@ -125,9 +108,15 @@ class FmuUnit:
                 raise RunError(f"fmu parameter: got {n!r}; expected a variable of "
                                f"{self.path.name}")
         self.messages: list[tuple[int, str]] = []  # (status, text) from the FMU logger
-        self._unzipdir = extract(str(self.path))
+        self._owns_dir = not unzipped
+        self._unzipdir = str(self.path) if unzipped else extract(str(self.path))
         self.resources = Path(self._unzipdir) / "resources"
         self._fmu = None
+
+    @property
+    def fmu(self):
+        """The instantiated fmpy slave (``FMU2Slave`` / ``FMU3Slave``), for calls beyond this API."""
+        return self._fmu
 
     def start_value(self, name: str, default: float = 0.0) -> float:
         """Start value of a variable from the model description (``default`` when absent)."""
@@ -138,44 +127,79 @@ class FmuUnit:
         status, message = args[-3], args[-1]
         self.messages.append((int(status), message.decode("utf-8", "replace") if message else ""))
 
-    def start(self, t0: float, t_stop: float) -> None:
-        """Instantiate, set parameters and initialise at ``t0``."""
+    def instantiate(self) -> None:
+        """Instantiate; raises :class:`InstantiationError` (with the FMU's messages) on refusal."""
         from fmpy.fmi2 import FMU2Slave
         from fmpy.fmi3 import FMU3Slave
         kw = dict(guid=self.md.guid, unzipDirectory=self._unzipdir, instanceName=self.name,
                   modelIdentifier=self.md.coSimulation.modelIdentifier)
+        try:
+            if self.fmi3:
+                self._fmu = FMU3Slave(**kw)
+                self._fmu.instantiate(logMessage=lambda env, st, cat, msg: self._logger(st, cat, msg))
+            else:
+                from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackAllocateMemoryTYPE, \
+                    fmi2CallbackFreeMemoryTYPE, calloc, free
+                cb = fmi2CallbackFunctions()
+                cb.logger = _fmi2_logger()
+                cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                _LOG_SINKS[self.name] = self._logger
+                self._callbacks = cb
+                self._fmu = FMU2Slave(**kw)
+                self._fmu.instantiate(callbacks=cb)
+        except Exception as err:  # fmpy raises a bare Exception when the instance pointer is null
+            if self._fmu is not None and self._fmu.component:
+                raise
+            self._fmu = None
+            said = "; ".join(m for _, m in self.messages) or "no message"
+            raise InstantiationError(f"{self.path}: FMI {self.version} instantiate failed ({err}): "
+                                     f"{said}") from err
+
+    def initialize(self, t0: float = 0.0, t_stop: float | None = None, **values) -> None:
+        """Set ``parameters`` and ``values`` (by name), then enter and exit initialisation at ``t0``."""
         if self.fmi3:
-            self._fmu = FMU3Slave(**kw)
-            self._fmu.instantiate(logMessage=lambda env, st, cat, msg: self._logger(st, cat, msg))
-        else:
-            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackAllocateMemoryTYPE, \
-                fmi2CallbackFreeMemoryTYPE, calloc, free
-            cb = fmi2CallbackFunctions()
-            cb.logger = _fmi2_logger()
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            _LOG_SINKS[self.name] = self._logger
-            self._callbacks = cb
-            self._fmu = FMU2Slave(**kw)
-            self._fmu.instantiate(callbacks=cb)
-            self._fmu.setupExperiment(startTime=t0, stopTime=t_stop)
-        self._set_parameters()
-        if self.fmi3:
+            self._set_parameters({**self.parameters, **values})
             self._fmu.enterInitializationMode(startTime=t0, stopTime=t_stop)
         else:
+            self._fmu.setupExperiment(startTime=t0, stopTime=t_stop)
+            self._set_parameters({**self.parameters, **values})
             self._fmu.enterInitializationMode()
         self._fmu.exitInitializationMode()
         self._prepare_io()
 
-    def _set_parameters(self) -> None:
-        for n, value in self.parameters.items():
+    def start(self, t0: float, t_stop: float) -> None:
+        """Instantiate, set parameters and initialise at ``t0``."""
+        self.instantiate()
+        self.initialize(t0, t_stop)
+
+    def _set_parameters(self, values: dict) -> None:
+        for n, value in values.items():
             v = self.variables[n]
-            if v.type in ("Integer", "Int32", "Enumeration"):
+            if v.type in _INTEGER_TYPES:
                 (self._fmu.setInt32 if self.fmi3 else self._fmu.setInteger)(
                     [v.valueReference], [int(value)])
             else:
                 (self._fmu.setFloat64 if self.fmi3 else self._fmu.setReal)(
                     [v.valueReference], [float(value)])
+
+    def set_values(self, **values) -> None:
+        """Set variables by name (any causality the FMU accepts in its current state)."""
+        self._set_parameters(values)
+
+    def get_values(self, *names: str) -> np.ndarray:
+        """Values of variables by name (Integer variables as floats)."""
+        out = np.zeros(len(names))
+        f = self._fmu
+        ints = [i for i, n in enumerate(names) if self.variables[n].type in _INTEGER_TYPES]
+        real = [i for i in range(len(names)) if i not in ints]
+        if real:
+            refs = [self.variables[names[i]].valueReference for i in real]
+            out[real] = f.getFloat64(refs) if self.fmi3 else f.getReal(refs)
+        if ints:
+            refs = [self.variables[names[i]].valueReference for i in ints]
+            out[ints] = f.getInt32(refs) if self.fmi3 else f.getInteger(refs)
+        return out
 
     def _prepare_io(self) -> None:
         vr_t = ctypes.c_uint32
@@ -218,71 +242,20 @@ class FmuUnit:
         """``doStep(t, h)``; raises fmpy's ``FMICallException`` when the FMU fails."""
         self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
 
-    def terminate(self) -> None:
-        """Terminate, free the instance and remove the extracted files (idempotent)."""
+    def free(self) -> None:
+        """Terminate (when it still can) and free the instance; keeps the extracted files."""
         if self._fmu is not None:
             try:
                 self._fmu.terminate()
-            except Exception:
+            except Exception:  # an instance in the Error state refuses terminate: free it anyway
                 pass
             self._fmu.freeInstance()
             self._fmu = None
             if _LOG_SINKS.get(self.name) == self._logger:
                 del _LOG_SINKS[self.name]
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
 
-
-class ScenarioUnit:
-    """Set-points of a scenario, tabulated at every communication point ``t_k``."""
-
-    name = "scenario"
-    inputs = ()
-    outputs = ("omega_set", "wob_set", "torque_pulse")
-    feedthrough = True
-
-    def __init__(self, sc: Scenario, omega0: float, wob0: float):
-        t = sc.start_time + np.arange(sc.n_steps + 1) * sc.step
-        sp = setpoints(sc, t, omega0, wob0)
-        self.table = np.column_stack([sp[n] for n in self.outputs])
-
-    def start(self, t0, t_stop): pass
-    def set_inputs(self, values): pass
-    def output_values(self, k: int = 0) -> np.ndarray: return self.table[k]
-    def do_step(self, t, h): pass
-    def terminate(self): pass
-
-
-def controller_unit(sc: Scenario, torque0: float, controller: str = "python",
-                    controller_fmu=None, *, fmi_version: int = 2, cache_dir=None):
-    """The top-drive controller unit of a ``pi`` / ``soft_torque`` scenario.
-
-    ``controller="python"``: :class:`drillstring.cosim.controller.TopDriveController`; ``"fmu"``: the
-    native controller FMU (``controller_fmu``, or built once into ``cache_dir``) stepped as an
-    :class:`FmuUnit` named ``controller`` with the same parameters. ``torque0`` [N m] is the
-    start value ``I(t0) = T_bar(t0)``; :func:`run_cosim` replaces it by the string's measured
-    torque at ``t0`` (:func:`set_start_torque`) before the unit starts.
-
-    Raises
-    ------
-    RunError
-        ``controller`` is neither ``"python"`` nor ``"fmu"``.
-    """
-    d = sc.drive
-    params = ControllerParams(d.mode, d.kp, d.ki, d.k_torque, d.tau_torque, d.torque_limit)
-    if controller == "python":
-        return TopDriveController(params, torque0)
-    if controller != "fmu":
-        raise RunError(f"controller: got {controller!r}; expected 'python' or 'fmu'")
-    from drillstring.cosim.controller_fmu import cached_controller_fmu, fmu_parameters
-    path = controller_fmu or cached_controller_fmu(cache_dir or ".fmu-cache", fmi_version)
-    return FmuUnit(path, inputs=TopDriveController.inputs, outputs=TopDriveController.outputs,
-                   parameters=fmu_parameters(params, torque0), name="controller")
-
-
-def set_start_torque(unit, torque0: float) -> None:
-    """Set the controller's ``I(t0) = T_bar(t0)`` [N m] before its ``start`` (Python unit or
-    controller FMU parameter ``torque_init``)."""
-    if isinstance(unit, FmuUnit):
-        unit.parameters["torque_init"] = torque0
-    else:
-        unit.reset(torque0)
+    def terminate(self) -> None:
+        """Terminate, free the instance and remove the files it extracted (idempotent)."""
+        self.free()
+        if self._owns_dir:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
