@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import re
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -64,14 +65,21 @@ _OILFIELD = (
 def registry():
     """The module's pint registry (a ``pint.UnitRegistry``), with the oilfield units added.
 
-    Built once per process, on the first quantity with a unit (plain numbers never import pint);
-    pint caches its parsed definition files in the user cache folder (``cache_folder=":auto:"``),
-    which cuts the construction from about 1 s to 0.1 s after the first run.
+    Built once per process, on the first quantity with a unit outside :data:`_FAST_UNITS` (plain
+    numbers and those never import pint); pint caches its parsed definition files in the user
+    cache folder, which cuts the construction from about 1 s to 0.1 s after the first run. The
+    folder is one per pint installation (``pint/<hash of its path>``): pint's own ``":auto:"``
+    folder is shared by every environment, and an entry left by a deleted one names definition
+    files that no longer exist, so that every later construction failed over to the slow parse.
     """
-    import pint
+    import hashlib
 
+    import pint
+    import platformdirs
+
+    tag = hashlib.sha1(str(Path(pint.__file__).resolve().parent).encode()).hexdigest()[:12]
     try:
-        ureg = pint.UnitRegistry(cache_folder=":auto:")
+        ureg = pint.UnitRegistry(cache_folder=platformdirs.user_cache_path("pint", appauthor=False) / tag)
     except Exception:  # pragma: no cover - no writable cache folder: parse the definitions
         ureg = pint.UnitRegistry()
     for line in _OILFIELD:
@@ -80,6 +88,33 @@ def registry():
         except pint.errors.RedefinitionError:  # pragma: no cover - pint already has it
             pass
     return ureg
+
+
+#: Units converted without pint, the common ones of case and survey files: dimension -> unit text ->
+#: exact SI factor (the international foot and inch, the degree as pi/180). Importing pint and
+#: building its registry costs about a second; a case file whose unit strings are all in this table
+#: never pays it (``tests/test_case.py`` checks each factor against pint). Anything else, prefixes
+#: included, goes to pint.
+_FAST_UNITS: dict[str, dict[str, float]] = {
+    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "km": 1e3, "ft": 0.3048, "in": 0.0254},
+    "angle": {"rad": 1.0, "deg": math.pi / 180.0},
+    "force": {"N": 1.0, "kN": 1e3},
+    "weight": {"N": 1.0, "kN": 1e3},
+    "torque": {"N*m": 1.0, "kN*m": 1e3, "N.m": 1.0, "kN.m": 1e3},
+    "angular_velocity": {"rad/s": 1.0, "rpm": RAD_PER_S_PER_RPM},
+    "density": {"kg/m^3": 1.0},
+    "modulus": {"Pa": 1.0, "GPa": 1e9},
+}
+_FAST_QUANTITY = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s+(\S+)\s*")
+
+
+def _fast_si(text: str, dimension: str) -> float | None:
+    """``text`` in SI when it is ``"<number> <unit>"`` with a unit of :data:`_FAST_UNITS`, else None."""
+    m = _FAST_QUANTITY.fullmatch(text)
+    if m is None:
+        return None
+    factor = _FAST_UNITS.get(dimension, {}).get(m.group(2))
+    return None if factor is None else float(m.group(1)) * factor
 
 
 _DOT_PRODUCT = re.compile(r"(?<=[A-Za-z])\.(?=[A-Za-z])")
@@ -123,7 +158,10 @@ def to_si(value: Any, dimension: str, field: str = "") -> float:
     si_unit, _ = DIMENSIONS[dimension]
     if isinstance(value, bool) or not isinstance(value, (int, float, str, np.floating, np.integer)):
         raise CaseError(field, value, _expected(dimension))
-    if isinstance(value, str):
+    fast = _fast_si(value, dimension) if isinstance(value, str) else None
+    if fast is not None:
+        number = fast
+    elif isinstance(value, str):
         import pint
 
         ureg = registry()

@@ -48,6 +48,23 @@ def test_quantities_convert_to_si_exactly(text, dimension, exact):
     assert to_si(text, dimension, "f") == pytest.approx(exact, rel=1e-14)
 
 
+def test_units_converted_without_pint_agree_with_pint(monkeypatch):
+    """Each factor of the table that spares the pint import is pint's value (to round-off)."""
+    from drillstring.model import units
+
+    table = {d: dict(t) for d, t in units._FAST_UNITS.items()}
+    for dimension, factors in table.items():
+        for unit, factor in factors.items():
+            text = f"-2.5e1 {unit}"
+            fast = units._fast_si(text, dimension)
+            monkeypatch.setitem(units._FAST_UNITS, dimension, {})  # force the pint path
+            assert fast == pytest.approx(to_si(text, dimension, "f"), rel=1e-15), (unit, dimension)
+            monkeypatch.setitem(units._FAST_UNITS, dimension, factors)
+    assert units._fast_si("2.5 ft", "angle") is None  # a unit of another dimension goes to pint (and fails there)
+    with pytest.raises(CaseError, match="not a unit of angle"):
+        to_si("2.5 ft", "angle", "f")
+
+
 @pytest.mark.parametrize("value, dimension, hint", [
     ("5 m", "force", "is not a unit of force"),
     ("5 furlongz", "length", "unknown unit"),
