@@ -4,6 +4,8 @@
    interpreter (wall and CPU seconds of the child: what the user waits for);
 2. the split of ``campbell paper-3d`` in one process: imports (the CLI and the stage modules),
    case load, model (mesh + assembly), static, linearise (+ basis), Campbell, writing, plots;
+   once as the command runs (the static plots drawn in a forked child while this process draws
+   the Campbell plots; the child's CPU seconds printed apart) and once with every plot in line;
 3. a 200-element straight tube (academic-1 with ``max_element_length = 0.055 m``): case load +
    mesh + assembly, best of ``--repeat``.
 
@@ -59,14 +61,20 @@ def main() -> None:
     from drillstring.report import campbell_report
 
     t_stage, c_stage = time.perf_counter() - t0 - t_cli, time.process_time() - c0 - c_cli
-    timings: dict = {}
-    campbell_report.run_campbell("paper-3d", a.out, timings=timings)
-    stages = [k for k in timings if not k.endswith("_cpu")]
-    for kind, first, suffix in (("wall", (t_cli, t_stage), ""), ("cpu", (c_cli, c_stage), "_cpu")):
-        vals = {k: timings[k + suffix] for k in stages}
-        print(f"campbell paper-3d split, {kind} [s]: imports cli {first[0]:.3f}, stage modules {first[1]:.3f}, "
-              + ", ".join(f"{k} {v:.3f}" for k, v in vals.items())
-              + f", total {sum(first) + sum(vals.values()):.3f} [{load_avg()}]")
+    for parallel in (True, False):  # static plots in a forked child beside the Campbell plots, or in line
+        timings: dict = {}
+        campbell_report.run_campbell("paper-3d", a.out, timings=timings, parallel_plots=parallel)
+        stages = [k for k in timings if not k.endswith("_cpu")]
+        child = timings.get("static_plots_cpu", 0.0)
+        how = "static plots in a child process" if parallel else "all plots in this process"
+        for kind, first, suffix in (("wall", (t_cli, t_stage), ""), ("cpu", (c_cli, c_stage), "_cpu")):
+            vals = {k: timings[k + suffix] for k in stages}
+            extra = f", child (static plots) {child:.3f}" if kind == "cpu" and parallel else ""
+            print(f"campbell paper-3d split ({how}), {kind} [s]: imports cli {first[0]:.3f}, stage modules "
+                  f"{first[1]:.3f}, " + ", ".join(f"{k} {v:.3f}" for k, v in vals.items()) + extra
+                  + f", total {sum(first) + sum(vals.values()) + (child if kind == 'cpu' else 0.0):.3f} "
+                  f"[{load_avg()}]")
+        t_cli = t_stage = c_cli = c_stage = 0.0  # imported once
 
     from drillstring.model.case_load import EXAMPLES_DIR, case_from_dict
     from drillstring.model.pipeline import build_model

@@ -27,7 +27,7 @@ from drillstring.model.mode_select import (DEFAULT_MODES, MAX_MODES, ModeSelecti
                                            select_basis)
 from drillstring.model.modes import modal_basis
 from drillstring.model.tracking import TrackSettings
-from drillstring.report.plotting import pyplot, save
+from drillstring.report.plotting import figure, in_background, save, style
 from drillstring.report.static_report import plot_static, static_to_dict
 from drillstring.model.mesh import by_node
 from drillstring.model.units import RAD_PER_S_PER_RPM
@@ -108,11 +108,16 @@ def plot_campbell(r: CampbellResult, out: Path, title: str = "") -> list[Path]:
     over-drawn in red; each excitation line ``f = k rpm / 60`` in its own style, labelled at its
     end; critical speeds circled and labelled with their rpm; the legend outside the axes.
     """
-    plt = pyplot()
+    with style():
+        return [_plot_frequencies(r, out, title), _plot_alpha(r, out, title)]
+
+
+def _plot_frequencies(r: CampbellResult, out: Path, title: str) -> Path:
+    from matplotlib.lines import Line2D
+
     rpm = r.speeds_rpm
     whirl = r.whirl
-    paths = []
-    fig, ax = plt.subplots(figsize=(10, 6))
+    fig, ax = figure((10, 6))
     fig.subplots_adjust(left=0.08, right=0.76, top=0.93, bottom=0.09)
     fmax = float(np.nanmax(r.f_hz)) * 1.08
     for b in range(r.f_hz.shape[0]):
@@ -133,7 +138,6 @@ def plot_campbell(r: CampbellResult, out: Path, title: str = "") -> list[Path]:
         ax.plot(c.rpm, c.f_hz, "o", mfc="none", mec="k", ms=6, zorder=4)
         ax.annotate(f"{c.rpm:.0f}", (c.rpm, c.f_hz), xytext=(5, -10 if i % 2 else 3), textcoords="offset points",
                     fontsize=7, zorder=5)
-    Line2D = plt.Line2D
     handles = [Line2D([], [], color=TYPE_COLOURS["F"], label="F bending, forward whirl"),
                Line2D([], [], color=TYPE_COLOURS["F"], ls="--", label="F bending, backward whirl"),
                Line2D([], [], color=TYPE_COLOURS["T"], label="T torsion"),
@@ -147,9 +151,12 @@ def plot_campbell(r: CampbellResult, out: Path, title: str = "") -> list[Path]:
     ax.set(xlabel="rotary speed [rpm]", ylabel="frequency f [Hz]", ylim=(0, fmax), xlim=(rpm[0], rpm[-1]),
            title=f"Campbell diagram {title}".strip())
     ax.grid(alpha=0.3)
-    paths.append(save(fig, out / "campbell.png"))
+    return save(fig, out / "campbell.png")
 
-    fig, ax = plt.subplots(figsize=(8, 5))
+
+def _plot_alpha(r: CampbellResult, out: Path, title: str) -> Path:
+    rpm = r.speeds_rpm
+    fig, ax = figure((8, 5))
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.1)
     for b in range(r.alpha.shape[0]):
         ax.plot(rpm, r.alpha[b], "-", color=TYPE_COLOURS[str(r.type[b, -1])], lw=1)
@@ -157,12 +164,13 @@ def plot_campbell(r: CampbellResult, out: Path, title: str = "") -> list[Path]:
     ax.set(xlabel="rotary speed [rpm]", ylabel="alpha [Hz] (Re r / 2 pi; > 0 unstable)",
            title=f"Real part of the eigenvalues {title}".strip())
     ax.grid(alpha=0.3)
-    paths.append(save(fig, out / "campbell_alpha.png"))
-    return paths
+    return save(fig, out / "campbell_alpha.png")
 
 
 #: The dof shown for a mode of each type: lateral u, v for bending; theta_z for torsion; w for axial.
 SHAPE_DOFS = {"F": ((0, "u"), (1, "v")), "T": ((5, "theta_z"),), "L": ((2, "w"),)}
+#: Colours of the first and second component of a mode shape.
+SHAPE_COLOURS = ("tab:blue", "tab:red")
 
 
 def plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show: int = 6) -> Path:
@@ -170,14 +178,21 @@ def plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show
     bending mode the lateral ``u`` and ``v`` at t = 0 and a quarter period later (the whirl),
     for a torsional mode ``theta_z``, for an axial mode ``w``; each normalised to its largest
     amplitude."""
-    plt = pyplot()
+    with style():
+        return _plot_modes(lm, r, rpm, out, n_show)
+
+
+def _plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show: int) -> Path:
+    from matplotlib.lines import Line2D
+
     k = int(np.argmin(np.abs(r.speeds_rpm - rpm)))
     mesh = lm.mesh
     n_show = min(n_show, r.f_hz.shape[0])
     cols = min(2, n_show)
     rows = int(np.ceil(n_show / cols))
-    fig, axs = plt.subplots(rows, cols, figsize=(6 * cols, 2.2 * rows + 0.6), sharex=True, squeeze=False)
-    fig.subplots_adjust(left=0.07, right=0.98, top=1 - 0.55 / (2.2 * rows + 0.6), bottom=0.5 / (2.2 * rows + 0.6),
+    height = 2.2 * rows + 0.8  # inches: the panels, the title and legend above, the MD label below
+    fig, axs = figure((6 * cols, height), rows, cols, sharex=True, squeeze=False)
+    fig.subplots_adjust(left=0.07, right=0.98, top=1 - 0.75 / height, bottom=0.5 / height,
                         hspace=0.45, wspace=0.15)
     order = np.argsort(r.f_hz[:, k])
     for ax in axs.flat[n_show:]:
@@ -188,20 +203,28 @@ def plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show
         t = str(r.type[b, k])
         comps = [(X[j::6], name) for j, name in SHAPE_DOFS[t]]
         s = max(max(np.abs(c).max() for c, _ in comps), 1e-300)
-        for (c, name), col in zip(comps, ("tab:blue", "tab:red")):
-            ax.plot(mesh.md, (c / s).real, "-", color=col, lw=1.0, label=f"{name} (t = 0)")
+        for (c, name), col in zip(comps, SHAPE_COLOURS):
+            ax.plot(mesh.md, (c / s).real, "-", color=col, lw=1.0)
             if t == "F":
-                ax.plot(mesh.md, (c / s * 1j).real, ":", color=col, lw=0.9, label=f"{name} (t = T/4)")
+                ax.plot(mesh.md, (c / s * 1j).real, ":", color=col, lw=0.9)
         ax.axhline(0, color="0.7", lw=0.6)
         ax.set_ylim(-1.1, 1.1)
+        ax.set_yticks([-1.0, 0.0, 1.0])
+        ax.set_ylabel(", ".join(name for _, name in comps), fontsize=8)
         label = f"{t}, {r.whirl[b, k]} whirl" if t == "F" else t
         ax.set_title(f"branch {b}: {r.f_hz[b, k]:.3f} Hz ({label}); S_F={r.S[b, k, 0]:.2f} "
                      f"S_T={r.S[b, k, 1]:.2f} S_L={r.S[b, k, 2]:.2f}", fontsize=8)
-        ax.legend(fontsize=6, loc="upper right", ncol=2, frameon=False)
         ax.tick_params(labelsize=7)
     for ax in axs[-1]:
         ax.set_xlabel("MD [m]", fontsize=8)
-    fig.suptitle(f"Mode shapes at {r.speeds_rpm[k]:.0f} rpm (normalised)", fontsize=10)
+    fig.suptitle(f"Mode shapes at {r.speeds_rpm[k]:.0f} rpm (normalised)", fontsize=10, y=0.995)
+    # one legend for all panels (the panel's y label names its components)
+    handles = [Line2D([], [], color=SHAPE_COLOURS[0], label="u (bending), theta_z (torsion), w (axial) at t = 0"),
+               Line2D([], [], color=SHAPE_COLOURS[0], ls=":", label="u at t = T/4"),
+               Line2D([], [], color=SHAPE_COLOURS[1], label="v at t = 0"),
+               Line2D([], [], color=SHAPE_COLOURS[1], ls=":", label="v at t = T/4")]
+    fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 1 - 0.28 / height), ncol=4,
+               fontsize=7, frameon=False)
     return save(fig, out / "campbell_modes.png")
 
 
@@ -247,7 +270,7 @@ def choose_settings(lm: LinearModel, case: Case, speeds_rpm=None, n_modes: int |
 
 def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, orders=(1,), full_order=False,
                  plots: bool = True, mode_rpm: float | None = None, selection: ModeSelection | None = None,
-                 timings: dict | None = None) -> CampbellResult:
+                 timings: dict | None = None, parallel_plots: bool = True) -> CampbellResult:
     """Whole chain for a case: mesh, assembly, quasi-static state, linearisation, Campbell.
 
     Parameters
@@ -259,7 +282,11 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     mode_rpm : speed of the mode-shape plot (default: the case's static speed); selection :
     modes by type or frequency band (:class:`drillstring.model.mode_select.ModeSelection`);
     timings : a dict that receives the wall seconds of each stage (``load``, ``model``, ``static``,
-    ``linearize``, ``campbell``, ``write``, ``plots``) and their CPU seconds (``load_cpu``, ...).
+    ``linearize``, ``campbell``, ``write``, ``plots``) and their CPU seconds (``load_cpu``, ...;
+    ``static_plots_cpu``: those of the child process that drew the static plots);
+    parallel_plots : draw the static plots in a child process
+    (:func:`drillstring.report.plotting.in_background`) while the Campbell diagram is computed
+    and drawn here.
 
     Writes ``campbell.json``, ``campbell.csv``, ``static.json`` (the quasi-static state it
     linearises around) and (``plots``) ``campbell.png``, ``campbell_alpha.png``,
@@ -287,6 +314,31 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     clock("campbell")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    join = None
+    if plots and parallel_plots:  # the static plots drawn in a child while this process writes and draws
+        import matplotlib.backends.backend_agg  # noqa: F401  (imported once, before the fork)
+        import matplotlib.figure  # noqa: F401
+
+        clock("plots")
+        join = in_background(plot_static, model, static, None, out)
+    try:
+        _write_and_plot(case, model, static, lm, r, cs, settings, out, plots, mode_rpm, join is None, clock)
+    except BaseException:
+        if join is not None:  # reap the child; the error here is the one to report
+            try:
+                join()
+            except RuntimeError:
+                pass
+        raise
+    if join is not None:
+        child_cpu = join()
+        if timings is not None:
+            timings["static_plots_cpu"] = child_cpu
+    clock("plots")
+    return r
+
+
+def _write_and_plot(case, model, static, lm, r, cs, settings, out, plots, mode_rpm, static_plots, clock) -> None:
     data = result_to_dict(case, lm, r, settings)
     data["settings"] = {"speeds_from": cs.speeds_from, "modes_from": cs.modes_from, "capped": cs.capped}
     (out / "campbell.json").write_text(json.dumps(data, indent=1))
@@ -296,9 +348,8 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     if plots:
         plot_campbell(r, out, f"({case.name})")
         plot_modes(lm, r, lm.Omega0 / RAD_PER_S_PER_RPM if mode_rpm is None else mode_rpm, out)
-        plot_static(model, static, None, out)
-        clock("plots")
-    return r
+        if static_plots:
+            plot_static(model, static, None, out)
 
 
 class _Clock:

@@ -23,7 +23,7 @@ from drillstring.model.mesh import DOF, by_node
 from drillstring.model.pipeline import Model, build_model, solve_model_static
 from drillstring.model.static import StaticState
 from drillstring.model.units import RAD_PER_S_PER_RPM
-from drillstring.report.plotting import pyplot, save
+from drillstring.report.plotting import figure, save, style
 
 
 def static_to_dict(model: Model, state: StaticState) -> dict:
@@ -63,14 +63,19 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
                 other: StaticState | None = None) -> list[Path]:
     """PNG plots like the paper's Figs. 6 and 11-14, the buckling margin, and (``other``: the
     state in the other torque reading) the element torque of both readings."""
-    plt = pyplot()
+    with style():
+        return _plot_static(model, state, static0, out, other)
+
+
+def _plot_static(model: Model, state: StaticState, static0: StaticState | None, out: Path,
+                 other: StaticState | None) -> list[Path]:
 
     m = model.mesh
     md = m.md
     files = []
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(md, m.clearance, ".", color="0.6", ms=3, label="clearance $j_0$")
+    fig, ax = figure((9, 4))
+    ax.plot(md, m.clearance, ".", color="0.6", ms=3, label="clearance j\u2080")
     if static0 is not None:
         ax.plot(md, static0.radial_displacement, "--", lw=1, label="static (no friction)")
     ax.plot(md, state.radial_displacement, "-", lw=1.2, label="quasi-static")
@@ -79,7 +84,7 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     files.append(_save(fig, out / "radial_displacement.png"))
 
     d = by_node(state.delta)
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = figure((9, 4))
     ax.plot(md, d[:, 0], label="u (nodal x)")
     ax.plot(md, d[:, 1], label="v (nodal y)")
     ax.set(xlabel="MD [m]", ylabel="displacement [m]", title="lateral displacements")
@@ -92,7 +97,7 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     # twentieth of the string if shorter
     window = min(30.0, (md[-1] - md[0]) / 20.0)
     x = np.linspace(md[0], md[-1], 1200)
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axs = figure((9, 7), 3, 1, sharex=True)
     for ax, values, label, scale in ((axs[0], state.normal_force, "normal [kN/m]", 1e-3),
                                      (axs[1], state.friction_force, "friction [kN/m]", 1e-3),
                                      (axs[2], np.abs(state.friction_torque), "|friction torque|\n[N m/m]", 1.0)):
@@ -115,7 +120,7 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     files.append(_save(fig, out / "contact_forces.png", top=0.94, bottom=0.08, hspace=0.12))
 
     mid = 0.5 * (md[:-1] + md[1:])
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    fig, (ax1, ax2) = figure((9, 5.5), 2, 1, sharex=True)
     ax1.plot(mid, state.axial_force / 1e3, "-", color="tab:blue", lw=1.2)
     ax1.axhline(0, color="0.5", lw=0.8)
     ax1.set(ylabel="axial force [kN]\n(tension +)", title=f"{model.case.name}: element axial force and torque")
@@ -127,7 +132,7 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     files.append(_save(fig, out / "axial_force_torque.png", left=0.11, top=0.93, bottom=0.1, hspace=0.1))
 
     b = buckling_loads(m, model.case.loads.gravity, state.axial_force)
-    fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    fig, axs = figure((9, 6), 2, 1, sharex=True)
     axs[0].plot(mid, b.compression / 1e3, "-", label="compression (lower element end)")
     axs[0].plot(mid, b.sinusoidal / 1e3, "--", label="sinusoidal critical (Dawson-Paslay / vertical)")
     axs[0].plot(mid, b.helical / 1e3, ":", label="helical critical")
@@ -141,7 +146,7 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
     if other is not None:
         reading = model.case.static.torque
         alt = "paper" if reading == "bend" else "bend"
-        fig, ax = plt.subplots(figsize=(9, 4))
+        fig, ax = figure((9, 4))
         ax.plot(mid, state.torque, "-", label=f"{reading!r} reading: surface {state.surface_torque:.5g} N m")
         ax.plot(mid, other.torque, "--", label=f"{alt!r} reading: surface {other.surface_torque:.5g} N m")
         balance = float(model.case.loads.tob - np.sum(state.friction_torque))
