@@ -35,6 +35,8 @@ simulated seconds). What it holds (display units in brackets; the MCAP log stays
     ``TextLog`` of the run events.
 
 Charts against MD, rpm or frequency are drawn with axes by :mod:`drillstring.cosim.view_charts`.
+The blueprint (:func:`blueprint`) puts them in four tabs (:data:`TABS`), the 3D view and the main
+series first.
 """
 from __future__ import annotations
 
@@ -105,9 +107,25 @@ class Layout:
     panels: tuple = tuple(PANELS)
 
 
-def blueprint(layout: Layout | None = None):
-    """The default Rerun blueprint of a run: 3D string, Campbell and spectrogram on top, profiles
-    along MD and the bit orbit in the middle, time series (one unit per panel) and events below."""
+#: The tabs of the blueprint, in order: the first is open when the viewer starts.
+TABS = ("overview", "time series", "profiles along MD", "Campbell and spectrum")
+#: The time-series panels of the overview tab, beside the 3D view (the rest are in "time series").
+OVERVIEW_PANELS = ("speed", "torque", "lateral")
+
+
+def blueprint(layout: Layout | None = None, active_tab: str = TABS[0]):
+    """The default Rerun blueprint of a run: four tabs (:data:`TABS`), each laid out for a
+    1920 x 1080 screen, every panel large enough to read.
+
+    * overview: the 3D string in the well (three fifths of the width) beside the rotary speed,
+      torque and bit lateral displacement (:data:`OVERVIEW_PANELS`);
+    * time series: every panel of :data:`PANELS` (one unit each) and the events, in a 2-column grid;
+    * profiles along MD: lateral displacement, contact force, axial force, torque and the bit orbit;
+    * Campbell and spectrum: the Campbell chart (with the measured one on a speed ramp) beside
+      the spectrogram.
+
+    ``active_tab``: the tab shown first (a name of :data:`TABS`).
+    """
     import rerun.blueprint as rrb
     lo = layout or Layout()
     ch = lo.charts
@@ -118,29 +136,33 @@ def blueprint(layout: Layout | None = None):
                                  visual_bounds=None if c is None else c.bounds(legend),
                                  background=(20, 20, 24))
 
+    def series_view(p):
+        rng = lo.series.get(p)
+        return rrb.TimeSeriesView(origin=f"/series/{p}", name=PANELS[p][0],
+                                  axis_y=rrb.ScalarAxis(range=rng, zoom_lock=False) if rng else None,
+                                  plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop))
+
     m = f"lateral x {lo.magnify:g}" if lo.magnify else "lateral magnified"
-    top = rrb.Horizontal(
-        rrb.Spatial3DView(origin="/well3d", name=f"string in the well ({m}; wall at clearance x the same)",
-                          background=(20, 20, 24), line_grid=rrb.LineGrid3D(visible=False),
-                          eye_controls=None if lo.eye is None else rrb.EyeControls3D(
-                              position=lo.eye[0], look_target=lo.eye[1], eye_up=(0.0, 0.0, -1.0))),
+    well = rrb.Spatial3DView(origin="/well3d", name=f"string in the well ({m}; wall at clearance x the same)",
+                             background=(20, 20, 24), line_grid=rrb.LineGrid3D(visible=False),
+                             eye_controls=None if lo.eye is None else rrb.EyeControls3D(
+                                 position=lo.eye[0], look_target=lo.eye[1], eye_up=(0.0, 0.0, -1.0)))
+    first = [p for p in OVERVIEW_PANELS if p in lo.panels]
+    overview = rrb.Horizontal(well, rrb.Vertical(*(series_view(p) for p in first), name="main series"),
+                              column_shares=[3, 2], name=TABS[0])
+    series = rrb.Grid(*(series_view(p) for p in lo.panels), rrb.TextLogView(origin="/events", name="events"),
+                      grid_columns=2, name=TABS[1])
+    profiles = rrb.Grid(*(chart_view(f"profiles/{k}", f"{v[0]} vs MD [m]") for k, v in PROFILES.items()),
+                        chart_view("bit_orbit", "bit orbit [mm] (trailing window)"), grid_columns=3, name=TABS[2])
+    spectra = rrb.Horizontal(
         chart_view("campbell", "Campbell: frequency [Hz] vs rotary speed [rpm]" + (
             "; measured: spectrogram vs speed (grey)" if lo.waterfall else ""), legend=True),
         chart_view("spectrogram", "spectrogram: frequency [Hz] vs time [s]"),
-        column_shares=[3, 2, 2])
-    middle = rrb.Horizontal(
-        chart_view("bit_orbit", "bit orbit [mm] (trailing window)"),
-        *(chart_view(f"profiles/{k}", f"{v[0]} vs MD [m]") for k, v in PROFILES.items()),
-        column_shares=[1, 1.3, 1.3, 1.3, 1.3])
-    series = []
-    for p in lo.panels:
-        rng = lo.series.get(p)
-        series.append(rrb.TimeSeriesView(origin=f"/series/{p}", name=PANELS[p][0],
-                                         axis_y=rrb.ScalarAxis(range=rng, zoom_lock=False) if rng else None,
-                                         plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop)))
-    bottom = rrb.Horizontal(*series[:4], rrb.Tabs(*series[4:], rrb.TextLogView(origin="/events", name="events")))
-    return rrb.Blueprint(rrb.Vertical(top, middle, bottom, row_shares=[3.6, 2.8, 2.6]),
-                         rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"), collapse_panels=True)
+        column_shares=[3, 2], name=TABS[3])
+    # (rerun 0.41 finds a tab by name among views only: containers by index)
+    return rrb.Blueprint(rrb.Tabs(overview, series, profiles, spectra, active_tab=TABS.index(active_tab)),
+                         rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
+                         collapse_panels=True)
 
 
 def eye_of(shape: StringShape) -> tuple:

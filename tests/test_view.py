@@ -212,22 +212,63 @@ def test_campbell_branches_in_rpm_and_hz_with_the_png_colours(rrd):
     assert marks[-1][1][0][0][0] == pytest.approx(rpm_at((N - 1) // math.ceil(N / 1000) * math.ceil(N / 1000)))
 
 
-def test_blueprint_has_the_3d_chart_time_series_and_log_views(rrd):
-    reader, _ = _chunks(rrd)
+def _blueprint_tree(path):
+    """``(root, containers, views)`` of the stored blueprint: containers ``{path: (kind, name,
+    contents, active)}``, views ``{path: (class, name, origin)}``, root the viewport's container."""
+    import uuid
+
+    reader = RrdReader(path)
     bps = reader.blueprints()
     assert bps, "no blueprint stored"
-    classes, origins = [], []
+    containers, views, root = {}, {}, None
+
+    def one(b, col):
+        if col not in b.schema.names:
+            return None
+        v = b.column(col).to_pylist()[-1]
+        return v[0] if isinstance(v, list) and len(v) == 1 and not col.endswith(("contents", "shares")) else v
+
     for c in reader.stream(store=bps[0]).to_chunks():
         b = c.to_record_batch()
+        key = c.entity_path.lstrip("/")
+        if "ViewportBlueprint:root_container" in b.schema.names:
+            root = "container/" + str(uuid.UUID(bytes=bytes(one(b, "ViewportBlueprint:root_container"))))
+        if "ContainerBlueprint:container_kind" in b.schema.names:
+            contents = one(b, "ContainerBlueprint:contents")
+            containers[key] = (one(b, "ContainerBlueprint:container_kind"), one(b, "ContainerBlueprint:display_name"),
+                               contents[0] if contents and isinstance(contents[0], list) else contents,
+                               one(b, "ContainerBlueprint:active_tab"))
         if "ViewBlueprint:class_identifier" in b.schema.names:
-            classes += [x for v in b.column("ViewBlueprint:class_identifier").to_pylist()
-                        for x in (v if isinstance(v, list) else [v])]
-            origins += [x for v in b.column("ViewBlueprint:space_origin").to_pylist()
-                        for x in (v if isinstance(v, list) else [v])]
-    for cls in ("3D", "2D", "TimeSeries", "TextLog"):
-        assert cls in classes, (cls, classes)
-    series = sorted(o for o in origins if o.startswith("/series/"))
-    assert series == sorted(f"/series/{p}" for p in PANELS)  # one panel (one unit) per view
+            views[key] = (one(b, "ViewBlueprint:class_identifier"), one(b, "ViewBlueprint:display_name"),
+                          one(b, "ViewBlueprint:space_origin"))
+    return root, containers, views
+
+
+def _views_under(node, containers, views):
+    if node in views:
+        return [views[node]]
+    return [v for sub in containers[node][2] for v in _views_under(sub, containers, views)]
+
+
+def test_blueprint_is_four_tabs_the_overview_first_with_the_3d_view_and_the_main_series(rrd):
+    from drillstring.cosim.view import OVERVIEW_PANELS, TABS
+
+    root, containers, views = _blueprint_tree(rrd)
+    kind, _, tabs, active = containers[root]
+    assert kind == 1  # ContainerKind.Tabs
+    assert [containers[t][1] for t in tabs] == list(TABS)
+    assert active == tabs[0]  # the overview is open at start
+    by_tab = {containers[t][1]: _views_under(t, containers, views) for t in tabs}
+    overview = by_tab["overview"]
+    assert [v[0] for v in overview].count("3D") == 1 and overview[0][2] == "/well3d"
+    assert [v[2] for v in overview[1:]] == [f"/series/{p}" for p in OVERVIEW_PANELS]
+    series = by_tab["time series"]
+    assert sorted(v[2] for v in series if v[0] == "TimeSeries") == sorted(f"/series/{p}" for p in PANELS)
+    assert ("TextLog", "events", "/events") in series
+    assert sorted(v[2] for v in by_tab["profiles along MD"]) == sorted(
+        ["/bit_orbit", "/profiles/lateral", "/profiles/contact_force", "/profiles/axial_force", "/profiles/torque"])
+    assert [v[2] for v in by_tab["Campbell and spectrum"]] == ["/campbell", "/spectrogram"]
+    assert all(v[0] == "2D" for t in ("profiles along MD", "Campbell and spectrum") for v in by_tab[t])
 
 
 def _npz_bytes() -> bytes:
@@ -248,11 +289,11 @@ def test_screenshot_of_the_recording_under_xvfb_is_not_blank(rrd, tmp_path):
     assert exe, "the rerun viewer executable of rerun-sdk is missing"
     shot = tmp_path / "shot.png"
     res = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1920x1080x24", exe, str(rrd), "--window-size",
-                          "1600x900", "--screenshot-to", str(shot)], capture_output=True, text=True, timeout=900)
+                          "1920x1080", "--screenshot-to", str(shot)], capture_output=True, text=True, timeout=900)
     assert res.returncode == 0 and shot.is_file(), res.stderr[-2000:]
     from matplotlib.image import imread
     img = imread(shot)[..., :3]
-    assert img.shape[0] >= 900 and img.shape[1] >= 1600
+    assert img.shape[0] >= 1080 and img.shape[1] >= 1920
     assert float(img.std()) > 0.05  # not one flat colour
     q = (img * 15).round().astype(int)
     colours = np.unique(q[..., 0] * 256 + q[..., 1] * 16 + q[..., 2])
