@@ -65,14 +65,14 @@ def main() -> None:
         timings: dict = {}
         campbell_report.run_campbell("paper-3d", a.out, timings=timings, parallel_plots=parallel)
         stages = [k for k in timings if not k.endswith("_cpu")]
-        child = timings.get("static_plots_cpu", 0.0)
+        child_cpu = timings.get("static_plots_cpu", 0.0)
         how = "static plots in a child process" if parallel else "all plots in this process"
         for kind, first, suffix in (("wall", (t_cli, t_stage), ""), ("cpu", (c_cli, c_stage), "_cpu")):
             vals = {k: timings[k + suffix] for k in stages}
-            extra = f", child (static plots) {child:.3f}" if kind == "cpu" and parallel else ""
+            extra = f", child (static plots) {child_cpu:.3f}" if kind == "cpu" and parallel else ""
             print(f"campbell paper-3d split ({how}), {kind} [s]: imports cli {first[0]:.3f}, stage modules "
                   f"{first[1]:.3f}, " + ", ".join(f"{k} {v:.3f}" for k, v in vals.items()) + extra
-                  + f", total {sum(first) + sum(vals.values()) + (child if kind == 'cpu' else 0.0):.3f} "
+                  + f", total {sum(first) + sum(vals.values()) + (child_cpu if kind == 'cpu' else 0.0):.3f} "
                   f"[{load_avg()}]")
         t_cli = t_stage = c_cli = c_stage = 0.0  # imported once
 

@@ -173,7 +173,8 @@ def eye_of(shape: StringShape) -> tuple:
     h = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-6 else np.array([1.0, 0.0])
     n = np.array([-h[1], h[0], 0.0])
     L = float(np.ptp(shape.xyz, axis=0).max())
-    return tuple((c + 0.8 * L * n + np.array([0.0, 0.0, -0.2 * L])).tolist()), tuple(c.tolist())
+    # 1.6 L away: the whole well fits the overview's 3D view (3/5 of a 1920 px screen) with a margin
+    return tuple((c + 1.6 * L * n + np.array([0.0, 0.0, -0.4 * L])).tolist()), tuple(c.tolist())
 
 
 def _frames(n: int, max_frames: int) -> np.ndarray:
@@ -233,8 +234,15 @@ def log_campbell(rec, campbell, chart: Chart, waterfall=None) -> None:
                                                     draw_order=15.0), static=True)
     rec.log(f"{chart.plot}/orders/labels", rr.Points2D(ends, labels=[f"{k}x" for k in ORDERS], colors=[(200, 200, 200)],
                                                        radii=[ui(0.1)], show_labels=True), static=True)
-    if waterfall is not None:
-        log_image(rec, f"{chart.plot}/measured", *waterfall, cmap="gray")
+    if waterfall is not None:  # the frequency rows inside the chart only (the image stays in the frame)
+        x_edges, y_edges, values, lo, hi = waterfall
+        df = (y_edges[-1] - y_edges[0]) / values.shape[0]
+        lower = y_edges[0] + df * np.arange(values.shape[0])
+        rows = np.flatnonzero((lower >= chart.y[0] - 1e-9 * df) & (lower + df <= chart.y[1] + 1e-9 * df))
+        if rows.size:
+            i0, i1 = int(rows[0]), int(rows[-1]) + 1
+            log_image(rec, f"{chart.plot}/measured", x_edges, np.array([lower[i0], lower[i0] + df * (i1 - i0)]),
+                      values[i0:i1], lo, hi, cmap="gray")
 
 
 def log_image(rec, entity: str, x_edges, y_edges, values, lo, hi, cmap: str = "viridis") -> None:
@@ -272,7 +280,8 @@ def spectrogram_of(t, x, fmax: float, seg_seconds: float = 4.0):
 def log_spectrogram(rec, f, ts, S, label: str) -> Chart:
     """The spectrogram chart (time [s] x frequency [Hz], log10 PSD over five decades), static."""
     df, dt = f[1] - f[0], ts[1] - ts[0]
-    ch = Chart("/spectrogram", (float(ts[0] - dt / 2), float(ts[-1] + dt / 2)), (0.0, float(f[-1] + df / 2)),
+    # the y range holds the whole first bin (centred on f[0] = 0 Hz): the image stays inside the frame
+    ch = Chart("/spectrogram", (float(ts[0] - dt / 2), float(ts[-1] + dt / 2)), (float(f[0] - df / 2), float(f[-1] + df / 2)),
                "time [s]", f"Hz; {label}, log10 PSD (5 decades)", box=(1.3, 1.0))
     ch.log_axes(rec)
     log_image(rec, f"{ch.plot}/psd", np.array([ts[0] - dt / 2, ts[-1] + dt / 2]),

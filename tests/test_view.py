@@ -288,8 +288,11 @@ def test_screenshot_of_the_recording_under_xvfb_is_not_blank(rrd, tmp_path):
     exe = _rerun_exe()
     assert exe, "the rerun viewer executable of rerun-sdk is missing"
     shot = tmp_path / "shot.png"
-    res = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1920x1080x24", exe, str(rrd), "--window-size",
-                          "1920x1080", "--screenshot-to", str(shot)], capture_output=True, text=True, timeout=900)
+    # --port auto: a viewer of its own (on the default port 9876 a running viewer, e.g. another
+    # user's, would receive the recording and no screenshot would be taken)
+    res = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1920x1080x24", exe, str(rrd), "--port", "auto",
+                          "--window-size", "1920x1080", "--screenshot-to", str(shot)],
+                         capture_output=True, text=True, timeout=900)
     assert res.returncode == 0 and shot.is_file(), res.stderr[-2000:]
     from matplotlib.image import imread
     img = imread(shot)[..., :3]
