@@ -115,6 +115,7 @@ class System:
     in_src: dict
     defaults: dict
     out_idx: dict
+    omega_set_max: float = 0.0
 
     def slot(self, unit: str, variable: str) -> int:
         return self.slots[(unit, variable)]
@@ -147,6 +148,26 @@ class System:
         except Exception as exc:  # an FMU error status
             raise UnitFailure(cur, "exchange", exc) from exc
 
+    def diverged(self) -> str:
+        """Why the drillstring's outputs at the current exchange cannot be a physical state ("" if
+        they can): a value that is not finite, or a bit or surface speed beyond
+        :data:`SPEED_LIMIT_FACTOR` times the largest speed set-point of the scenario (at least
+        1 rad/s). Stick-slip drives the bit to 2-3 times its mean speed; ten times the largest
+        set-point means the integrated state has left the model, e.g. an unstable linear part
+        growing without bound (docs/cosim.md, "Diverged runs")."""
+        out = self.sig[self.out_idx[self.fmu.name]]
+        names = self.fmu.outputs
+        bad = np.flatnonzero(~np.isfinite(out))
+        if bad.size:
+            return f"{names[bad[0]]} = {out[bad[0]]:g} is not finite"
+        limit = SPEED_LIMIT_FACTOR * max(self.omega_set_max, 1.0)
+        for n in ("omega_bit", "omega_surface"):
+            v = out[names.index(n)] if n in names else 0.0
+            if abs(v) > limit:
+                return (f"{n} = {v:.4g} rad/s exceeds {SPEED_LIMIT_FACTOR:g} x the largest speed set-point "
+                        f"({limit:.4g} rad/s)")
+        return ""
+
     def step(self, t: float, h: float) -> None:
         """Step every unit over ``[t, t + h]``; raises :class:`UnitFailure` naming the unit."""
         for u in self.units:
@@ -158,6 +179,11 @@ class System:
     def terminate(self) -> None:
         for u in self.units:
             u.terminate()
+
+
+#: A run whose bit or surface speed exceeds this many times the largest speed set-point has
+#: diverged (:meth:`System.diverged`).
+SPEED_LIMIT_FACTOR = 10.0
 
 
 class UnitFailure(Exception):
@@ -207,8 +233,9 @@ def build_system(fmu_path, scenario: Scenario, *, parameters=None, profile_md=No
         in_src[u.name] = np.array(src, int)
     defaults = {u.name: np.array([fmu.start_value(n) if u is fmu else 0.0 for n in u.inputs]) for u in units}
     out_idx = {u.name: np.array([slots[(u.name, n)] for n in u.outputs], int) for u in units}
+    omega_set_max = float(np.max(np.abs(units[1].table[:, units[1].outputs.index("omega_set")])))
     return System(fmu=fmu, units=tuple(units), drive=drive, spec=spec, sig=np.zeros(len(slots)), slots=slots,
-                  in_src=in_src, defaults=defaults, out_idx=out_idx)
+                  in_src=in_src, defaults=defaults, out_idx=out_idx, omega_set_max=omega_set_max)
 
 
 @dataclass(frozen=True)
@@ -255,6 +282,12 @@ def step_loop(system: System, scenario: Scenario, stop: Callable[[], bool] = lam
             system.exchange(k)
         except UnitFailure as err:
             yield failure(k, t, err)
+            return
+        why = system.diverged()
+        if why:
+            yield Sample(k, t, system.sig, new_messages(), unit=system.fmu.name,
+                         failed=f"{system.fmu.name} diverged at t = {t:.6g} s: {why}; the run is stopped "
+                                "(docs/cosim.md, \"Diverged runs\")")
             return
         yield Sample(k, t, system.sig, new_messages())
         if k == n_steps or stop():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -293,6 +294,23 @@ def test_fmu_error_stops_the_run_with_a_valid_log(toy_fmu, tmp_path):
     assert log.complete
     kinds = [e.kind for e in log.events]
     assert "solver_trouble" in kinds and kinds[-1] == "run_end"
+
+
+def test_a_diverging_run_is_stopped_and_says_so(toy_fmu, tmp_path):
+    """A top drive of negative inertia (J_td < 0) under the PI loop is unstable: after a torque pulse
+    the surface speed grows without bound. The master stops the run at the first exchange whose
+    speed exceeds 10x the largest set-point, names the output, and the log stays valid."""
+    sc = _sc(drive={"mode": "pi"}, pulses=[{"input": "torque_motor", "at": "0.5 s", "width": "20 ms",
+                                             "amplitude": "2 kN*m"}])
+    stable = run_cosim(toy_fmu, sc, tmp_path / "s.mcap", progress=False)
+    assert not stable.failed and stable.steps == sc.n_steps  # the same pulse, J_td > 0: no alarm
+    res = run_cosim(toy_fmu, sc, tmp_path / "a.mcap", parameters={"J_td": -1.0}, progress=False)
+    assert res.steps < sc.n_steps
+    assert re.search(r"drillstring diverged at t = 0\.5\d* s: omega_surface = \S+ rad/s exceeds 10 x the largest "
+                     r"speed set-point \(62\.83 rad/s\)", res.failed), res.failed
+    log = read_log(res.path)
+    assert log.complete and [e.kind for e in log.events][-2:] == ["solver_trouble", "run_end"]
+    assert np.max(np.abs(log.series["/surface"]["omega"])) <= 10 * 2 * math.pi  # nothing past the limit logged
 
 
 def test_unknown_fmu_names_are_rejected(toy_fmu, tmp_path):
