@@ -2,6 +2,19 @@
 
 All functions are vectorised over contact nodes. Quantities are in the nodal frame of each node:
 ``u, v`` the lateral displacements (m), ``r = sqrt(u^2 + v^2)``, ``G = r - j0`` the penetration.
+
+The quasi-static normal force (:func:`normal_force_magnitude`) is eq. 2 without its off-contact
+offset: ``f(G) = K_c(G) G + k_c / (pi^2 lam_k)``. Eq. 2 alone tends to ``-k_c / (pi^2 lam_k)``
+(-0.0145 N for ``k_c = 1e9 N/m``, ``lam_k = 7e9 1/m``) at every node off the wall, and to
+``k_c G - k_c / (pi^2 lam_k)`` in contact: a constant pull towards the wall, whatever the
+distance. Summed along a taut vertical stretch it is a lateral load (0.011 N/m on 1.3 m
+elements) that bowed 2 km of drill pipe, hung from the hole centre and held at the wall at the
+kick-off, by 10-18 mm onto the wall, where a row of tool joints then grazed it at 0.03-3 N; with
+friction the pulls also carried friction forces and torques, and Newton stalled on that row in
+the 2 km kick-off wells of the corpus (bench/bench_static_corpus.py, docs/outputs.md). Shifted, ``f`` is smooth, increasing (``f' = K_c + K_c' G`` in
+``[0, k_c]``), ``f(-inf) = 0`` (``f = O(k_c / (lam_k^3 G^2))`` off the wall: 1e-20 N at 3 cm),
+and in contact the two laws differ by 0.0145 N, a penetration of ``1 / (pi^2 lam_k)`` = 1.4e-11 m.
+The transient contact of the FMU (``fmu/c``) keeps eq. 2 as printed.
 """
 from __future__ import annotations
 
@@ -52,11 +65,39 @@ def mu(v, mu_s, mu_d, v_r):
     return v / (2.0 * v_r) * ((1.0 - xi) / a + (1.0 + xi) / (a * a))
 
 
+def off_contact_offset(law: ContactLaw) -> float:
+    """``-lim_{G -> -inf} K_c(G) G = k_c / (pi^2 lam_k)`` [N]: the pull of eq. 2 off the wall."""
+    return law.k_c / (np.pi**2 * law.lam_k)
+
+
 def normal_force_magnitude(r, j0, law: ContactLaw):
-    """Return ``f = K_c(G) G`` and ``df/dr`` for ``G = r - j0`` [N], [N/m]."""
-    G = r - j0
+    """Return ``f = K_c(G) G + k_c / (pi^2 lam_k)`` and ``df/dr`` for ``G = r - j0`` [N], [N/m].
+
+    Eq. 2 shifted by its off-contact offset (module docstring): ``f >= 0``, ``f -> 0`` off the
+    wall, ``f = k_c G`` deep in contact; ``df/dr = K_c(G) + K_c'(G) G``, in ``[0, k_c]``.
+    """
+    G = np.asarray(r - j0, dtype=float)
     kc = K_c(G, law.k_c, law.lam_k)
-    return kc * G, kc + dK_c(G, law.k_c, law.lam_k) * G
+    f_in, df_in = kc * G + off_contact_offset(law), kc + dK_c(G, law.k_c, law.lam_k) * G
+    # off the wall (G < 0), with y = -1 / (pi lam_k G) and arctan(x) + pi/2 = arctan(y):
+    # f = (k_c / pi) |G| (y - arctan y), df/dr = (k_c / pi) (arctan y - y / (1 + y^2)), free of the
+    # cancellation of K_c(G) G against the offset; for y < 0.1 (|G| > 4.5e-10 m) by the series
+    # sum_k (-1)^(k+1) y^(2k+1) / (2k+1) and sum_k (-1)^(k+1) 2k y^(2k+1) / (2k+1), k = 1 .. 9
+    # (the next term is 1e-19 of the first)
+    x = np.pi * law.lam_k * G
+    off = x < 0.0
+    y = -1.0 / np.where(off, x, -1.0)
+    a = np.arctan(y)
+    y2 = y * y
+    s_f = s_d = 0.0
+    for k in range(9, 0, -1):  # Horner in y^2
+        s_f = (-1) ** (k + 1) / (2 * k + 1) + y2 * s_f
+        s_d = (-1) ** (k + 1) * 2 * k / (2 * k + 1) + y2 * s_d
+    small = y < 0.1
+    s_f = np.where(small, y * y2 * s_f, y - a)
+    s_d = np.where(small, y * y2 * s_d, a - y / (1.0 + y2))
+    c = law.k_c / np.pi
+    return np.where(off, c * (-G) * s_f, f_in), np.where(off, c * s_d, df_in)
 
 
 @dataclass(frozen=True)
@@ -65,7 +106,7 @@ class NodalContact:
 
     ``F (m, 2)`` lateral force (normal + friction) on the string [N], ``T (m,)`` friction torque
     about the string axis [N m], ``J (m, 3, 2)`` derivatives of (F_x, F_y, T) with respect to
-    (u, v), ``f (m,)`` normal force ``K_c(G) G`` (positive in contact) [N], ``r (m,)`` [m],
+    (u, v), ``f (m,)`` normal force (:func:`normal_force_magnitude`, >= 0, ~0 off contact) [N], ``r (m,)`` [m],
     ``F_z (m,)`` axial friction force along the nodal z axis (downhole) [N] and ``J_z (m, 2)`` its
     derivatives with respect to (u, v) [N/m].
     """
@@ -113,8 +154,9 @@ def friction_direction(sense, Omega, trip_speed, R_e):
 def static_contact(u, v, j0, R_e, mu_s, law: ContactLaw, sense, axial=0.0) -> NodalContact:
     """Quasi-static contact forces (paper §3.1) and their exact Jacobian (eq. 7).
 
-    ``F_cns = -K_c(G) G n``, ``F_cts = -sense mu_s K_c(G) G t``, ``T_cts = -sense mu_s K_c(G) G R_e``,
-    ``F_z = -axial mu_s K_c(G) G`` with ``n = (u, v)/r``, ``t = (-v, u)/r``; ``sense`` = sign of
+    ``F_cns = -f n``, ``F_cts = -sense mu_s f t``, ``T_cts = -sense mu_s f R_e``,
+    ``F_z = -axial mu_s f`` with ``f`` the normal force of :func:`normal_force_magnitude` (eq. 2
+    without its off-contact offset), ``n = (u, v)/r``, ``t = (-v, u)/r``; ``sense`` = sign of
     the rotary speed (0: no friction, the static case) or, with an axial motion, the components
     ``(sense, axial) = (c_t, c_a)`` of the unit sliding direction (:func:`friction_direction`).
 

@@ -68,7 +68,7 @@ class StaticState:
 
     delta : (n_dofs,) displacements [m, rad]; Omega : rotary speed used for friction [rad/s];
     friction : whether static friction (mu_s) was applied.
-    Node fields (n_nodes,): radial_displacement r [m], normal_force K_c(G) G [N] (positive in
+    Node fields (n_nodes,): radial_displacement r [m], normal_force f(G) [N] (contact.normal_force_magnitude, positive in
     contact, exactly 0 at nodes without a stop), friction_force |mu_s K_c G| [N],
     friction_torque about the string axis [N m] (negative: against a positive rotation),
     in_contact (r > j0).

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from drillstring.model.contact import ContactLaw, K_c, mu, static_contact
+from drillstring.model.contact import ContactLaw, K_c, mu, normal_force_magnitude, static_contact
 
 MU_S, MU_D, V_R = 0.3, 0.2, 1e-3
 
@@ -38,6 +38,33 @@ def test_stop_force_is_a_step_of_height_kc_with_the_off_contact_asymptote():
     # off contact K_c(G) G -> -k_c / (pi^2 lam_k); next term is O(1/(lam_k G)^2) relative
     assert f[0] == pytest.approx(-k_c / (np.pi**2 * lam), rel=1e-6)
     assert f[1] == pytest.approx(k_c * 1e-3, rel=1e-6)
+
+
+def test_quasi_static_normal_force_is_eq2_without_its_offset_vanishing_off_the_wall_and_increasing():
+    """``f = K_c(G) G + k_c/(pi^2 lam_k)`` and ``df/dG = K_c + K_c' G`` against the same formulas in
+    50-digit arithmetic (mpmath): relative 1e-12 (a few ulps of the double evaluation, which
+    avoids the cancellation of K_c(G) G against the offset). Off the wall ``f = k_c / (3 pi^4
+    lam_k^3 G^2) + ...`` (1e-23 N at 1 mm); in contact ``f = k_c G``; ``df/dG = (k_c/2)[1 + (2/pi)
+    (arctan x + x / (1 + x^2))]``, ``x = pi lam_k G``, lies in [0, k_c]: f increases from 0."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 50
+    k_c, lam = 1e9, 7e9
+    law = ContactLaw(k_c=k_c, lam_k=lam)
+    r, j0 = 0.01 + np.concatenate([-np.logspace(-14, -2, 97)[::-1], [0.0], np.logspace(-14, -2, 97)]), 0.01
+    G = r - j0  # the penetration the law sees (the reference takes the same doubles)
+    f, df = normal_force_magnitude(r, np.full(G.size, j0), law)
+    pi, kc, lk = mpmath.pi, mpmath.mpf(k_c), mpmath.mpf(lam)
+    for g, fi, dfi in zip(G, f, df):
+        g = mpmath.mpf(g)
+        x = pi * lk * g
+        f_ref = kc / 2 * (2 / pi * mpmath.atan(x) + 1) * g + kc / (pi**2 * lk)
+        df_ref = kc / 2 * (2 / pi * mpmath.atan(x) + 1) + kc * lk / (1 + x * x) * g
+        assert fi == pytest.approx(float(f_ref), rel=1e-12, abs=1e-300)
+        assert dfi == pytest.approx(float(df_ref), rel=1e-12, abs=1e-300)
+    assert f[0] == pytest.approx(k_c / (3 * np.pi**4 * lam**3 * G[0] ** 2), rel=1e-6)
+    assert f[-1] == pytest.approx(k_c * G[-1], rel=1e-12)
+    assert np.all(f >= 0.0) and np.all(np.diff(f) >= 0.0)
+    assert np.all(df >= 0.0) and np.all(df <= k_c * (1 + 4 * np.finfo(float).eps))
 
 
 def test_static_contact_jacobian_matches_central_differences():

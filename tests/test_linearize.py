@@ -62,10 +62,12 @@ def test_permanent_contact_stiffness_is_minus_the_jacobian_of_the_normal_force()
     delta[12], delta[13] = r0 * np.cos(ang), r0 * np.sin(ang)
     Kb = contact_stiffness(mesh, delta, np.array([2]), law, "tangent").toarray()[12:14, 12:14]
 
-    def force(u, v):  # eq. (2) normal force, built here from K_c only
+    offset = law.k_c / (np.pi**2 * law.lam_k)  # eq. (2) without its off-contact pull (model.contact)
+
+    def force(u, v):  # the normal force, built here from K_c and the closed-form offset only
         r = np.hypot(u, v)
         G = r - j0
-        return -K_c(G, law.k_c, law.lam_k) * G * np.array([u, v]) / r
+        return -(K_c(G, law.k_c, law.lam_k) * G + offset) * np.array([u, v]) / r
 
     h = 1e-9
     J = np.column_stack([(force(delta[12] + h, delta[13]) - force(delta[12] - h, delta[13])) / (2 * h),
@@ -74,7 +76,7 @@ def test_permanent_contact_stiffness_is_minus_the_jacobian_of_the_normal_force()
     # radially ~ k_c, tangentially the wall-curvature term f / r
     n = np.array([np.cos(ang), np.sin(ang)])
     t = np.array([-n[1], n[0]])
-    f = K_c(r0 - j0, law.k_c, law.lam_k) * (r0 - j0)
+    f = K_c(r0 - j0, law.k_c, law.lam_k) * (r0 - j0) + offset
     assert n @ Kb @ n == pytest.approx(law.k_c, rel=1e-4)
     assert t @ Kb @ t == pytest.approx(f / r0, rel=1e-9)
     assert Kb[0, 1] == pytest.approx(Kb[1, 0])

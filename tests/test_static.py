@@ -198,8 +198,7 @@ def test_fluid_buoyancy_reduces_the_contact_forces():
 def test_torsional_equilibrium_surface_torque_is_tob_plus_friction_torques():
     m = with_changes("academic-2", loads={"tob": 150.0})
     s = solve_model_static(m)
-    # signed sum: nodes off contact carry the law's -k_c/(pi^2 lam_k) ~ -0.0145 N normal force
-    # (notes §3) and so a 1.7e-4 N m friction torque of the other sign each
+    # signed sum over all stops (those off the wall carry no force: model.contact)
     assert s.surface_torque == pytest.approx(150.0 - np.sum(s.friction_torque), rel=1e-9)
     assert s.surface_torque == pytest.approx(150.0 + np.sum(np.abs(s.friction_torque[s.in_contact])), rel=1e-3)
     assert s.torque[0] == pytest.approx(s.surface_torque, rel=1e-6)  # first element carries it all

@@ -163,12 +163,11 @@ def test_fe_vertical_well_every_operation_hangs_the_buoyed_weight_without_torque
     case = pipe_case(0.0, length=600.0)
     inputs = tnd.TndInputs.from_case(case)
     fe = tnd.fe_sweep(case, [600.0], operations=("trip-out", "trip-in", "rotate-off"), friction=(0.3,), inputs=inputs)
-    n_nodes = 121
-    # a centred string touches nothing; the regularised stop still pulls with
-    # |K_c(-j0) j0| <= k_c / (pi^2 lambda_k) per node (eq. 2), whose friction is the only residue
-    residue = n_nodes * 0.3 * 1e9 / (math.pi**2 * 7e9)
-    assert np.allclose(fe.hook_load[:, 0, 0], W * 600.0, rtol=0, atol=residue + 1e-6 * W * 600.0)
-    assert np.all(np.abs(fe.surface_torque) <= residue * OD / 2 + 1e-6)
+    # a centred string touches nothing, and a stop off the wall exerts no force (model.contact:
+    # eq. 2 without its off-contact pull, < 1e-20 N at 4.5 cm): the hook carries the buoyed weight
+    # to the round-off of the axial sum over 120 elements, and there is no torque
+    assert np.allclose(fe.hook_load[:, 0, 0], W * 600.0, rtol=1e-12, atol=0)
+    assert np.all(np.abs(fe.surface_torque) <= 1e-12 * W * 600.0 * OD)
 
 
 def test_fe_weightless_bend_in_tension_gives_the_capstan_factor():
