@@ -2,7 +2,9 @@
 
 50 bit depths (BHA top to 2000 m) x 5 operations x 3 friction factors (0.2, 0.3, 0.4).
 Targets (issue 10 item 6): soft string under 1 s, FE under 60 s on 2 cores. Prints seconds,
-solves, Newton iterations, converged warm starts and ``uptime`` (load) before and after.
+solves, Newton iterations, converged warm starts and ``uptime`` (load) before and after, and the
+states with no equilibrium (FE buckling diagnosis: sliding or slacking off at high friction puts
+the upper string into compression above its helical buckling load), which are NaN in the result.
 BLAS pinned to one thread.
 
     python bench/bench_tnd.py [--depths 50] [--fe-depths 50] [--warm-iter 0] [--jobs 2] [--repeat 3] [--no-fe]
@@ -63,7 +65,8 @@ def main() -> None:
         n_fe = args.fe_depths or args.depths
         d_fe = np.linspace(bha_length(case), case.string_length, n_fe)
         t0, c0 = time.perf_counter(), cpu_seconds()
-        fe = fe_sweep(case, d_fe, OPERATIONS, friction, trajectory=traj, warm_iter=args.warm_iter, jobs=args.jobs)
+        fe = fe_sweep(case, d_fe, OPERATIONS, friction, trajectory=traj, warm_iter=args.warm_iter, jobs=args.jobs,
+                      buckled="record")
         dt, dc = time.perf_counter() - t0, cpu_seconds() - c0
         i = fe.info
         print(f"FE: {n_fe} depths x {len(OPERATIONS)} x {len(friction)}: {dt:.1f} s wall, {dc:.1f} s CPU "
@@ -72,7 +75,16 @@ def main() -> None:
               f"{i['newton_iterations']} Newton iterations of the reported solves, "
               f"{i['warm_starts_converged']} warm starts converged (warm_iter {args.warm_iter}), {args.jobs} processes; "
               f"{dt / i['solves'] * 1e3:.0f} ms per solve; scaled to 50 depths: {dt * 50 / n_fe:.0f} s "
-              f"(target < 60 s); {uptime()}")
+              f"(target < 60 s); {i['newton_iterations'] / i['solves']:.1f} Newton iterations per state; {uptime()}")
+        fails = i["no_equilibrium"]
+        print(f"no equilibrium (buckling diagnosis, NaN in the result): {len(fails)} states")
+        for op in OPERATIONS:
+            for mu in friction:
+                ds = sorted(d for d, o, m, _ in fails if o == op and m == mu)
+                if ds:
+                    print(f"  {op} friction {mu}: {len(ds)} depths, {ds[0]:.0f}-{ds[-1]:.0f} m")
+        if fails:
+            print(f"  e.g. {fails[0][3]}")
         k = np.searchsorted(depths, d_fe[-1])
         rel = np.abs(fe.hook_load[:, :, -1] - soft.hook_load[:, :, min(k, depths.size - 1)]) / np.abs(
             soft.hook_load[:, :, min(k, depths.size - 1)])

@@ -124,6 +124,14 @@ class StaticProblem:
 
 def contact_forces(p: StaticProblem, delta: np.ndarray):
     """Global contact force vector and its sparse Jacobian ``dF_cs/d delta`` (eqs. 7-8)."""
+    F, c = _contact_vector(p, delta)
+    rows, cols = _jacobian_pattern(p.nodes)
+    J = sp.csr_matrix((_jacobian_values(c).ravel(), (rows.ravel(), cols.ravel())), shape=(p.mesh.n_dofs,) * 2)
+    return F, J, c
+
+
+def _contact_vector(p: StaticProblem, delta: np.ndarray):
+    """Global contact force vector ``F_cs(delta)`` [N, N m] and the nodal contact (with its Jacobian)."""
     n = p.nodes
     m = p.mesh
     c_t, c_a = friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius[n])
@@ -133,11 +141,19 @@ def contact_forces(p: StaticProblem, delta: np.ndarray):
     F[6 * n + 1] = c.F[:, 1]
     F[6 * n + 2] = c.F_z
     F[6 * n + 5] = c.T
-    Jn = np.concatenate([c.J[:, :2], c.J_z[:, None], c.J[:, 2:]], axis=1)  # rows (u, v, w, theta_z)
+    return F, c
+
+
+def _jacobian_pattern(n: np.ndarray):
+    """Rows (dofs u, v, w, theta_z) and columns (u, v) of the contact Jacobian, each (m, 4, 2)."""
     rows = (6 * n[:, None, None] + np.array([0, 1, 2, 5])[None, :, None]) * np.ones((1, 1, 2), int)
     cols = (6 * n[:, None, None] + np.array([0, 1])[None, None, :]) * np.ones((1, 4, 1), int)
-    J = sp.csr_matrix((Jn.ravel(), (rows.ravel(), cols.ravel())), shape=(m.n_dofs, m.n_dofs))
-    return F, J, c
+    return rows, cols
+
+
+def _jacobian_values(c) -> np.ndarray:
+    """Values (m, 4, 2) of the contact Jacobian on :func:`_jacobian_pattern`."""
+    return np.concatenate([c.J[:, :2], c.J_z[:, None], c.J[:, 2:]], axis=1)
 
 
 def solve_static(
@@ -168,12 +184,16 @@ def solve_static(
 
 def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
     p0 = problem
-    F_a = axial_force_estimate(p0) if p0.stiffening else None
-    p = _with_axial(p0, F_a)
+    F_a = None
+    if p0.stiffening:  # K_GF of the start's own axial force (a warm start), else of the loads alone
+        F_a = (axial_force_estimate(p0) if delta0 is None
+               else element_axial_torque(p0.mesh, np.asarray(delta0).reshape(-1, 6), p0.reading)[0])
+    with_axial = _AxialStiffening(p0) if p0.stiffening else None
+    p = with_axial(F_a) if with_axial else p0
     free = p.free
     delta = np.zeros(p.mesh.n_dofs)
     if delta0 is None:
-        delta[free] = spla.spsolve(_start_matrix(p, settings)[free][:, free].tocsc(), p.F_s[free])
+        delta[free] = _band_system_solve(_start_matrix(p, settings)[free][:, free].tocsc(), p.F_s[free])
     else:
         delta[free] = delta0[free]
     history: list = []
@@ -197,7 +217,7 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
                 F_new = element_axial_torque(p.mesh, delta.reshape(-1, 6), p.reading)[0]
                 moved = np.max(np.abs(F_new - F_a)) > settings.axial_rtol * max(np.max(np.abs(F_a)), 1.0)
                 F_a = F_new
-                p = _with_axial(p0, F_a)
+                p = with_axial(F_a)
                 if final and moved and axial_passes < settings.axial_iter:
                     axial_passes += 1
                     continue
@@ -240,30 +260,30 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
     K_ff = K[free][:, free].tocsc()
     abs_K = abs(K)
     eps = np.finfo(float).eps
+    solve = _BandSystem(K_ff, p, free)
 
     def residual(d):
-        F, J, c = contact_forces(p, d)
-        return K @ d - p.F_s - F, J, c
+        F, c = _contact_vector(p, d)
+        return K @ d - p.F_s - F, c
 
     def floor(d, R):  # round-off level of R = K d - F_s - F_cs (F_cs = K d - F_s - R)
         Kd = K @ d
         return ROUNDOFF * eps * np.linalg.norm((abs_K @ np.abs(d) + np.abs(p.F_s) + np.abs(Kd - p.F_s - R))[free])
 
-    R, J, c = residual(delta)
+    R, c = residual(delta)
     f_scale = np.linalg.norm(p.F_s) + 1.0
     for it in range(1, max_iter + 1):
-        A = (K_ff - J[free][:, free]).tocsc()
         step = np.zeros_like(delta)
-        step[free] = -_band_solve(A, R[free])
+        step[free] = -solve(c, R[free])
         r0 = np.linalg.norm(R[free])
         alpha = 1.0
         while True:
             trial = delta + alpha * step
-            R_t, J_t, c_t = residual(trial)
+            R_t, c_t = residual(trial)
             if np.linalg.norm(R_t[free]) <= (1.0 - 1e-4 * alpha) * r0 or alpha <= 1.0 / 64:
                 break
             alpha *= 0.5
-        delta, R, J, c = trial, R_t, J_t, c_t
+        delta, R, c = trial, R_t, c_t
         res = float(np.linalg.norm(R[free]) / (f_scale + np.abs(c.f).sum()))
         rel_step = float(alpha * np.linalg.norm(step) / max(np.linalg.norm(delta), 1e-300))
         history.append((res, rel_step, alpha, int(np.count_nonzero(c.r > p.mesh.clearance[p.nodes])), stage))
@@ -274,21 +294,67 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
     return False, delta, c, R, max_iter
 
 
-def _band_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
-    """Solve ``A x = b`` for a matrix banded along the string (6x6 node blocks, half-bandwidth
-    11 in the natural dof order) by LAPACK's banded LU with partial pivoting (dgbtrf/dgbtrs);
-    SuperLU in natural order when the band LU reports a zero pivot."""
+class _BandSystem:
+    """Newton matrix ``A = K_ff - dF_cs/d delta`` in LAPACK band storage, solved by banded LU.
+
+    The band of ``K_ff`` (fixed within one Newton solve) is laid out once; each solve copies it
+    and subtracts the contact Jacobian's entries in place (the same ``K_ij - J_ij`` as the
+    sparse difference, without building a sparse matrix), then :func:`_band_lu_solve`.
+    """
+
+    def __init__(self, K_ff: sp.csc_matrix, p: StaticProblem, free: np.ndarray):
+        self.K_ff, self.free, self.n_dofs = K_ff, free, p.mesh.n_dofs
+        nf = K_ff.shape[0]
+        pos = np.full(p.mesh.n_dofs, -1)
+        pos[free] = np.arange(nf)
+        rows, cols = _jacobian_pattern(p.nodes)
+        self.rows, self.cols = rows.ravel(), cols.ravel()
+        rf, cf = pos[self.rows], pos[self.cols]
+        self.keep = (rf >= 0) & (cf >= 0)
+        rf, cf = rf[self.keep], cf[self.keep]
+        C = K_ff.tocoo()
+        C.sum_duplicates()
+        off = C.row - C.col
+        j_off = rf - cf
+        self.kl = int(max(off.max(initial=0), j_off.max(initial=0), 0))
+        self.ku = int(max(-off.min(initial=0), -j_off.min(initial=0), 0))
+        self.ab0 = np.zeros((2 * self.kl + self.ku + 1, nf))
+        self.ab0[self.kl + self.ku + off, C.col] = C.data  # canonical: one entry per (row, col)
+        self.brow, self.bcol = self.kl + self.ku + j_off, cf
+
+    def __call__(self, c, b: np.ndarray) -> np.ndarray:
+        vals = _jacobian_values(c).ravel()[self.keep]
+        ab = self.ab0.copy()
+        ab[self.brow, self.bcol] -= vals  # one entry per (row, col): each node's own dofs
+        x = _band_lu_solve(ab, self.kl, self.ku, b)
+        if x is not None:
+            return x
+        J = sp.csr_matrix((vals, (self.rows[self.keep], self.cols[self.keep])), shape=(self.n_dofs,) * 2)
+        A = (self.K_ff - J[self.free][:, self.free]).tocsc()
+        return spla.splu(A, permc_spec="NATURAL").solve(b)
+
+
+def _band_system_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+    """``A^-1 b`` for a matrix banded along the string: banded LU, SuperLU on a zero pivot."""
     C = A.tocoo()
+    C.sum_duplicates()
     off = C.row - C.col
-    kl, ku = int(max(off.max(), 0)), int(max(-off.min(), 0))
+    kl, ku = int(max(off.max(initial=0), 0)), int(max(-off.min(initial=0), 0))
     ab = np.zeros((2 * kl + ku + 1, A.shape[0]))
     ab[kl + ku + off, C.col] = C.data
+    x = _band_lu_solve(ab, kl, ku, b)
+    return x if x is not None else spla.splu(A.tocsc(), permc_spec="NATURAL").solve(b)
+
+
+def _band_lu_solve(ab: np.ndarray, kl: int, ku: int, b: np.ndarray):
+    """``x`` of the banded system (LAPACK storage ``ab`` with ``kl`` extra rows, overwritten) by
+    dgbtrf/dgbtrs, or None when the LU reports a zero pivot."""
     lub, piv, info = sla.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
     if info == 0:
         x, info = sla.lapack.dgbtrs(lub, kl, ku, b, piv)
         if info == 0:
             return x
-    return spla.splu(A.tocsc(), permc_spec="NATURAL").solve(b)
+    return None
 
 
 def _start_matrix(p: StaticProblem, settings: StaticSettings) -> sp.csr_matrix:
@@ -313,12 +379,39 @@ def axial_force_estimate(p: StaticProblem) -> np.ndarray:
     return np.einsum("ei,ei->e", m.frames[:, 2, :], below)
 
 
-def _with_axial(p: StaticProblem, F_a) -> StaticProblem:
-    """The problem whose stiffness is ``K_a + K_GF(F_a)`` (``p`` itself when ``F_a`` is None)."""
-    if F_a is None:
-        return p
-    return replace(p, K=(p.K + assemble(p.mesh, geometric_axial(p.mesh.length, F_a), p.reading)).tocsr(),
-                   stiffening=False)
+class _AxialStiffening:
+    """The problem whose stiffness is ``K_a + K_GF(F_a)``, for many ``F_a`` on one problem
+    (``p.K`` is ``K_a``): ``K_GF`` is linear in ``F_a``, and each
+    entry of its block-tridiagonal pattern (6x6 node blocks) receives at most one even and one odd
+    element (block ``(i, i)`` from elements ``i - 1`` and ``i``, ``(i, i +- 1)`` from one). Two
+    assemblies with ``F_a`` = 1 on the even and on the odd elements give the entries per unit force,
+    ``K_GF(F_a).data = d_even F_a[e_even] + d_odd F_a[e_odd]`` (``e_*`` the element of that parity
+    at each entry), without assembling again."""
+
+    def __init__(self, p: StaticProblem):
+        m = p.mesh
+        self.p = p
+        n_el = m.n_el
+        parity = np.arange(n_el) % 2
+        unit = geometric_axial(m.length, np.ones(n_el))
+        K_e = assemble(m, unit * (parity == 0)[:, None, None], p.reading).tocsr()
+        K_o = assemble(m, unit * (parity == 1)[:, None, None], p.reading).tocsr()
+        if not (np.array_equal(K_e.indptr, K_o.indptr) and np.array_equal(K_e.indices, K_o.indices)):
+            raise AssertionError("assemble: the pattern depends on the values")  # bsr -> csr keeps the blocks
+        self.indptr, self.indices = K_e.indptr, K_e.indices
+        row = np.repeat(np.arange(m.n_dofs), np.diff(K_e.indptr)) // 6
+        col = K_e.indices // 6
+        low = np.minimum(row, col)  # the element of an off-diagonal block; i - 1 or i on the diagonal
+        e_even = np.where(row == col, np.where(row % 2 == 0, row, row - 1), low)
+        e_odd = np.where(row == col, np.where(row % 2 == 1, row, row - 1), low)
+        self.e_even, self.e_odd = np.clip(e_even, 0, n_el - 1), np.clip(e_odd, 0, n_el - 1)
+        self.d_even, self.d_odd = K_e.data, K_o.data
+
+    def __call__(self, F_a) -> StaticProblem:
+        F_a = np.asarray(F_a, dtype=float)
+        data = self.d_even * F_a[self.e_even] + self.d_odd * F_a[self.e_odd]
+        K_gf = sp.csr_matrix((data, self.indices, self.indptr), shape=self.p.K.shape)
+        return replace(self.p, K=(self.p.K + K_gf).tocsr(), stiffening=False)
 
 
 def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:

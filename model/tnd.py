@@ -30,6 +30,7 @@ import numpy as np
 
 from drillstring.model import elements as el
 from drillstring.model.assembly import assemble, dofs_from_held
+from drillstring.model.buckling import BucklingError, diagnose_failure
 from drillstring.model.case import Case
 from drillstring.model.contact import contact_law
 from drillstring.model.errors import CaseError, ConvergenceError
@@ -345,7 +346,18 @@ def fe_state(dm: DepthModel, op: str, inputs: TndInputs, mu: float | None = None
     """Quasi-static FE state of operation ``op`` at one depth, friction against the sliding
     velocity. A warm start ``delta0`` gets ``warm_iter`` Newton iterations at the nominal stop
     stiffness (``solve_static`` with a start); if it has not converged by then the state is
-    solved from the linear start with the stiffness continuation."""
+    solved from the linear start with the stiffness continuation.
+
+    Raises
+    ------
+    BucklingError (a ConvergenceError)
+        the solve failed where the closed-form buckling loads of its last iterate's axial force
+        are exceeded (``model.buckling.diagnose_failure``): e.g. sliding or slacking off with a
+        friction that puts the upper string into compression above its helical buckling load
+        (the soft string gives a negative hook load there: the string locks up).
+    ConvergenceError
+        the solve failed otherwise.
+    """
     m = operation_motion(op, inputs)
     mesh = with_friction(dm.mesh, mu)
     p = static_problem(mesh, dm.K_a, dm.free, dm.fixed, contact_law(dm.case), g=inputs.gravity, wob=m.wob,
@@ -356,7 +368,13 @@ def fe_state(dm: DepthModel, op: str, inputs: TndInputs, mu: float | None = None
             return solve_static(p, replace(settings, max_iter=warm_iter), delta0)
         except ConvergenceError:
             pass
-    return solve_static(p, settings)
+    try:
+        return solve_static(p, settings)
+    except ConvergenceError as err:
+        msg = None if err.axial_force is None else diagnose_failure(p, err.axial_force, inputs.gravity, str(err))
+        if msg is None:
+            raise
+        raise BucklingError(msg) from None
 
 
 def map_state(md_from: np.ndarray, delta_from: np.ndarray, md_to: np.ndarray, fixed: np.ndarray) -> np.ndarray:
@@ -384,7 +402,7 @@ def fe_profile(dm: DepthModel, st: StaticState, inputs: TndInputs) -> Profile:
 
 def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs: TndInputs | None = None,
              settings: StaticSettings = StaticSettings(), trajectory: Trajectory | None = None,
-             progress=None, warm_iter: int = 0, jobs: int = 1) -> TndResult:
+             progress=None, warm_iter: int = 0, jobs: int = 1, buckled: str = "raise") -> TndResult:
     """FE hook load and surface torque for every depth (deepest first), operation and friction.
 
     Each solve first tries a warm start (``warm_iter`` iterations, 0: none, see :func:`fe_state`):
@@ -394,9 +412,16 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
     and warm starts that converged. Warm starts are off by default: at the nominal stop stiffness
     they did not converge on paper-3d (docs/tnd.md). ``jobs > 1`` solves interleaved subsets of
     the depths in that many processes (each depth is independent when no warm start is used).
+    ``buckled = "record"``: a state with no equilibrium by the buckling diagnosis of
+    :func:`fe_state` gets NaN hook load and torque and its one-line reason in
+    ``info["no_equilibrium"]`` (``(depth [m], operation, friction, reason)``), and the sweep goes
+    on; ``"raise"`` (default) raises it.
 
     Raises
     ------
+    BucklingError
+        (``buckled = "raise"``) naming the depth, operation and friction factor of a state with
+        no equilibrium where the closed-form buckling loads are exceeded.
     ConvergenceError
         naming the depth, operation and friction factor of a state that did not converge.
     """
@@ -404,14 +429,14 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
     depths = check_depths(case, depths)
     inputs = inputs or TndInputs.from_case(case)
     if jobs > 1 and depths.size > 1:
-        return _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0)
+        return _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0, buckled)
     traj = trajectory or build_trajectory(case)
     n_o, n_f, n_d = len(operations), len(friction), depths.size
     hook = np.zeros((n_o, n_f, n_d))
     torque = np.zeros((n_o, n_f, n_d))
     profiles: dict = {}
     prev: dict = {}
-    iters, newton, warm_ok = 0, 0, 0
+    iters, newton, warm_ok, failed = 0, 0, 0, []
     for di in range(n_d - 1, -1, -1):
         dm = depth_model(case, depths[di], traj)
         for j, mu in enumerate(friction):
@@ -423,10 +448,16 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
                     start = map_state(md0, d0, dm.mesh.md, dm.fixed)
                 elif here is not None:
                     start = here
+                f = "case mu_s" if mu is None else f"friction {mu:g}"
                 try:
                     st = fe_state(dm, op, inputs, mu, settings, start, warm_iter)
+                except BucklingError as err:
+                    if buckled != "record":
+                        raise BucklingError(f"bit depth {depths[di]:.6g} m, {op}, {f}: {err}") from None
+                    failed.append((float(depths[di]), op, mu, str(err)))
+                    hook[i, j, di] = torque[i, j, di] = np.nan
+                    continue
                 except ConvergenceError as err:
-                    f = "case mu_s" if mu is None else f"friction {mu:g}"
                     raise ConvergenceError(f"bit depth {depths[di]:.6g} m, {op}, {f}: {err}") from None
                 iters += 1
                 newton += st.iterations
@@ -442,26 +473,27 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
     return TndResult(model="fe", depths=depths, operations=tuple(operations), friction=tuple(friction),
                      hook_load=hook, surface_torque=torque, profiles=profiles,
                      info={"seconds": time.perf_counter() - t0, "solves": iters, "newton_iterations": newton,
-                           "warm_starts_converged": warm_ok})
+                           "warm_starts_converged": warm_ok, "no_equilibrium": failed})
 
 
-def _fe_chunk(case, depths, operations, friction, inputs, settings, warm_iter):
-    return fe_sweep(case, depths, operations, friction, inputs, settings, warm_iter=warm_iter)
+def _fe_chunk(case, depths, operations, friction, inputs, settings, warm_iter, buckled):
+    return fe_sweep(case, depths, operations, friction, inputs, settings, warm_iter=warm_iter, buckled=buckled)
 
 
-def _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0) -> TndResult:
+def _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0,
+                 buckled="raise") -> TndResult:
     """:func:`fe_sweep` over interleaved subsets of the depths in ``jobs`` processes, merged."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     chunks = [np.arange(depths.size)[::-1][k::jobs] for k in range(min(jobs, depths.size))]
     with ProcessPoolExecutor(len(chunks), mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(_fe_chunk, case, depths[c], operations, friction, inputs, settings, warm_iter)
-                   for c in chunks]
+        futures = [pool.submit(_fe_chunk, case, depths[c], operations, friction, inputs, settings, warm_iter,
+                               buckled) for c in chunks]
         parts = [f.result() for f in futures]
     shape = (len(operations), len(friction), depths.size)
     hook, torque = np.zeros(shape), np.zeros(shape)
-    info = {"solves": 0, "newton_iterations": 0, "warm_starts_converged": 0}
+    info = {"solves": 0, "newton_iterations": 0, "warm_starts_converged": 0, "no_equilibrium": []}
     for c, r in zip(chunks, parts):
         order = np.argsort(depths[c])
         hook[:, :, c[order]] = r.hook_load

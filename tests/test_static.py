@@ -153,6 +153,7 @@ def test_one_stop_equilibrium_matches_a_condensed_two_dof_solution():
     # start; residual scaled by the flexibility so that it reads in metres)
     res = lambda uv: uv - (x_free[[iu, iv]] + C @ fc(uv))  # noqa: E731
     ref = so.root(res, s.delta[[300, 301]] * 1.01, method="lm", options={"xtol": 1e-15, "ftol": 1e-15})
+    ref = so.root(res, ref.x, method="hybr", options={"xtol": 1e-15})  # polish: LM may stop on its step
     assert np.abs(res(ref.x)).max() < 1e-14  # the reference itself is converged (metres)
     assert s.delta[300:302] == pytest.approx(ref.x, rel=1e-7, abs=1e-12)
 
