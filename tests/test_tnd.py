@@ -15,6 +15,7 @@ Tolerances are stated at each test from the discretisation or the model's own ap
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 
@@ -294,3 +295,49 @@ def test_display_units_are_checked_for_their_dimension():
         pipe_case(30.0, display={"force": "m"})
     with pytest.raises(ValueError, match="display.torque"):
         pipe_case(30.0, display={"torque": "kN"})
+
+
+def test_warm_started_fe_state_equals_the_cold_state():
+    """A state started from the neighbouring friction factor's state (``fe_state`` with
+    ``delta0``: Newton at the nominal stop stiffness from that start, K_GF of the start's own
+    axial force) is the cold-start state (linear start, stiffness continuation): both converged
+    to a relative step 1e-9 and a residual 1e-8 of the load scale on the same equilibrium, so they
+    agree to that tolerance (held to 1e-8 of the largest displacement and of the hook load). On
+    this straight tangent the string slides axially only, so the warm start converges at the
+    nominal stiffness; the sweep with warm starts across depths (MD mapping) equals the cold sweep."""
+    case = pipe_case(60.0, length=600.0, h=10.0)
+    inputs = tnd.TndInputs.from_case(case)
+    dm = tnd.depth_model(case, 600.0, tnd.build_trajectory(case))
+    for op in ("trip-out", "trip-in", "slide"):
+        cold = tnd.fe_state(dm, op, inputs, 0.3)
+        start = tnd.fe_state(dm, op, inputs, 0.25).delta
+        warm = tnd.fe_state(dm, op, inputs, 0.3, delta0=start, warm_iter=10)
+        assert warm.history[0][4] == 1.0 and warm.iterations <= 10, op  # the warm path, not the fallback
+        assert np.abs(warm.delta - cold.delta).max() <= 1e-8 * np.abs(cold.delta).max(), op
+        assert warm.hook_load == pytest.approx(cold.hook_load, rel=1e-8), op
+        assert warm.surface_torque == pytest.approx(cold.surface_torque, rel=1e-8, abs=1e-9), op
+    depths = [400.0, 500.0, 600.0]
+    cold_sweep = tnd.fe_sweep(case, depths, tnd.OPERATIONS, (0.3,), inputs=inputs)
+    warm_sweep = tnd.fe_sweep(case, depths, tnd.OPERATIONS, (0.3,), inputs=inputs, warm_iter=10)
+    assert warm_sweep.info["warm_starts_converged"] > 0
+    assert np.allclose(warm_sweep.hook_load, cold_sweep.hook_load, rtol=1e-8, atol=0)
+    assert np.allclose(warm_sweep.surface_torque, cold_sweep.surface_torque, rtol=1e-8,
+                       atol=1e-8 * np.abs(cold_sweep.surface_torque).max())
+
+
+def test_fe_state_that_locks_up_in_compression_stops_with_the_buckling_diagnosis():
+    """paper-3d, bit at 2000 m, sliding (WOB, axial friction against the downward motion) at
+    friction 0.3: the independent soft string needs a negative hook load (the string would have
+    to be pushed from the top, the upper string in compression): there is no hanging
+    equilibrium. The FE solve fails there, and it says why: compression above the closed-form
+    critical load, with the MD span (``model.buckling.diagnose_failure``); the sweep can record
+    the state as NaN with that reason instead."""
+    case = load_case("paper-3d")
+    soft = tnd.soft_sweep(case, [2000.0], ("slide",), (0.3,))
+    assert soft.hook_load[0, 0, 0] < 0.0
+    fe = tnd.fe_sweep(case, [2000.0], ("slide",), (0.3,), buckled="record")  # only a BucklingError is recorded
+    assert np.isnan(fe.hook_load[0, 0, 0]) and np.isnan(fe.surface_torque[0, 0, 0])
+    (depth, op, mu, reason), = fe.info["no_equilibrium"]
+    assert (depth, op, mu) == (2000.0, "slide", 0.3)
+    assert re.search(r"buckling: compression [\d.]+ kN > (helical|Dawson-Paslay|vertical heavy-string) critical "
+                     r"[\d.]+ kN at MD [\d.]+-[\d.]+ m", reason), reason
