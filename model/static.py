@@ -312,8 +312,8 @@ class _BandSystem:
         rf, cf = pos[self.rows], pos[self.cols]
         self.keep = (rf >= 0) & (cf >= 0)
         rf, cf = rf[self.keep], cf[self.keep]
+        K_ff.sum_duplicates()  # a no-op on the canonical matrix of a slice
         C = K_ff.tocoo()
-        C.sum_duplicates()
         off = C.row - C.col
         j_off = rf - cf
         self.kl = int(max(off.max(initial=0), j_off.max(initial=0), 0))
@@ -336,8 +336,9 @@ class _BandSystem:
 
 def _band_system_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
     """``A^-1 b`` for a matrix banded along the string: banded LU, SuperLU on a zero pivot."""
+    A = sp.csc_matrix(A)
+    A.sum_duplicates()  # a no-op on a canonical matrix
     C = A.tocoo()
-    C.sum_duplicates()
     off = C.row - C.col
     kl, ku = int(max(off.max(initial=0), 0)), int(max(-off.min(initial=0), 0))
     ab = np.zeros((2 * kl + ku + 1, A.shape[0]))
