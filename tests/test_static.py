@@ -265,3 +265,20 @@ def test_newton_history_is_reported_and_converges_quadratically_at_the_end():
     res = [h[0] for h in s.history]
     assert s.converged and s.residual < 1e-8 and s.iterations == len(s.history)
     assert res[-1] < 1e-3 * res[-3]
+
+
+def test_axial_stiffening_by_its_linear_map_equals_the_assembled_geometric_stiffness():
+    """``K_GF`` is linear in the element axial forces; the solver forms it from two assemblies
+    (even and odd elements at unit force) instead of assembling it for every ``F_a``: the same
+    matrix to round-off (1e-14 of its largest entry), in both rotation readings."""
+    from drillstring.model.assembly import assemble
+    from drillstring.model.elements import geometric_axial
+    from drillstring.model.static import _AxialStiffening
+
+    m = with_changes("academic-2")
+    F_a = np.random.default_rng(3).normal(scale=1e5, size=m.mesh.n_el)
+    for reading in ("paper", "bend"):
+        p = model_static_problem(m, reading=reading)
+        ref = p.K + assemble(m.mesh, geometric_axial(m.mesh.length, F_a), reading)
+        got = _AxialStiffening(p)(F_a).K
+        assert abs(got - ref).max() <= 1e-14 * abs(ref - p.K).max(), reading
