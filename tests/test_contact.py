@@ -44,7 +44,7 @@ def test_quasi_static_normal_force_is_eq2_without_its_offset_vanishing_off_the_w
     """``f = K_c(G) G + k_c/(pi^2 lam_k)`` and ``df/dG = K_c + K_c' G`` against the same formulas in
     50-digit arithmetic (mpmath): relative 1e-12 (a few ulps of the double evaluation, which
     avoids the cancellation of K_c(G) G against the offset). Off the wall ``f = k_c / (3 pi^4
-    lam_k^3 G^2) + ...`` (1e-23 N at 1 mm); in contact ``f = k_c G``; ``df/dG = (k_c/2)[1 + (2/pi)
+    lam_k^3 G^2) + ...`` (1e-17 N at 1 mm); in contact ``f = k_c G``; ``df/dG = (k_c/2)[1 + (2/pi)
     (arctan x + x / (1 + x^2))]``, ``x = pi lam_k G``, lies in [0, k_c]: f increases from 0."""
     mpmath = pytest.importorskip("mpmath")
     mpmath.mp.dps = 50
