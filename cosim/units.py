@@ -94,7 +94,8 @@ class FmuUnit:
     Parameters
     ----------
     path : str or Path
-        The ``.fmu`` file.
+        The ``.fmu`` file (extracted into a temporary directory, removed by :meth:`terminate`), or
+        the directory of an FMU already unzipped (used in place, kept).
     inputs, outputs : sequence of str
         Variable names set and read each step (outputs missing in the FMU read as 0).
     parameters : dict
@@ -108,7 +109,8 @@ class FmuUnit:
     def __init__(self, path, inputs=(), outputs=(), parameters=None, name="drillstring"):
         from fmpy import extract, read_model_description
         self.path, self.name = Path(path), name
-        if not self.path.is_file():
+        unzipped = self.path.is_dir()
+        if not (unzipped or self.path.is_file()):
             raise RunError(f"fmu: got {str(path)!r}; expected an existing .fmu file")
         self.md = read_model_description(str(self.path), validate=False)
         if self.md.coSimulation is None:
@@ -125,7 +127,8 @@ class FmuUnit:
                 raise RunError(f"fmu parameter: got {n!r}; expected a variable of "
                                f"{self.path.name}")
         self.messages: list[tuple[int, str]] = []  # (status, text) from the FMU logger
-        self._unzipdir = extract(str(self.path))
+        self._owns_dir = not unzipped
+        self._unzipdir = str(self.path) if unzipped else extract(str(self.path))
         self.resources = Path(self._unzipdir) / "resources"
         self._fmu = None
 
@@ -219,7 +222,7 @@ class FmuUnit:
         self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
 
     def terminate(self) -> None:
-        """Terminate, free the instance and remove the extracted files (idempotent)."""
+        """Terminate, free the instance and remove the files it extracted (idempotent)."""
         if self._fmu is not None:
             try:
                 self._fmu.terminate()
@@ -229,7 +232,8 @@ class FmuUnit:
             self._fmu = None
             if _LOG_SINKS.get(self.name) == self._logger:
                 del _LOG_SINKS[self.name]
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
+        if self._owns_dir:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
 
 
 class ScenarioUnit:

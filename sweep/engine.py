@@ -3,14 +3,15 @@
 The client (:func:`run_sweep`) reads the FMU once, scatters its bytes to every worker
 (``client.scatter(..., broadcast=True)``) and submits one task per point not yet in the store
 (:class:`drillstring.sweep.store.PointStore`) with ``retries`` (a lost worker's points run again
-elsewhere). A worker writes the FMU to a temporary folder keyed by its SHA-256 token, once
-(:func:`worker_fmu`), and runs the point (:func:`run_point`): the scenario with the point's
+elsewhere). A worker unzips the FMU into a temporary folder keyed by its SHA-256 token, once per
+machine (:func:`worker_fmu`), and runs the point (:func:`run_point`): the scenario with the point's
 set-points (:func:`point_scenario`) and FMU parameters, wired by
 :func:`drillstring.cosim.system.build_system` and stepped by
 :func:`drillstring.cosim.system.step_loop` into a :class:`drillstring.sweep.metrics.MetricsAccumulator`
 (no log is written). A point that fails (FMU error, integrator failure, a lost worker after its
-retries) is stored with its error text; the sweep goes on. Results are written by the client as
-they complete, so an interrupted sweep keeps every finished point.
+retries) is stored with its error text; the sweep goes on. Results are stored by the client as
+they complete (written to Zarr in blocks, :meth:`PointStore.flush`), so an interrupted sweep keeps
+every finished point.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ import io
 import logging
 import math
 import os
+import shutil
 import tempfile
 import time
 import zipfile
@@ -80,20 +82,28 @@ def fmu_token(data: bytes) -> str:
 
 
 def worker_fmu_path(token: str) -> Path:
-    """Where a worker keeps the FMU of ``token``: ``<tmp>/drillstring-sweep/<token[:32]>/model.fmu``."""
-    return Path(tempfile.gettempdir()) / "drillstring-sweep" / token[:32] / "model.fmu"
+    """Where a worker keeps the FMU of ``token``, unzipped: ``<tmp>/drillstring-sweep/<token[:32]>/fmu``."""
+    return Path(tempfile.gettempdir()) / "drillstring-sweep" / token[:32] / "fmu"
 
 
 def worker_fmu(token: str, data: bytes) -> Path:
-    """The FMU on this machine (:func:`worker_fmu_path`), written once (atomically, so concurrent
-    workers of one machine share it)."""
+    """The FMU of ``token`` unzipped on this machine (:func:`worker_fmu_path`), extracted once for
+    every point and worker of the machine: into a temporary folder renamed into place, so
+    concurrent workers never see a partial copy. The points read its model description and load
+    its binary from there (:class:`drillstring.cosim.units.FmuUnit` on a directory keeps it)."""
     path = worker_fmu_path(token)
-    if not path.is_file():
+    if not (path / "modelDescription.xml").is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".part")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
+        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=".part-"))
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
+            z.extractall(tmp)
+        try:
+            os.rename(tmp, path)
+        except OSError:  # another worker of this machine was first (or a stale copy is in the way)
+            shutil.rmtree(tmp, ignore_errors=True)
+            if not (path / "modelDescription.xml").is_file():
+                shutil.rmtree(path, ignore_errors=True)
+                return worker_fmu(token, data)
     return path
 
 
@@ -249,7 +259,8 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
 def drive(client, store: PointStore, tasks: dict, *, retries: int = 2, progress: bool = True, stop=None,
           desc: str = "sweep"):
     """Submit ``tasks`` (index -> ``(function, *args)``, the function returning ``{"values",
-    "error"}``) with Dask ``retries`` and store each result as it completes (a task that raised,
+    "error"}``) with Dask ``retries`` and store each result as it completes (in the client's copy of
+    the store, written to Zarr in blocks and at the end, :meth:`PointStore.flush`; a task that raised,
     e.g. ``KilledWorker`` after its retries, is stored as failed with its error text). Returns
     ``(computed indices, n_failed, interrupted)``; ``stop(n)`` after each stored point or Ctrl-C
     ends it early (the unfinished tasks are cancelled; their points stay pending)."""
@@ -279,6 +290,7 @@ def drive(client, store: PointStore, tasks: dict, *, retries: int = 2, progress:
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        store.flush()
         bar.close()
         if futures:
             client.cancel(list(futures))

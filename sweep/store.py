@@ -1,16 +1,22 @@
 """The result store of a sweep: one labelled N-d dataset (xarray) held as Zarr in ``DIR``, plus CSV.
 
-The dataset is created full at the start (every variable NaN, ``status`` 0 = not computed) and each
-finished point is written into it at its index as soon as it arrives (``status`` 1 = done, 2 =
-failed with its ``error`` text), by the client process only (one writer; a lock file ``DIR/.lock``
+The dataset is created full at the start (every variable NaN, ``status`` 0 = not computed) and
+held in the client's memory; each finished point goes into it at its index as it arrives
+(``status`` 1 = done, 2 = failed with its ``error`` text) and the changed variables are written to
+Zarr in blocks, whole arrays at a time (:meth:`PointStore.flush`: at most every ``flush_interval``
+seconds, and at the end or on an interruption), ``status`` last, so a point is marked stored on disk
+only after its values are. Only the client process writes (one writer; a lock file ``DIR/.lock``
 keeps a second sweep out). Rerunning the same sweep on ``DIR`` computes only the points whose
-status is 0; a point already stored is never written again. The attributes hold the sweep's
-identity (case, scenario, FMU token, grid, ...): a folder holding another sweep is refused.
+status is 0; a point already stored is never written again (a client killed outright loses at most
+the points of its last ``flush_interval``: they are still status 0 on disk and are computed on the
+rerun, never stored twice). The attributes hold the sweep's identity (case, scenario, FMU token,
+grid, ...): a folder holding another sweep is refused.
 """
 from __future__ import annotations
 
 import json
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -68,9 +74,11 @@ class PointStore:
     """A Zarr store ``path`` with grid dims ``coords`` (name -> (values, unit)), per-point
     variables ``variables`` (name -> (unit, description, extra dims ``((name, size), ...)``)),
     ``status`` and ``error``; ``attrs`` (with ``identity``: the keys a resumed sweep must match);
-    ``extra_coords``: coordinates of the extra dims (name -> (values, unit))."""
+    ``extra_coords``: coordinates of the extra dims (name -> (values, unit)); ``flush_interval``
+    [s]: the longest time a written point stays in memory only (0: every point is flushed at once)."""
 
-    def __init__(self, path, coords: dict, variables: dict, attrs: dict, identity: dict, extra_coords=None):
+    def __init__(self, path, coords: dict, variables: dict, attrs: dict, identity: dict, extra_coords=None,
+                 flush_interval: float = 2.0):
         xr, zarr = require("xarray", "zarr")
         self.path, self.dims = Path(path), tuple(coords)
         self.shape = tuple(len(v) for v, _ in coords.values())
@@ -98,7 +106,12 @@ class PointStore:
             ds.to_zarr(tmp, mode="w", consolidated=False, zarr_format=3)
             tmp.rename(self.path)
         self.group = zarr.open_group(self.path, mode="r+")
-        self.status = np.asarray(self.group["status"][...])
+        with xr.open_zarr(self.path, consolidated=False) as ds:
+            self.ds = ds.load()  # the one read of the store; later reads are from memory
+        self.status = self.ds["status"].data
+        self.flush_interval = float(flush_interval)
+        self._dirty: set[str] = set()
+        self._flushed = time.monotonic()
 
     def pending(self) -> list[tuple[int, ...]]:
         """Indices of the points not yet stored, in C order."""
@@ -106,29 +119,38 @@ class PointStore:
 
     def write(self, index: tuple[int, ...], values: dict, error: str = "") -> bool:
         """Store one point (``values``: name -> float or array over the extra dims); a point
-        already stored is left as it is (returns False)."""
+        already stored is left as it is (returns False). Written to Zarr by the next
+        :meth:`flush`, which this call makes when ``flush_interval`` has passed since the last."""
         if self.status[index] != PENDING:
             return False
         for name, v in values.items():
-            self.group[name][index] = v
+            self.ds[name].data[index] = v
+            self._dirty.add(name)
         if error:
-            self.group["error"][index] = error[:ERROR_CHARS]
-        st = FAILED if error else DONE
-        self.group["status"][index] = st
-        self.status[index] = st
+            self.ds["error"].data[index] = error[:ERROR_CHARS]
+            self._dirty.add("error")
+        self.status[index] = FAILED if error else DONE
+        self._dirty.add("status")
+        if time.monotonic() - self._flushed >= self.flush_interval:
+            self.flush()
         return True
 
+    def flush(self) -> None:
+        """Write the variables changed since the last flush to Zarr, whole arrays, ``status`` last."""
+        for name in sorted(self._dirty - {"status"}) + ["status"] * ("status" in self._dirty):
+            self.group[name][...] = self.ds[name].data
+        self._dirty.clear()
+        self._flushed = time.monotonic()
+
     def dataset(self):
-        """The stored dataset (loaded)."""
-        import xarray as xr
-        with xr.open_zarr(self.path, consolidated=False) as ds:
-            return ds.load()
+        """The dataset as stored (a copy of the client's; equal to the Zarr store after :meth:`flush`)."""
+        return self.ds.copy(deep=True)
 
     def write_csv(self, path) -> Path:
         """One row per point (and per extra index), the grid coordinates first."""
-        ds = self.dataset().drop_vars("error")
+        ds = self.ds.drop_vars("error")
         df = ds.to_dataframe().reset_index()
-        err = self.dataset()["error"].to_dataframe().reset_index()
+        err = self.ds["error"].to_dataframe().reset_index()
         df = df.merge(err, on=list(self.dims), how="left")
         df.to_csv(path, index=False)
         return Path(path)

@@ -109,9 +109,9 @@ def test_same_map_on_a_dask_scheduler_with_two_worker_processes(fmu, local_map, 
             assert len(c.scheduler_info()["workers"]) == 2
             res = run_sweep(fmu, parse_scenario(BASE), parse_grid(GRID), tmp_path / "remote", c,
                             case_name="lumped", progress=False)
-            # each worker process wrote the FMU once into its hash-keyed folder
+            # the workers unzipped the FMU into its hash-keyed folder
             token = res.dataset.attrs["fmu_token"]
-            assert all(c.run(lambda t: worker_fmu_path(t).is_file(), token).values())
+            assert all(c.run(lambda t: (worker_fmu_path(t) / "modelDescription.xml").is_file(), token).values())
     finally:
         for p in procs[::-1]:
             p.terminate()
