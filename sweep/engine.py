@@ -125,13 +125,11 @@ def run_point(data: bytes, token: str, sc: Scenario, parameters: dict, t_from: f
     The FMU's own errors (instantiation, a failed step) end the point with NaN metrics and the
     error text; ``t_end`` and ``wall_time`` are always set.
     """
-    from threadpoolctl import threadpool_limits
-
     t_wall = time.perf_counter()
     t_from = sc.start_time + sc.duration / 2 if t_from is None else sc.start_time + t_from
     values = {k: math.nan for k in METRICS}
     error, t_end, system = "", math.nan, None
-    with threadpool_limits(1):
+    with _blas_threads().limit(limits=1):
         try:
             system = build_system(worker_fmu(token, data), sc, parameters=parameters)
             fmu = system.fmu
@@ -155,6 +153,18 @@ def run_point(data: bytes, token: str, sc: Scenario, parameters: dict, t_from: f
             if system is not None:
                 system.terminate()
     return {"values": {**values, "t_end": t_end, "wall_time": time.perf_counter() - t_wall}, "error": error}
+
+
+_BLAS = []
+
+
+def _blas_threads():
+    """This process's ``threadpoolctl.ThreadpoolController`` (found once: the library scan costs
+    milliseconds, the limit set per point microseconds)."""
+    if not _BLAS:
+        from threadpoolctl import ThreadpoolController
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0]
 
 
 @contextlib.contextmanager
@@ -184,7 +194,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, proces
 @dataclass(frozen=True)
 class SweepResult:
     """Outcome of a sweep: the store ``path``, the points ``computed`` now (indices), how many
-    ``failed`` now, how many were already ``stored``, whether it was ``interrupted``, wall time [s]."""
+    ``failed`` now, how many were already ``stored``, whether it was ``interrupted``, wall time [s]
+    and its parts ``timings`` [s]: ``setup`` (store opened or created, FMU scattered), ``points``
+    (first task submitted to the last point stored and flushed), ``finish`` (CSV, dataset)."""
     path: Path
     computed: tuple = ()
     failed: int = 0
@@ -192,6 +204,7 @@ class SweepResult:
     interrupted: bool = False
     wall_time: float = 0.0
     dataset: object = field(default=None, repr=False)
+    timings: dict = field(default_factory=dict)
 
 
 def grid_points(axes: tuple[GridAxis, ...], index: tuple[int, ...]):
@@ -249,11 +262,14 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
             for idx in pending:
                 sv, fv = grid_points(axes, idx)
                 tasks[idx] = (run_point, data_f, token, point_scenario(scenario, sv), {**params, **fv}, t_from, thr)
+        t1 = time.perf_counter()
         computed, n_failed, interrupted = drive(client, store, tasks, retries=retries, progress=progress, stop=stop)
+        t2 = time.perf_counter()
         store.write_csv(out / "sweep.csv")
         ds = store.dataset()
-    return SweepResult(out / "sweep.zarr", tuple(computed), n_failed, stored0, interrupted,
-                       time.perf_counter() - t0, ds)
+    t3 = time.perf_counter()
+    return SweepResult(out / "sweep.zarr", tuple(computed), n_failed, stored0, interrupted, t3 - t0, ds,
+                       {"setup": t1 - t0, "points": t2 - t1, "finish": t3 - t2})
 
 
 def drive(client, store: PointStore, tasks: dict, *, retries: int = 2, progress: bool = True, stop=None,

@@ -84,7 +84,7 @@ class PointStore:
         self.shape = tuple(len(v) for v, _ in coords.values())
         ident = json.dumps(identity, sort_keys=True)
         if (self.path / "zarr.json").is_file() or (self.path / ".zgroup").is_file():
-            old = xr.open_zarr(self.path, consolidated=False)
+            old = xr.open_zarr(self.path, consolidated=False, chunks=None)
             if old.attrs.get("identity") != ident:
                 raise CaseError("--out", str(self.path.parent), f"a new folder or one holding the same sweep "
                                 f"(it holds {old.attrs.get('identity')}; this sweep is {ident})")
@@ -106,7 +106,7 @@ class PointStore:
             ds.to_zarr(tmp, mode="w", consolidated=False, zarr_format=3)
             tmp.rename(self.path)
         self.group = zarr.open_group(self.path, mode="r+")
-        with xr.open_zarr(self.path, consolidated=False) as ds:
+        with xr.open_zarr(self.path, consolidated=False, chunks=None) as ds:  # numpy, not Dask (no cluster work)
             self.ds = ds.load()  # the one read of the store; later reads are from memory
         self.status = self.ds["status"].data
         self.flush_interval = float(flush_interval)

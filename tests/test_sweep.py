@@ -27,8 +27,9 @@ from drillstring.cosim.scenario import parse_scenario
 from drillstring.fmu.export import package_fmu
 from drillstring.fmu.validation.lumped import lumped_string
 from drillstring.model.errors import CaseError
-from drillstring.sweep.engine import dask_client, run_sweep, worker_fmu_path
+from drillstring.sweep.engine import dask_client, point_scenario, run_point, run_sweep, worker_fmu_path
 from drillstring.sweep.grid import parse_grid
+from drillstring.sweep.metrics import METRICS
 from drillstring.sweep.store import DONE, FAILED
 
 BASE = {"name": "sweep-test", "duration": "2 s", "step": "5 ms", "output": {"topics": ["bit", "surface", "hook"]}}
@@ -150,6 +151,28 @@ def test_a_failing_point_is_stored_with_its_error_and_the_sweep_goes_on(fmu, cli
     again = run_sweep(fmu, parse_scenario(BASE), parse_grid(["rpm=40,70", "rtol=1e-4,2"]), tmp_path, client,
                       progress=False)
     assert again.computed == ()  # a failure is a stored result, not a missing point
+
+
+def test_a_point_gives_identical_metrics_fresh_and_after_other_points_on_a_reused_worker(fmu, tmp_path):
+    # one worker process: the point first (nothing run before it in that process), then other
+    # points (one refused by the FMU) on the same worker and its kept FMU copy, then the point
+    # again. Same FMU, same inputs, a new instance each time: bitwise equal unless state leaks
+    # between points (the FMU library's globals, the kept files, the worker's caches)
+    sc = parse_scenario(BASE)
+    data = Path(fmu).read_bytes()
+    token = hashlib.sha256(data).hexdigest()
+
+    def point(rpm, wob, params=None):
+        return (run_point, data, token, point_scenario(sc, {"rpm": rpm, "wob": wob}), params or {}, None, 1e-3)
+
+    with dask_client(1) as c:
+        fresh = c.submit(*point(55, 45e3), pure=False).result()
+        for args in (point(40, 30e3), point(70, 60e3, {"rtol": 2.0}), point(70, 60e3)):
+            c.submit(*args, pure=False).result()
+        again = c.submit(*point(55, 45e3), pure=False).result()
+    assert fresh["error"] == again["error"] == ""
+    for k in (*METRICS, "t_end"):
+        np.testing.assert_array_equal(again["values"][k], fresh["values"][k], err_msg=k)
 
 
 def test_a_folder_holding_another_sweep_is_refused(fmu, client, local_map):
