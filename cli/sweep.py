@@ -30,6 +30,8 @@ def add_parser(subparsers) -> None:
                    help="bit lateral displacement marking whirl (default: 1.25 x the bit's radial clearance)")
     p.add_argument("--orders", default="1", help="orders of the Campbell critical-speed lines (default 1)")
     p.add_argument("--no-campbell", action="store_true", help="no Campbell lines on the map")
+    p.add_argument("--batch", type=int, default=None,
+                   help="points per Dask task (default: guided, up to 8, single points at the end)")
     add_cluster_options(p)
     p.set_defaults(func=run)
 
@@ -75,6 +77,8 @@ def run(args) -> int:
     if bad:
         raise CaseError("--metrics", bad[0], f"one of {', '.join(METRICS)}")
     orders = _orders(args.orders)
+    if args.batch is not None and args.batch < 1:
+        raise CaseError("--batch", args.batch, "a whole number >= 1 (points per Dask task)")
     from drillstring.sweep.engine import dask_client, run_sweep, with_duration
     sc = with_duration(load_scenario(args.scenario),
                        None if args.duration is None else to_si(args.duration, "time", "--duration"))
@@ -98,7 +102,7 @@ def run(args) -> int:
     with dask_client(args.workers, args.scheduler) as client:
         res = run_sweep(fmu_path, sc, axes, out, client, case_name=str(args.case), parameters=_parse_set(args.set),
                         t_from=t_from, whirl_threshold=thr, campbell=camp, retries=args.retries,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, batch=args.batch)
     ds = res.dataset
     n = int(ds["status"].size)
     done, failed = int((ds["status"] == 1).sum()), int((ds["status"] == 2).sum())

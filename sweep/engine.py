@@ -219,7 +219,7 @@ def grid_points(axes: tuple[GridAxis, ...], index: tuple[int, ...]):
 def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir, client, *,
               case_name: str = "", parameters: dict | None = None, t_from: float | None = None,
               whirl_threshold: float | None = None, campbell: dict | None = None, retries: int = 2,
-              progress: bool = True, stop=None) -> SweepResult:
+              progress: bool = True, stop=None, batch: int | None = None) -> SweepResult:
     """Run (or resume) a transient sweep into ``out_dir/sweep.zarr`` and ``out_dir/sweep.csv``.
 
     Parameters
@@ -231,10 +231,10 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
     radial clearance at the bit x :data:`WHIRL_FACTOR`, NaN if the FMU does not say); campbell : critical
     speeds at the case depth (``{"orders": [...], "critical": [{"order", "rpm", "type"}]}``) kept as an attribute;
     retries : Dask retries of a point whose worker was lost; stop : ``stop(n_stored_now) -> bool``
-    checked after each stored point (ends the sweep early, as Ctrl-C does).
+    checked after each stored point (ends the sweep early, as Ctrl-C does); batch : points per
+    Dask task (default: guided, :func:`batch_sizes`); a point's result does not depend on it.
     """
     import json
-
 
     t0 = time.perf_counter()
     out = Path(out_dir)
@@ -263,7 +263,8 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
                 sv, fv = grid_points(axes, idx)
                 tasks[idx] = (run_point, data_f, token, point_scenario(scenario, sv), {**params, **fv}, t_from, thr)
         t1 = time.perf_counter()
-        computed, n_failed, interrupted = drive(client, store, tasks, retries=retries, progress=progress, stop=stop)
+        computed, n_failed, interrupted = drive(client, store, tasks, retries=retries, progress=progress, stop=stop,
+                                                batch=batch)
         t2 = time.perf_counter()
         store.write_csv(out / "sweep.csv")
         ds = store.dataset()
@@ -272,36 +273,89 @@ def run_sweep(fmu_path, scenario: Scenario, axes: tuple[GridAxis, ...], out_dir,
                        {"setup": t1 - t0, "points": t2 - t1, "finish": t3 - t2})
 
 
+#: largest number of points in one task (:func:`batch_sizes`)
+MAX_BATCH = 8
+
+
+def batch_sizes(n: int, workers: int, batch: int | None = None) -> list[int]:
+    """Sizes of the tasks ``n`` points are split into, in submission order.
+
+    ``batch``: that many points per task (the last task holds the rest); ``None``: guided, each
+    task ``ceil(remaining / (4 workers))`` points, between 1 and :data:`MAX_BATCH`: few round trips
+    while much is left, single points at the end so the workers finish together.
+    """
+    sizes, rest = [], n
+    while rest > 0:
+        b = batch if batch else max(1, min(MAX_BATCH, math.ceil(rest / (4 * max(1, workers)))))
+        sizes.append(min(b, rest))
+        rest -= sizes[-1]
+    return sizes
+
+
+def run_batch(calls: list) -> list:
+    """A task of several points on a worker: each ``(function, *args)`` run in turn, as its own
+    point (a new FMU instance each; the worker's unzipped FMU and BLAS limits are what is reused)."""
+    return [fn(*args) for fn, *args in calls]
+
+
 def drive(client, store: PointStore, tasks: dict, *, retries: int = 2, progress: bool = True, stop=None,
-          desc: str = "sweep"):
+          desc: str = "sweep", batch: int | None = 1):
     """Submit ``tasks`` (index -> ``(function, *args)``, the function returning ``{"values",
-    "error"}``) with Dask ``retries`` and store each result as it completes (in the client's copy of
-    the store, written to Zarr in blocks and at the end, :meth:`PointStore.flush`; a task that raised,
-    e.g. ``KilledWorker`` after its retries, is stored as failed with its error text). Returns
-    ``(computed indices, n_failed, interrupted)``; ``stop(n)`` after each stored point or Ctrl-C
-    ends it early (the unfinished tasks are cancelled; their points stay pending)."""
+    "error"}``) with Dask ``retries``, ``batch`` points per task (:func:`batch_sizes`; ``None``:
+    guided), and store each result as it completes (in the client's copy of the store, written to
+    Zarr in blocks and at the end, :meth:`PointStore.flush`). A task that raised (e.g.
+    ``KilledWorker`` after its retries: a point that kills its worker) is split into its points,
+    each submitted again alone, so the points of a batch end as they would alone; a single point
+    that raised is stored as failed with its error text. Returns ``(computed indices, n_failed,
+    interrupted)``; ``stop(n)`` after each stored point or Ctrl-C ends it early (the unfinished
+    tasks are cancelled; their points stay pending)."""
     (distributed,) = require("distributed")
     from tqdm import tqdm
 
-    futures = {client.submit(fn, *args, retries=retries, pure=False): idx for idx, (fn, *args) in tasks.items()}
+    futures = {}  # future -> the indices of its points
+    done = distributed.as_completed()
+
+    def submit(idxs):
+        calls = [tasks[i] for i in idxs]
+        if len(calls) == 1:
+            f = client.submit(*calls[0], retries=retries, pure=False)
+        else:
+            f = client.submit(run_batch, calls, retries=retries, pure=False)
+        futures[f] = idxs
+        done.add(f)
+
+    order = list(tasks)
+    n_workers = len(client.scheduler_info().get("workers", {})) if order and batch != 1 else 1
+    pos = 0
+    for b in batch_sizes(len(order), n_workers, batch):
+        submit(order[pos:pos + b])
+        pos += b
     computed, n_failed, interrupted = [], 0, False
     bar = tqdm(total=len(tasks), unit="point", desc=desc, disable=not progress or not tasks, mininterval=0.5)
     try:
-        for f in distributed.as_completed(list(futures)):
-            idx = futures.pop(f)
+        for f in done:
+            idxs = futures.pop(f)
+            if f.status == "error" and len(idxs) > 1:
+                f.release()
+                for i in idxs:
+                    submit([i])
+                continue
             if f.status == "error":
                 exc = f.exception()
-                vals, err = {}, f"{type(exc).__name__}: {exc}"
+                results = [{"values": {}, "error": f"{type(exc).__name__}: {exc}"}]
             else:
-                res = f.result()
-                vals, err = res["values"], res["error"]
+                results = f.result()
+                results = [results] if len(idxs) == 1 else results
             f.release()
-            if store.write(idx, vals, err):
-                computed.append(idx)
-                n_failed += bool(err)
-            bar.update()
-            if stop is not None and stop(len(computed)):
-                interrupted = True
+            for idx, res in zip(idxs, results):
+                if store.write(idx, res["values"], res["error"]):
+                    computed.append(idx)
+                    n_failed += bool(res["error"])
+                bar.update()
+                if stop is not None and stop(len(computed)):
+                    interrupted = True
+                    break
+            if interrupted:
                 break
     except KeyboardInterrupt:
         interrupted = True

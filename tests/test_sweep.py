@@ -27,10 +27,10 @@ from drillstring.cosim.scenario import parse_scenario
 from drillstring.fmu.export import package_fmu
 from drillstring.fmu.validation.lumped import lumped_string
 from drillstring.model.errors import CaseError
-from drillstring.sweep.engine import dask_client, point_scenario, run_point, run_sweep, worker_fmu_path
+from drillstring.sweep.engine import dask_client, drive, point_scenario, run_point, run_sweep, worker_fmu_path
 from drillstring.sweep.grid import parse_grid
 from drillstring.sweep.metrics import METRICS
-from drillstring.sweep.store import DONE, FAILED
+from drillstring.sweep.store import DONE, FAILED, PointStore
 
 BASE = {"name": "sweep-test", "duration": "2 s", "step": "5 ms", "output": {"topics": ["bit", "surface", "hook"]}}
 GRID = ["rpm=40:70:2", "wob=30kN,60kN"]
@@ -173,6 +173,37 @@ def test_a_point_gives_identical_metrics_fresh_and_after_other_points_on_a_reuse
     assert fresh["error"] == again["error"] == ""
     for k in (*METRICS, "t_end"):
         np.testing.assert_array_equal(again["values"][k], fresh["values"][k], err_msg=k)
+
+
+def test_points_in_batches_give_the_results_of_single_points(fmu, client, local_map, tmp_path):
+    sc = parse_scenario(BASE)
+    res = run_sweep(fmu, sc, parse_grid(GRID), tmp_path / "b3", client, case_name="lumped", progress=False, batch=3)
+    assert (res.dataset["status"].values == DONE).all()
+    for k in (*METRICS, "t_end"):
+        np.testing.assert_array_equal(res.dataset[k].values, local_map[1].dataset[k].values, err_msg=k)
+    # a point the FMU refuses, in one task with good points: stored failed, the others done
+    grid = parse_grid(["rpm=40,70", "rtol=1e-4,2"])
+    one = run_sweep(fmu, sc, grid, tmp_path / "b4", client, progress=False, batch=4)
+    assert (one.dataset["status"].values == [[DONE, FAILED], [DONE, FAILED]]).all() and one.failed == 2
+
+
+def _ok(x):
+    return {"values": {"v": float(x)}, "error": ""}
+
+
+def _raises(x):
+    raise RuntimeError(f"lost {x}")
+
+
+def test_a_batch_whose_task_raised_is_split_and_only_its_bad_point_is_failed(client, tmp_path):
+    # a task that raises (as KilledWorker after its retries does) takes no good point with it
+    store = PointStore(tmp_path / "s.zarr", {"i": ([0, 1, 2], "1")}, {"v": ("1", "value", ())}, {}, {})
+    tasks = {(0,): (_ok, 0), (1,): (_raises, 1), (2,): (_ok, 2)}
+    computed, n_failed, interrupted = drive(client, store, tasks, retries=0, progress=False, batch=3)
+    assert sorted(computed) == [(0,), (1,), (2,)] and n_failed == 1 and not interrupted
+    ds = store.dataset()
+    assert list(ds["status"].values) == [DONE, FAILED, DONE] and "lost 1" in str(ds["error"].values[1])
+    np.testing.assert_array_equal(ds["v"].values[[0, 2]], [0.0, 2.0])
 
 
 def test_a_folder_holding_another_sweep_is_refused(fmu, client, local_map):
