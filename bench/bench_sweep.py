@@ -80,6 +80,17 @@ def cluster(workers):
     return cm, client, time.perf_counter() - t0
 
 
+def idle_cpu(seconds=5.0):
+    """CPU the idle cluster takes [fraction of a core]: this process (client and scheduler) and its
+    children (nannies, workers)."""
+    import psutil
+    procs = [psutil.Process()] + psutil.Process().children(recursive=True)
+    cpu = lambda: sum(sum(p.cpu_times()[:2]) for p in procs)
+    c0 = cpu()
+    time.sleep(seconds)
+    return (cpu() - c0) / seconds
+
+
 def report(w, s, duration):
     t = s["timings"]
     return (f"{w} worker(s): {s['n']} points in {s['wall']:.2f} s = {s['rate']:.1f} points/min "
@@ -111,7 +122,8 @@ def main():
         cm, client, start = cluster(w)
         try:
             r[w] = s = sweep(client, w, fmu, sc, grid, out / f"w{w}")
-            print(f"{report(w, s, a.duration)}; cluster start and imports {start:.1f} s, apart | {uptime()}")
+            print(f"{report(w, s, a.duration)}; cluster start and imports {start:.1f} s, apart; the idle "
+                  f"cluster takes {100 * idle_cpu():.1f} % of a core | {uptime()}")
             if w == 1:  # the fixed cost inside a point's own run, and the per-task cost around it
                 f = sweep(client, 1, fmu, one_step, [f"rpm=80:120:{2 * a.points}"], out / "w1-fixed")
                 per_task = f["timings"]["points"] / f["n"] - f["t_point"]

@@ -167,6 +167,14 @@ def _blas_threads():
     return _BLAS[0]
 
 
+#: Dask settings of the embedded LocalCluster (passed on to its worker processes): its background
+#: work, no statistical profiler sampling each worker's thread every 10 ms, event-loop ticks and
+#: system monitor at 1 s / 5 s instead of 20 / 500 ms; with no dashboard, an idle 2-worker cluster
+#: takes 4 % of a core instead of 12 % (bench/bench_sweep.py), CPU the points get on a small machine
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                        "distributed.admin.system-monitor.interval": "5s"}
+
+
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, processes: bool = True):
     """A ``distributed.Client``: on the cluster at ``scheduler`` (``tcp://HOST:PORT``), else on a
@@ -185,8 +193,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, proces
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise CaseError("--workers", n, "at least 1")
-    with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
-                                  dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+    import dask
+    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
+            distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
+                                     dashboard_address=":0", scheduler_kwargs={"dashboard": False},
+                                     silence_logs=logging.ERROR) as cluster, \
             distributed.Client(cluster) as client:
         yield client
 
