@@ -15,6 +15,7 @@ Figures:
 * per-point overhead = (wall time x workers - sum of the points' own run times) / points, as a
   fraction of the mean point run (target < 5 %); it holds the sweep's fixed costs (``setup``,
   ``finish``) spread over the points and the per-task cost (Dask round trip, storing the result);
+  without ``setup`` and ``finish`` (the points phase only), the marginal cost of a point;
 * inside a point's own run, its fixed cost (wiring, FMU instantiation and initialisation with its
   equilibrium, metrics): the run time of 1-step points, as a fraction of the point run;
 * the client's CPU time per point (scheduler included: a LocalCluster's scheduler runs in the client);
@@ -66,8 +67,9 @@ def sweep(client, workers, fmu, sc, grid, out):
     n = int(ds["status"].size)
     t_pt = ds["wall_time"].values.ravel()
     over = (res.wall_time * workers - np.nansum(t_pt)) / n
+    marginal = (res.timings["points"] * workers - np.nansum(t_pt)) / n
     return dict(n=n, wall=res.wall_time, rate=60 * n / res.wall_time, t_point=float(np.nanmean(t_pt)),
-                overhead=over, failed=int((ds["status"] == 2).sum()), cpu=cpu / n, timings=res.timings, ds=ds)
+                overhead=over, marginal=marginal, failed=int((ds["status"] == 2).sum()), cpu=cpu / n, timings=res.timings, ds=ds)
 
 
 def cluster(workers):
@@ -96,7 +98,8 @@ def report(w, s, duration):
     return (f"{w} worker(s): {s['n']} points in {s['wall']:.2f} s = {s['rate']:.1f} points/min "
             f"(setup {t['setup']:.2f} s, points {t['points']:.2f} s, finish {t['finish']:.2f} s); point run "
             f"{s['t_point']:.3f} s (x{duration / s['t_point']:.0f} real time); per-point overhead "
-            f"{s['overhead']:.3f} s = {100 * s['overhead'] / s['t_point']:.1f} % of the run; client CPU "
+            f"{s['overhead']:.3f} s = {100 * s['overhead'] / s['t_point']:.1f} % of the run (without setup and finish "
+            f"{s['marginal']:.3f} s = {100 * s['marginal'] / s['t_point']:.1f} %); client CPU "
             f"{1e3 * s['cpu']:.1f} ms/point ({s['failed']} failed)")
 
 

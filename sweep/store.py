@@ -84,11 +84,11 @@ class PointStore:
         self.shape = tuple(len(v) for v, _ in coords.values())
         ident = json.dumps(identity, sort_keys=True)
         if (self.path / "zarr.json").is_file() or (self.path / ".zgroup").is_file():
-            old = xr.open_zarr(self.path, consolidated=False, chunks=None)
-            if old.attrs.get("identity") != ident:
-                raise CaseError("--out", str(self.path.parent), f"a new folder or one holding the same sweep "
-                                f"(it holds {old.attrs.get('identity')}; this sweep is {ident})")
-            old.close()
+            with xr.open_zarr(self.path, consolidated=False, chunks=None) as old:  # numpy, not Dask
+                if old.attrs.get("identity") != ident:
+                    raise CaseError("--out", str(self.path.parent), f"a new folder or one holding the same sweep "
+                                    f"(it holds {old.attrs.get('identity')}; this sweep is {ident})")
+                ds = old.load()  # the one read of the store; later reads are from memory
         else:
             data = {"status": (self.dims, np.zeros(self.shape, np.int8),
                                {"description": "0: not computed, 1: done, 2: failed (see error)"}),
@@ -105,9 +105,9 @@ class PointStore:
             tmp = self.path.with_name(self.path.name + ".tmp")
             ds.to_zarr(tmp, mode="w", consolidated=False, zarr_format=3)
             tmp.rename(self.path)
+            ds["error"] = ds["error"].astype(np.dtypes.StringDType())  # as read back from Zarr
         self.group = zarr.open_group(self.path, mode="r+")
-        with xr.open_zarr(self.path, consolidated=False, chunks=None) as ds:  # numpy, not Dask (no cluster work)
-            self.ds = ds.load()  # the one read of the store; later reads are from memory
+        self.ds = ds
         self.status = self.ds["status"].data
         self.flush_interval = float(flush_interval)
         self._dirty: set[str] = set()
