@@ -1,9 +1,9 @@
 """The transient sweep: one co-simulation per grid point, on a Dask cluster.
 
 The client (:func:`run_sweep`) reads the FMU once, scatters its bytes to every worker
-(``client.scatter(..., broadcast=True)``) and submits one task per point not yet in the store
-(:class:`drillstring.sweep.store.PointStore`) with ``retries`` (a lost worker's points run again
-elsewhere). A worker unzips the FMU into a temporary folder keyed by its SHA-256 token, once per
+(``client.scatter(..., broadcast=True)``) and submits the points not yet in the store
+(:class:`drillstring.sweep.store.PointStore`) in tasks of one or several points (:func:`batch_sizes`)
+with ``retries`` (a lost worker's points run again elsewhere). A worker unzips the FMU into a temporary folder keyed by its SHA-256 token, once per
 machine (:func:`worker_fmu`), and runs the point (:func:`run_point`): the scenario with the point's
 set-points (:func:`point_scenario`) and FMU parameters, wired by
 :func:`drillstring.cosim.system.build_system` and stepped by
@@ -86,7 +86,7 @@ def worker_fmu_path(token: str) -> Path:
     return Path(tempfile.gettempdir()) / "drillstring-sweep" / token[:32] / "fmu"
 
 
-def worker_fmu(token: str, data: bytes) -> Path:
+def worker_fmu(token: str, data: bytes, _again: bool = True) -> Path:
     """The FMU of ``token`` unzipped on this machine (:func:`worker_fmu_path`), extracted once for
     every point and worker of the machine: into a temporary folder renamed into place, so
     concurrent workers never see a partial copy. The points read its model description and load
@@ -102,8 +102,10 @@ def worker_fmu(token: str, data: bytes) -> Path:
         except OSError:  # another worker of this machine was first (or a stale copy is in the way)
             shutil.rmtree(tmp, ignore_errors=True)
             if not (path / "modelDescription.xml").is_file():
-                shutil.rmtree(path, ignore_errors=True)
-                return worker_fmu(token, data)
+                if not _again:
+                    raise
+                shutil.rmtree(path, ignore_errors=True)  # a partial copy, e.g. of a killed older version
+                return worker_fmu(token, data, False)
     return path
 
 
