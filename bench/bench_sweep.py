@@ -18,7 +18,9 @@ Figures:
   without ``setup`` and ``finish`` (the points phase only), the marginal cost of a point;
 * inside a point's own run, its fixed cost (wiring, FMU instantiation and initialisation with its
   equilibrium, metrics): the run time of 1-step points, as a fraction of the point run;
-* the client's CPU time per point (scheduler included: a LocalCluster's scheduler runs in the client);
+* the client's CPU time per point (scheduler included: a LocalCluster's scheduler runs in the client;
+  over long points it is mostly the cluster's background work, the 1-step points give the
+  per-point share);
 * the ``--map`` (default 9 x 8, rpm 40..200 x WOB 5..40 klbf) on 2 workers with its wall time, and
   from its worker-seconds per point the wall time of a 50 x 40 map on 100 workers.
 
@@ -82,7 +84,7 @@ def cluster(workers):
     return cm, client, time.perf_counter() - t0
 
 
-def idle_cpu(seconds=5.0):
+def idle_cpu(seconds=3.0):
     """CPU the idle cluster takes [fraction of a core]: this process (client and scheduler) and its
     children (nannies, workers)."""
     import psutil
@@ -128,7 +130,7 @@ def main():
             print(f"{report(w, s, a.duration)}; cluster start and imports {start:.1f} s, apart; the idle "
                   f"cluster takes {100 * idle_cpu():.1f} % of a core | {uptime()}")
             if w == 1:  # the fixed cost inside a point's own run, and the per-task cost around it
-                f = sweep(client, 1, fmu, one_step, [f"rpm=80:120:{2 * a.points}"], out / "w1-fixed")
+                r["fixed"] = f = sweep(client, 1, fmu, one_step, [f"rpm=80:120:{2 * a.points}"], out / "w1-fixed")
                 per_task = f["timings"]["points"] / f["n"] - f["t_point"]
                 print(f"fixed cost inside a point's run (1-step points): {1e3 * f['t_point']:.1f} ms = "
                       f"{100 * f['t_point'] / s['t_point']:.1f} % of the {a.duration:g} s point run; per-task cost "
@@ -150,9 +152,10 @@ def main():
               f"{100 * m['overhead'] / m['t_point']:.1f} %, client CPU {1e3 * m['cpu']:.1f} ms/point); "
               f"SSI {np.nanmin(ds['ssi']):.3g}..{np.nanmax(ds['ssi']):.3g}, whirl at {int(np.nansum(ds['whirl']))} "
               f"points | {uptime()}")
+        cpu = r["fixed"]["cpu"]  # the client's CPU per point of the short points: its per-point share
         print(f"extrapolated 50 x 40 map on 100 workers: ceil(2000 / 100) x {per:.2f} s = {t100:.0f} s "
-              f"({t100 / 60:.1f} min) plus the cluster start; the client then takes {2000 / t100:.0f} points/s "
-              f"at {1e3 * m['cpu']:.1f} ms CPU each ({2000 / t100 * m['cpu']:.0%} of a core)")
+              f"({t100 / 60:.1f} min) plus the cluster start; the client then takes {2000 / t100:.1f} points/s "
+              f"at {1e3 * cpu:.1f} ms CPU each ({2000 / t100 * cpu:.0%} of a core)")
         from drillstring.sweep.plots import plot_stick_slip_map
         print("map:", plot_stick_slip_map(ds, out / "map" / "stick_slip_map.png"))
     print(f"bench wall time {time.perf_counter() - t0:.0f} s | {uptime()}")
