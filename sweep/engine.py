@@ -90,7 +90,7 @@ def worker_fmu(token: str, data: bytes, _again: bool = True) -> Path:
     """The FMU of ``token`` unzipped on this machine (:func:`worker_fmu_path`), extracted once for
     every point and worker of the machine: into a temporary folder renamed into place, so
     concurrent workers never see a partial copy. The points read its model description and load
-    its binary from there (:class:`drillstring.cosim.units.FmuUnit` on a directory keeps it)."""
+    its binary from there (:class:`drillstring.fmu.fmi_unit.FmuUnit` on a directory keeps it)."""
     path = worker_fmu_path(token)
     if not (path / "modelDescription.xml").is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
