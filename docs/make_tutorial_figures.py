@@ -2,7 +2,7 @@
 
     python docs/make_tutorial_figures.py [--out /tmp/tutorial]
 
-Runs, in ``--out``: ``static``, ``campbell``, ``export-fmu``, ``run --fmu`` (rpm-ramp scenario),
+Runs, in ``--out``: ``static``, ``campbell``, ``export-fmu``, ``run --fmu`` (docs/tutorial/low-rpm.toml),
 ``view --save`` (when the Rerun viewer is installed) and ``compare`` on docs/tutorial/my-well.toml,
 prints each command's console output, and writes the PNGs the tutorial shows, shrunk to 720 px
 wide, into docs/tutorial/. Takes a few minutes (the FMU is compiled with gcc).
@@ -21,7 +21,7 @@ FIGURES = {  # picture in docs/tutorial/ <- file the commands wrote (relative to
     "static_axial_force_torque.png": "static/axial_force_torque.png",
     "static_contact_forces.png": "static/contact_forces.png",
     "campbell.png": "campbell/campbell.png",
-    "compare_waterfall.png": "compare/compare.png",
+    "compare_spectrum.png": "compare/compare.png",
 }
 
 
@@ -54,7 +54,7 @@ def main() -> None:
     drillstring("static", case, "--out", str(out / "static"))
     drillstring("campbell", case, "--out", str(out / "campbell"), "--orders", "1,2")
     drillstring("export-fmu", case, "--out", str(out / "my-well.fmu"))
-    drillstring("run", case, "--fmu", str(out / "my-well.fmu"), "--scenario", "rpm-ramp",
+    drillstring("run", case, "--fmu", str(out / "my-well.fmu"), "--scenario", str(HERE / "tutorial" / "low-rpm.toml"),
                 "--out", str(out / "logs" / "my-well.mcap"), "--campbell", str(out / "campbell"), "--no-progress")
     try:
         import rerun  # noqa: F401
