@@ -8,12 +8,17 @@ DEFAULT_MODES = 16
 
 
 def add_parser(sub) -> None:
-    """Add ``export-fmu CASE --out FILE.fmu [--fmi 2|3] [--modes N]``."""
+    """Add ``export-fmu CASE --out FILE.fmu [--fmi 2|3] [--modes N] [--model reduced|full] [--element-length M]``."""
     p = sub.add_parser("export-fmu", help="export a case as an FMI 2.0/3.0 Co-Simulation FMU")
     p.add_argument("case", help="case file or built-in example name")
     p.add_argument("--out", required=True, help="output .fmu file")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     p.add_argument("--modes", type=int, default=DEFAULT_MODES, help=f"number of modes (default {DEFAULT_MODES})")
+    p.add_argument("--model", choices=("reduced", "full"), default="reduced",
+                   help="reduced (modal, default) or full (the FE model on its free dofs, every stop nonlinear)")
+    p.add_argument("--element-length", type=float, default=None, metavar="M",
+                   help="full model: coarser transient mesh, element lengths raised to at least M metres "
+                        "(recompute the Campbell diagram on it)")
     p.set_defaults(func=run)
 
 
@@ -22,6 +27,11 @@ def run(args) -> int:
 
     if args.modes < 1:
         raise ValueError(f"--modes: got {args.modes}; expected an integer >= 1")
-    path = export_fmu(args.case, args.out, fmi_version=args.fmi, n_modes=args.modes)
+    if args.element_length is not None and args.model != "full":
+        raise ValueError(f"--element-length: got {args.element_length}; expected only with --model full")
+    if args.element_length is not None and not args.element_length > 0:
+        raise ValueError(f"--element-length: got {args.element_length}; expected a length > 0 (m)")
+    kw = {} if args.model == "reduced" else {"model": "full", "element_length": args.element_length}
+    path = export_fmu(args.case, args.out, fmi_version=args.fmi, n_modes=args.modes, **kw)
     print(path)
     return 0

@@ -34,8 +34,12 @@ def cache_key(case: str | Path, **options) -> str:
     return h.hexdigest()
 
 
-def cached_fmu(case: str | Path, cache_dir: str | Path, fmi_version: int = 2, n_modes: int | None = None) -> Path:
+def cached_fmu(case: str | Path, cache_dir: str | Path, fmi_version: int = 2, n_modes: int | None = None,
+               model: str = "reduced", element_length: float | None = None) -> Path:
     """The case's FMU in ``cache_dir``, exported there first if no FMU with the same key exists.
+
+    ``model`` ("reduced" or "full") and ``element_length`` (full order: a coarser transient mesh)
+    are part of the key and of the file name.
 
     Raises
     ------
@@ -43,15 +47,20 @@ def cached_fmu(case: str | Path, cache_dir: str | Path, fmi_version: int = 2, n_
         Unknown or unreadable case.
     """
     stem = case_files(case)[0].stem
-    key = cache_key(case, fmi_version=fmi_version, n_modes=n_modes)
+    opts = dict(fmi_version=fmi_version, n_modes=n_modes)
+    if model != "reduced" or element_length is not None:  # the reduced FMU keeps its key
+        opts.update(model=model, element_length=element_length)
+    key = cache_key(case, **opts)
     cache = Path(cache_dir)
     cache.mkdir(parents=True, exist_ok=True)
-    path = cache / f"{stem}-fmi{fmi_version}-{key[:12]}.fmu"
+    kind = "" if model == "reduced" else f"-{model}"
+    path = cache / f"{stem}{kind}-fmi{fmi_version}-{key[:12]}.fmu"
     if not path.is_file():
         tmp = path.with_suffix(".tmp.fmu")
+        kw = {} if model == "reduced" else {"model": model, "element_length": element_length}
         if n_modes is None:
-            export_fmu(case, tmp, fmi_version)
+            export_fmu(case, tmp, fmi_version, **kw)
         else:
-            export_fmu(case, tmp, fmi_version, n_modes)
+            export_fmu(case, tmp, fmi_version, n_modes, **kw)
         tmp.replace(path)
     return path

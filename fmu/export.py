@@ -24,7 +24,7 @@ from .reduced import DEFAULT_MODES, ReducedModel, to_bytes
 from .variables import c_header, variable_table
 
 #: The drillstring model core (compiled with the generic FMI layer).
-CORE_FILES = (C_DIR / "drillstring_model.c",)
+CORE_FILES = (C_DIR / "drillstring_model.c", C_DIR / "ds_laws.h")
 #: DefaultExperiment of every export: 10 s at the integrator's default tolerance (rtol) and a
 #: 1 ms communication step (the step of the project's scenarios).
 EXPERIMENT = {"startTime": 0.0, "stopTime": 10.0, "tolerance": 1.0e-4, "stepSize": 1.0e-3}
@@ -146,14 +146,87 @@ def case_hash_of(case) -> str:
     return h.hexdigest()
 
 
-def export_fmu(case, out_path: str | Path, fmi_version: int = 2, n_modes: int = DEFAULT_MODES, **reduce_kw) -> Path:
-    """Build the reduced model of ``case`` (a Case, a file path or a built-in example name) and
-    export it as an FMU.
+#: The model kinds of an export: the reduced core (modal coordinates, the default) and the
+#: full-order core (the FE model on its free dofs, banded matrices; docs/fmu.md).
+MODELS = ("reduced", "full")
+#: The full-order core: the same FMI layers, laws and variable table.
+FULL_CORE_FILES = (C_DIR / "full_model.c", C_DIR / "ds_laws.h")
+
+FULL_EQUATIONS = """<p>Full-order nonlinear drillstring: the FE model on its free dofs x (displacements
+from the quasi-static state), in the frame turning at the top-drive speed &Omega;:</p>
+<pre>M x'' + (s_d C0 + &Omega; G) x' + (K0 + &Omega;^2 K2) x + r_theta d&Omega;/dt
+     = f_bias + sum_j S_j^T F_j(S_j x, S_j x', &Omega;) + S_bit^T F_bit</pre>
+<p>K0 = K_a + K_geo: every node with a stop carries the nonlinear wall law F_j (no permanent-contact
+springs); top drive and bit-rock law as in the reduced FMU. Matrices in band storage (free dofs
+ordered node by node). Integrator: HHT-alpha (alpha = 0: trapezoidal rule) with modified Newton
+on a banded LU, local error control (rtol, h_max) inside each communication step; Discard with
+rollback on failure. Full equations: docs/fmu.md of the drillstring toolkit.</p>"""
+
+
+def full_spec(fm, profile: dict | None = None, description: str | None = None, case_hash: str = "") -> FmuSpec:
+    """The :class:`FmuSpec` of the full-order drillstring FMU of ``fm`` (:class:`drillstring.fmu.full.FullModel`)."""
+    from .full import to_bytes as full_bytes
+    variables = variable_table(fm.n, fm.n_out, defaults_of(fm), model="full")
+    desc = description or (f"full-order nonlinear drillstring '{fm.name}' ({fm.n} free dofs, {fm.nc} nodes with a "
+                           f"stop, band half-width {fm.bw})")
+    data = full_bytes(fm)
+    resources = {"drillstring.bin": data}
+    if profile is not None:
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **profile)
+        resources["profile.npz"] = _stable_npz(buf.getvalue())
+    res_sha = hashlib.sha256(data).hexdigest()
+    cand = np.asarray(fm.cand_nodes, int)
+    out = cand[np.asarray(fm.out_idx, int)] if fm.n_out else np.zeros(0, int)
+    annotation = (f'<drillstring xmlns="urn:drillstring:fmu" model="full" case={quoteattr(fm.name)} '
+                  f'caseHash="{case_hash}" resourcesSha256="{res_sha}" nDofs="{fm.n}" bandwidth="{fm.bw}" '
+                  f'nCandidates="{fm.nc}" nOutputNodes="{fm.n_out}" alpha="{fm.alpha!r}" '
+                  f'drivemodes="0: speed set-point, 1: motor torque" omega0="{fm.Omega0!r}" '
+                  f'surfaceTorque="{fm.T_s!r}" wobStatic="{fm.WOB_s!r}" hookLoad="{fm.H_s!r}" discardRollsBack="true">'
+                  f'<outputNodes nodes="{" ".join(str(int(j)) for j in out)}"/></drillstring>')
+    case_html = (f"<p>Case <b>{escape(fm.name)}</b>{' (sha256 ' + case_hash + ')' if case_hash else ''}: "
+                 f"{fm.n} free dofs, {fm.nc} nodes with a wall stop, {fm.n_out} output nodes; static speed "
+                 f"{fm.Omega0:.6g} rad/s, surface torque {fm.T_s:.6g} N m, WOB {fm.WOB_s:.6g} N, hook load "
+                 f"{fm.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
+    return FmuSpec(
+        model_identifier=MODEL_IDENTIFIER, model_name="drillstring", description=desc, variables=variables,
+        core_files=FULL_CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(data),
+        experiment=EXPERIMENT, annotation=annotation,
+        documentation=index_html(f"drillstring FMU (full order): {fm.name}", desc, variables,
+                                 (("Equations", FULL_EQUATIONS), ("Case", case_html))))
+
+
+def package_full_fmu(fm, out_path: str | Path, fmi_version: int = 2, profile: dict | None = None,
+                     description: str | None = None, case_hash: str = "") -> Path:
+    """Write the full-order model ``fm`` as an FMU archive at ``out_path`` (as :func:`package_fmu`)."""
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version: got {fmi_version!r}; expected 2 or 3")
+    return package(full_spec(fm, profile, description, case_hash), out_path, fmi_version)
+
+
+def export_fmu(case, out_path: str | Path, fmi_version: int = 2, n_modes: int = DEFAULT_MODES, *,
+               model: str = "reduced", element_length: float | None = None, alpha: float | None = None,
+               **reduce_kw) -> Path:
+    """Build the reduced (``model="reduced"``, default) or full-order (``model="full"``) model of
+    ``case`` (a Case, a file path or a built-in example name) and export it as an FMU.
+
+    ``n_modes`` and ``reduce_kw`` apply to the reduced model; ``element_length`` [m] (a coarser
+    transient mesh, :func:`drillstring.fmu.full.coarser_case`) and ``alpha`` (HHT-alpha in
+    [-1/3, 0]) to the full-order model.
 
     Returns
     -------
     Path
         ``out_path``.
     """
+    if model not in MODELS:
+        raise ValueError(f"model: got {model!r}; expected one of {MODELS}")
+    if model == "full":
+        from .full import DEFAULT_ALPHA, full_case
+        fm, _, profile = full_case(case, alpha=DEFAULT_ALPHA if alpha is None else alpha,
+                                   element_length=element_length)
+        return package_full_fmu(fm, out_path, fmi_version, profile=profile, case_hash=case_hash_of(case))
+    if element_length is not None or alpha is not None:
+        raise ValueError("element_length, alpha: apply to model='full' only")
     rm, profile = reduce_case(case, n_modes=n_modes, **reduce_kw)
     return package_fmu(rm, out_path, fmi_version, profile=profile, case_hash=case_hash_of(case))

@@ -143,8 +143,20 @@ RANGES: dict[str, tuple[float, float | str]] = {
 #: and torques through the top-drive equation, wob/tob hold the bit force of the last step. The
 #: energy is evaluated when read, its bit-rock term with the current wob_set (rock position).
 DEPENDS: dict[str, tuple[str, ...]] = {"energy": ("wob_set",)}
-#: Largest number of modes the C core accepts (the C table's bound of ``kick_mode``).
+#: Largest number of modes the reduced C core accepts.
 N_MODES_MAX = 5000
+#: The C table's bound of ``kick_mode`` (the cores check it against their own n: modes of the
+#: reduced core, free dofs of the full-order core).
+N_KICK_MAX = 10_000_000
+#: What differs in the full-order FMU (``--model full``): the kick is a physical dof, the energy
+#: that of the FE motion; it has no modal coordinates (``q_i``, ``qd_i``).
+FULL_DESCRIPTIONS = {
+    "kick_mode": "initial velocity xd_i = kick_qd of free dof i = kick_mode (1-based, free dofs ordered node "
+                 "by node, u v w theta_x theta_y theta_z; 0: none); a free-response test input",
+    "kick_qd": "initial velocity of the dof kick_mode [m/s or rad/s]",
+    "energy": "mechanical energy of the FE motion in the frame turning at Omega (kinetic + elastic + contact - load work)",
+    "init_equilibrium": "1: start from the full-order equilibrium at the initial speed (Newton); 0: start at x = 0",
+}
 
 #: Number of variables whose value reference is the same in every export.
 N_FIXED = len(_FIXED)
@@ -152,25 +164,32 @@ N_FIXED = len(_FIXED)
 VR_DYN_BASE = N_FIXED + 1
 
 
-def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None = None) -> tuple[Variable, ...]:
+def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None = None,
+                   model: str = "reduced") -> tuple[Variable, ...]:
     """Return the ordered variable table of an FMU with ``n_modes`` modal coordinates.
 
     Parameters
     ----------
     n_modes : int
-        Size n of the reduced basis (``q_1..q_n``, ``qd_1..qd_n``).
+        Size n of the reduced basis (``q_1..q_n``, ``qd_1..qd_n``); of the full-order model
+        (``model="full"``) its number of free dofs (the range of ``kick_mode``; no ``q_i``, ``qd_i``).
     n_out : int
         Number of output nodes (``lateral_k``, ``contact_force_k``, k = 1..n_out).
     defaults : dict, optional
         Start values that depend on the case: ``Omega0`` [rad/s], ``surface_torque`` [N m],
         ``wob_static`` [N], ``k_bit`` [N/m], ``c_bit`` [N s/m]; any other name overrides that
         variable's default start.  Missing case values fall back to neutral numbers.
+    model : {"reduced", "full"}
+        The model core: the same variables with the same value references; the full-order FMU
+        has other descriptions for :data:`FULL_DESCRIPTIONS` and no modal coordinates.
 
     Returns
     -------
     tuple of Variable
         Value references 1, 2, ... in table order.
     """
+    if model not in ("reduced", "full"):
+        raise ValueError(f"model: got {model!r}; expected 'reduced' or 'full'")
     d = {"Omega0": 0.0, "surface_torque": 0.0, "wob_static": 0.0, "k_bit": 1.0e8, "c_bit": 1.0e5}
     d.update(defaults or {})
     out: list[Variable] = []
@@ -184,6 +203,8 @@ def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None =
         lo, hi = RANGES.get(name, (None, None))
         if hi == "n":
             hi = n_modes
+        if model == "full":
+            desc = FULL_DESCRIPTIONS.get(name, desc)
         out.append(Variable(name, len(out) + 1, kind, caus, var, unit, start, desc, lo, hi,
                             DEPENDS.get(name, ())))
     for k in range(1, n_out + 1):
@@ -192,6 +213,8 @@ def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None =
     for k in range(1, n_out + 1):
         out.append(Variable(f"contact_force_{k}", len(out) + 1, "Real", "output", "continuous", "N", None,
                             f"wall normal contact force at output node {k}"))
+    if model == "full":
+        return tuple(out)
     for i in range(1, n_modes + 1):
         out.append(Variable(f"q_{i}", len(out) + 1, "Real", "output", "continuous", "", None,
                             f"modal coordinate {i} (mass-normalised, kg^0.5 m for translations)"))
@@ -245,7 +268,7 @@ def c_header() -> str:
         "/* per-node and modal blocks: lateral_k = VR_DYN_BASE + k-1, contact_force_k = VR_DYN_BASE + n_out + k-1,",
         "   q_i = VR_DYN_BASE + 2 n_out + i-1, qd_i = VR_DYN_BASE + 2 n_out + n + i-1 */",
     ]
-    lines += c_tables(variable_table(N_MODES_MAX, 0)[:N_FIXED], "DS", "fixed variable",
+    lines += c_tables(variable_table(N_KICK_MAX, 0, model="full")[:N_FIXED], "DS", "fixed variable",
                       "case-dependent starts are overridden from resources")
     lines += ["#endif", ""]
     return "\n".join(lines)

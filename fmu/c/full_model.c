@@ -1,0 +1,1167 @@
+/* Full-order drillstring FMU model core (C99). Equations: docs/fmu.md, "The full-order model".
+ *
+ * The FE transient of the case on its free dofs x (displacements from the quasi-static state,
+ * ordered node by node), in the frame turning at the top-drive speed Omega:
+ *
+ *   M xdd + (s_d C0 + Omega G) xd + (K0 + Omega^2 K2) x + r_theta dOmega/dt
+ *       = f_bias + sum_j S_j^T F_j(S_j x, S_j xd, Omega) + S_bit^T F_bit
+ *   dOmega/dt = (omega_td_set - Omega)/tau_td            (drive_mode 0)
+ *             = (torque_motor - T_td(x))/J_td            (drive_mode 1)
+ *
+ * with K0 = K_a + K_geo (no permanent-contact springs K_b: every node with a stop carries the
+ * nonlinear wall law of eqs. 2-4, F_j at its (u, v, theta_z)), the bit-rock law at the bit's
+ * (w, theta_z) and the top drive as in the reduced core (drillstring_model.c, same laws: ds_laws.h).
+ *
+ * Matrices: with the free dofs ordered node by node, the 2-node elements couple a dof only to the
+ * dofs of its own and the neighbouring nodes, so M, C0, G, K0, K2 are banded with half bandwidth
+ * bw <= 11 (6 dofs per node); they are stored by rows, B[i W + (j - i + bw)] = A(i, j), W = 2 bw + 1
+ * (resources/drillstring.bin, written by fmu/full.py). No n x n matrix exists anywhere.
+ *
+ * Integrator: HHT-alpha (alpha from the resources; 0 is the trapezoidal rule of the reduced core)
+ *   x1 = x0 + h v0 + h^2 ((1/2 - beta) a0 + beta a1),  v1 = v0 + h ((1 - gamma) a0 + gamma a1),
+ *   beta = (1 - alpha)^2/4, gamma = 1/2 - alpha, Omega1 = Omega0 + h/2 (w0 + w1),
+ *   R(a1, w1) = M a1 + (1 + alpha) g1 - alpha g0 = 0,  g = K x + C xd + r_theta w - f_nl,
+ *   w1 - phi(x1, Omega1) = 0,
+ * solved by a modified Newton iteration on the bordered iteration matrix
+ *   [ S   c ]   S = M + (1 + alpha) (gamma h (C - J_v) + beta h^2 (K - J_x)),  c = (1 + alpha)(r_theta + h/2 dg/dOmega)
+ *   [ b^T d ]   b = -beta h^2 dphi/dx, d = 1 - h/2 dphi/dOmega
+ * (J_x, J_v the analytic local wall tangents of ds_laws.h and the bit tangent, added at each node's
+ * dofs: they stay inside the band). S is factored by a banded LU without pivoting (see band_lu)
+ * and the border by its Schur complement with z = S^-1 c. The factors are kept while the step size
+ * and the set of closed contacts (and the bit contact) do not change and Newton converges fast;
+ * refactored otherwise. Local error: the Zienkiewicz-Xie estimate |beta - 1/6| h^2 |a1 - a0|_M
+ * against rtol (|x1|_M + x_ref) (the Python reference fmu/validation/full_order.py uses the same
+ * scheme and estimate); adaptive sub-steps inside each communication step as in the reduced core.
+ */
+#include "model_core.h"
+#include "ds_laws.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define DF_MAGIC "DSFULBIN"
+#define DF_FORMAT_VERSION 1u
+#define DF_N_SCALARS 16
+#define DF_N_INT_FIXED 8
+#define DS_NB 100                  /* bins of the stick-slip window */
+#define DF_STATE_MAGIC 0x44534646u /* "DSFF" */
+#define N_AUX 12
+
+typedef struct {
+    int n, nc, nout, bw, W;
+    int *out_idx;
+    int *cdof; /* (3 nc) free-dof index of (u, v, theta_z) per candidate, -1 where held */
+    int *bdof; /* (4) free-dof index of the bit's (u, v, w, theta_z), -1 where held */
+    double Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit0, c_bit0, c_ax, q_ref, alpha;
+    double *Mb, *C0b, *Gb, *K0b, *K2b; /* n x W row bands */
+    double *r_theta, *f_bias, *T_row, *H_row, *bit_s, *c_s;
+    double *j0, *Re, *kc, *lk, *cc, *lc, *mus, *mud, *vr;
+    double *xi, *mdiag; /* derived: sqrt(1 - mu_d/mu_s), diagonal of M */
+    int *Tnz, nT, *Hnz, nH; /* nonzeros of T_row, H_row */
+    double *blob, *dblk;
+    int *iblob, *idblk;
+    uint64_t resource_id;
+} FModel;
+
+struct DSInstance {
+    char *name;
+    ds_log_fn log;
+    void *log_env;
+    int logging_on;
+    FModel M;
+    double *S;  /* state block */
+    double *S0; /* its part [0, o_cache) at the start of the current doStep (rollback) */
+    size_t L;
+    size_t o_val, o_x, o_v, o_a, o_g, o_ap, o_om, o_omd, o_h, o_nsteps, o_hp, o_jvalid, o_jstale, o_dirty,
+        o_cstale, o_ssi, o_dyn, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
+    /* workspace */
+    double *x1, *v1, *R, *da, *f, *tmp, *tmp2, *cO, *xp;
+};
+
+/* ------------------------------------------------------------------ logging */
+void ds_log(DSInstance *d, int status, const char *category, const char *fmt, ...) {
+    char buf[1024];
+    va_list ap;
+    if (!d || !d->log) return;
+    if (!d->logging_on && status == DS_OK) return;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    d->log(d->log_env, d->name, status, category, buf);
+}
+
+void ds_set_logging(DSInstance *d, int on) { d->logging_on = on; }
+int ds_mode(const DSInstance *d) { return (int)d->S[0]; }
+void ds_set_mode(DSInstance *d, int mode) { d->S[0] = (double)mode; }
+double ds_time(const DSInstance *d) { return d->S[1]; }
+
+#define VAL(d, vr) ((d)->S[(d)->o_val + (vr) - 1])
+
+/* ------------------------------------------------------------------ resources */
+static uint64_t fnv1a(const unsigned char *p, size_t n) {
+    uint64_t h = 1469598103934665603ull;
+    size_t i;
+    for (i = 0; i < n; i++) { h ^= p[i]; h *= 1099511628211ull; }
+    return h;
+}
+
+/* FNV-1a 64 over the little-endian 64-bit words of p (zero-padded to a multiple of 8): the
+   checksum of the full-order resources (fmu/full.py checksum) */
+static uint64_t fnv1a_words(const unsigned char *p, size_t n) {
+    uint64_t h = 1469598103934665603ull, w;
+    size_t i, k;
+    for (i = 0; i < n; i += 8) {
+        w = 0;
+        for (k = 0; k < 8 && i + k < n; k++) w |= (uint64_t)p[i + k] << (8 * k);
+        h ^= w;
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+static char *resource_file(const char *dir) {
+    size_t k;
+    char *out;
+    if (!dir) return NULL;
+    k = strlen(dir);
+    out = (char *)malloc(k + 32);
+    if (!out) return NULL;
+    memcpy(out, dir, k);
+    while (k > 1 && (out[k - 1] == '/' || out[k - 1] == '\\')) k--;
+    memcpy(out + k, "/drillstring.bin", 17);
+    return out;
+}
+
+static int derive_model(DSInstance *d);
+
+/* resources/drillstring.bin of a full-order export (fmu/full.py, to_bytes):
+ *   char[8] "DSFULBIN", uint32 version, uint32 n_int, uint64 n_dbl,
+ *   int32 ints = n, nc, n_out, bw, 0 x 4, out_idx[n_out], cdof[3 nc], bdof[4]
+ *   float64 dbls = scalars[16], M, C0, G, K0, K2 (n W each, row bands), r_theta, f_bias, T_row,
+ *     H_row (n each), bit_static (4), c_static (3 nc), j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r
+ *   uint64 fnv1a_words of all preceding bytes
+ * scalars = Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit, c_bit, c_ax, q_ref, alpha, 0 x 5 */
+static int load_model(DSInstance *d, const char *loc) {
+    FModel *M = &d->M;
+    char *path = resource_file(loc);
+    FILE *fp;
+    long fsize;
+    unsigned char *buf = NULL;
+    uint32_t version, n_int;
+    uint64_t n_dbl, stored, expect;
+    size_t pos, need;
+    int n, nc, nout, bw, W, i, j;
+    double *p;
+    if (!path) { ds_log(d, DS_ERROR, "logStatusError", "no resource location given"); return DS_ERROR; }
+    fp = fopen(path, "rb");
+    if (!fp) {
+        ds_log(d, DS_ERROR, "logStatusError", "cannot open resource file %s", path);
+        free(path);
+        return DS_ERROR;
+    }
+    fseek(fp, 0, SEEK_END);
+    fsize = ftell(fp);
+    fseek(fp, 0, SEEK_SET);
+    if (fsize < 8 + 4 + 4 + 8 + 8) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s truncated (%ld bytes)", path, fsize);
+        fclose(fp); free(path); return DS_ERROR;
+    }
+    buf = (unsigned char *)malloc((size_t)fsize);
+    if (!buf || fread(buf, 1, (size_t)fsize, fp) != (size_t)fsize) {
+        ds_log(d, DS_ERROR, "logStatusError", "cannot read resource file %s", path);
+        fclose(fp); free(buf); free(path); return DS_ERROR;
+    }
+    fclose(fp);
+    if (memcmp(buf, DF_MAGIC, 8) != 0) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: bad magic (not a full-order drillstring FMU data file)", path);
+        free(buf); free(path); return DS_ERROR;
+    }
+    memcpy(&version, buf + 8, 4);
+    memcpy(&n_int, buf + 12, 4);
+    memcpy(&n_dbl, buf + 16, 8);
+    if (version != DF_FORMAT_VERSION) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: format version %u, expected %u", path,
+               (unsigned)version, DF_FORMAT_VERSION);
+        free(buf); free(path); return DS_ERROR;
+    }
+    if (n_int < DF_N_INT_FIXED || n_int > 100000000u || n_dbl > 4000000000ull) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: corrupt header", path);
+        free(buf); free(path); return DS_ERROR;
+    }
+    need = 24 + 4 * (size_t)n_int + 8 * (size_t)n_dbl + 8;
+    if ((size_t)fsize != need) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: size %ld bytes, header announces %lu (truncated or corrupt)",
+               path, fsize, (unsigned long)need);
+        free(buf); free(path); return DS_ERROR;
+    }
+    memcpy(&stored, buf + need - 8, 8);
+    M->resource_id = stored;
+    if (fnv1a_words(buf, need - 8) != stored) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: checksum mismatch (corrupt)", path);
+        free(buf); free(path); return DS_ERROR;
+    }
+    M->iblob = (int *)malloc(sizeof(int) * n_int);
+    M->blob = (double *)malloc(sizeof(double) * (size_t)(n_dbl ? n_dbl : 1));
+    if (!M->iblob || !M->blob) { free(buf); free(path); return DS_FATAL; }
+    pos = 24;
+    for (i = 0; i < (int)n_int; i++) { int32_t v; memcpy(&v, buf + pos, 4); M->iblob[i] = v; pos += 4; }
+    memcpy(M->blob, buf + pos, 8 * (size_t)n_dbl);
+    free(buf);
+    n = M->iblob[0]; nc = M->iblob[1]; nout = M->iblob[2]; bw = M->iblob[3];
+    if (n < 1 || n > 10000000 || nc < 0 || nc > n || nout < 0 || nout > nc || bw < 0 || bw >= n + 1 || bw > 64 ||
+        (int)n_int != DF_N_INT_FIXED + nout + 3 * nc + 4) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: bad sizes n=%d nc=%d nout=%d bw=%d", path, n, nc, nout, bw);
+        free(path); return DS_ERROR;
+    }
+    W = 2 * bw + 1;
+    expect = DF_N_SCALARS + 5ull * n * W + 4ull * n + 4 + 3ull * nc + 9ull * nc;
+    if (n_dbl != expect) {
+        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: %lu doubles, expected %lu for n=%d nc=%d bw=%d", path,
+               (unsigned long)n_dbl, (unsigned long)expect, n, nc, bw);
+        free(path); return DS_ERROR;
+    }
+    free(path);
+    M->n = n; M->nc = nc; M->nout = nout; M->bw = bw; M->W = W;
+    M->out_idx = M->iblob + DF_N_INT_FIXED;
+    M->cdof = M->out_idx + nout;
+    M->bdof = M->cdof + 3 * nc;
+    for (i = 0; i < nout; i++)
+        if (M->out_idx[i] < 0 || M->out_idx[i] >= nc) {
+            ds_log(d, DS_ERROR, "logStatusError", "resources: output node index %d out of range", M->out_idx[i]);
+            return DS_ERROR;
+        }
+    for (i = 0; i < 3 * nc + 4; i++)
+        if (M->cdof[i] < -1 || M->cdof[i] >= n) {
+            ds_log(d, DS_ERROR, "logStatusError", "resources: dof index %d out of range", M->cdof[i]);
+            return DS_ERROR;
+        }
+    /* a node's local tangent must lie inside the band */
+    for (j = 0; j <= nc; j++) {
+        const int *q = j < nc ? M->cdof + 3 * j : M->bdof;
+        int k, lo = n, hi = -1, m = j < nc ? 3 : 4;
+        for (k = 0; k < m; k++) if (q[k] >= 0) { if (q[k] < lo) lo = q[k]; if (q[k] > hi) hi = q[k]; }
+        if (hi >= 0 && hi - lo > bw) {
+            ds_log(d, DS_ERROR, "logStatusError", "resources: the dofs of node %d span %d > bandwidth %d", j, hi - lo, bw);
+            return DS_ERROR;
+        }
+    }
+    p = M->blob;
+    M->Omega0 = p[0]; M->T_s = p[1]; M->H_s = p[2]; M->WOB_s = p[3]; M->TOB_s = p[4]; M->R_b = p[5];
+    M->k_bit0 = p[6]; M->c_bit0 = p[7]; M->c_ax = p[8]; M->q_ref = p[9]; M->alpha = p[10];
+    p += DF_N_SCALARS;
+    M->Mb = p; p += (size_t)n * W; M->C0b = p; p += (size_t)n * W; M->Gb = p; p += (size_t)n * W;
+    M->K0b = p; p += (size_t)n * W; M->K2b = p; p += (size_t)n * W;
+    M->r_theta = p; p += n; M->f_bias = p; p += n; M->T_row = p; p += n; M->H_row = p; p += n;
+    M->bit_s = p; p += 4; M->c_s = p; p += 3 * nc;
+    M->j0 = p; p += nc; M->Re = p; p += nc; M->kc = p; p += nc; M->lk = p; p += nc; M->cc = p; p += nc;
+    M->lc = p; p += nc; M->mus = p; p += nc; M->mud = p; p += nc; M->vr = p; p += nc;
+    for (i = 0; i < (int)n_dbl; i++)
+        if (!isfinite(M->blob[i])) {
+            ds_log(d, DS_ERROR, "logStatusError", "resources: non-finite value at double %d", i);
+            return DS_ERROR;
+        }
+    if (!(M->q_ref > 0.0) || !(M->R_b > 0.0) || !(M->alpha <= 0.0 && M->alpha >= -1.0 / 3.0)) {
+        ds_log(d, DS_ERROR, "logStatusError", "resources: q_ref and R_b must be > 0, alpha in [-1/3, 0]");
+        return DS_ERROR;
+    }
+    if (derive_model(d) != 0) {
+        ds_log(d, DS_ERROR, "logStatusError", "resources: out of memory or a non-positive mass diagonal");
+        return DS_ERROR;
+    }
+    return DS_OK;
+}
+
+static int derive_model(DSInstance *d) {
+    FModel *M = &d->M;
+    int n = M->n, nc = M->nc, i, j;
+    M->dblk = (double *)calloc((size_t)nc + n + 1, sizeof(double));
+    M->idblk = (int *)calloc(2 * (size_t)n + 2, sizeof(int));
+    if (!M->dblk || !M->idblk) return 1;
+    M->xi = M->dblk;
+    M->mdiag = M->dblk + nc;
+    for (j = 0; j < nc; j++) {
+        double mus = M->mus[j], mud = M->mud[j] > mus ? mus : M->mud[j];
+        M->xi[j] = mus > 0.0 ? sqrt(1.0 - mud / mus) : 0.0;
+    }
+    for (i = 0; i < n; i++) {
+        M->mdiag[i] = M->Mb[(size_t)i * M->W + M->bw];
+        if (!(M->mdiag[i] > 0.0)) return 1;
+    }
+    M->Tnz = M->idblk; M->nT = 0;
+    for (i = 0; i < n; i++) if (M->T_row[i] != 0.0) M->Tnz[M->nT++] = i;
+    M->Hnz = M->idblk + n + 1; M->nH = 0;
+    for (i = 0; i < n; i++) if (M->H_row[i] != 0.0) M->Hnz[M->nH++] = i;
+    return 0;
+}
+
+/* ------------------------------------------------------------------ band kernels */
+/* row i of a band holds A(i, i - bw .. i + bw); entries outside 0..n-1 are zero (fmu/full.py) */
+static inline int band_lo(int i, int bw) { return i < bw ? bw - i : 0; }
+static inline int band_hi(int i, int bw, int n, int W) { return i + bw >= n ? W - (i + bw - n + 1) : W; }
+
+/* out = (K0 + Om^2 K2) x + (sd C0 + Om G) v + mass_scale M a (a may be NULL) */
+static void band_linear(const FModel *M, const double *x, const double *v, const double *a, double Om, double sd,
+                        double *out) {
+    int n = M->n, bw = M->bw, W = M->W, i, k;
+    double O2 = Om * Om;
+    for (i = 0; i < n; i++) {
+        size_t r = (size_t)i * W;
+        const double *k0 = M->K0b + r, *k2 = M->K2b + r, *c0 = M->C0b + r, *g = M->Gb + r, *m = M->Mb + r;
+        const double *xx = x + i - bw, *vv = v + i - bw;
+        int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+        double s0 = 0.0, s2 = 0.0, sc = 0.0, sg = 0.0, sm = 0.0;
+        for (k = lo; k < hi; k++) {
+            s0 += k0[k] * xx[k];
+            s2 += k2[k] * xx[k];
+            sc += c0[k] * vv[k];
+            sg += g[k] * vv[k];
+        }
+        if (a) { const double *aa = a + i - bw; for (k = lo; k < hi; k++) sm += m[k] * aa[k]; }
+        out[i] = (s0 + O2 * s2) + (sd * sc + Om * sg) + sm;
+    }
+}
+
+/* out = B y for one band B */
+static void band_mv(const FModel *M, const double *B, const double *y, double *out) {
+    int n = M->n, bw = M->bw, W = M->W, i, k;
+    for (i = 0; i < n; i++) {
+        const double *b = B + (size_t)i * W, *yy = y + i - bw;
+        int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+        double s = 0.0;
+        for (k = lo; k < hi; k++) s += b[k] * yy[k];
+        out[i] = s;
+    }
+}
+
+/* In-place LU without pivoting of the band matrix A (n x W rows, half bandwidth bw): A = L U with
+ * L unit lower (below the diagonal of the band), U upper (diagonal and above). Without row
+ * exchanges the factors stay inside the band (no fill-in beyond bw), so the factorisation costs
+ * n bw^2 multiply-adds. Pivoting is not needed here: the iteration matrix is
+ * M + (1 + alpha)(gamma h C + beta h^2 K) minus the local contact tangents, whose symmetric part is
+ * positive definite (M positive definite, K_a + K_geo positive semi-definite about a stable
+ * quasi-static state, C0 from Rayleigh damping, the contact normal stiffness dN/dG >= 0; G and
+ * the friction tangents are the small non-symmetric part), and Gaussian elimination without
+ * pivoting is stable for such matrices (Golub & Van Loan, Matrix Computations, sec. 4.4). The
+ * pivots are checked: a pivot that is not positive and finite, or below 1e-14 of the diagonal entry
+ * it came from, is reported (1) and the caller treats it as a failed step. */
+static int band_lu(double *A, int n, int bw) {
+    int W = 2 * bw + 1, i, k, r;
+    for (k = 0; k < n; k++) {
+        double *rk = A + (size_t)k * W, piv = rk[bw], inv;
+        int last = k + bw < n - 1 ? k + bw : n - 1;
+        if (!(piv > 0.0) || !isfinite(piv)) return 1;
+        inv = 1.0 / piv;
+        for (r = k + 1; r <= last; r++) {
+            double *rr = A + (size_t)r * W; /* A(r, j) at rr[j - r + bw] */
+            int off = bw - (r - k);          /* column k in row r */
+            double l = rr[off] * inv;
+            rr[off] = l;
+            /* A(r, k+1 .. k+bw) -= l A(k, k+1 .. k+bw) */
+            for (i = 1; i <= bw && k + i < n; i++) rr[off + i] -= l * rk[bw + i];
+        }
+    }
+    return 0;
+}
+
+/* solve (L U) y = b in place */
+static void band_solve(const double *A, int n, int bw, double *b) {
+    int W = 2 * bw + 1, i, k;
+    for (i = 0; i < n; i++) { /* L: unit lower */
+        const double *ri = A + (size_t)i * W;
+        int lo = i < bw ? bw - i : 0;
+        double s = b[i];
+        for (k = lo; k < bw; k++) s -= ri[k] * b[i - bw + k];
+        b[i] = s;
+    }
+    for (i = n - 1; i >= 0; i--) { /* U */
+        const double *ri = A + (size_t)i * W;
+        int hi = i + bw >= n ? bw - (i + bw - n + 1) : bw;
+        double s = b[i];
+        for (k = 1; k <= hi; k++) s -= ri[bw + k] * b[i + k];
+        b[i] = s / ri[bw];
+    }
+}
+
+static double dot(int n, const double *x, const double *y) {
+    int i; double s = 0.0;
+    for (i = 0; i < n; i++) s += x[i] * y[i];
+    return s;
+}
+
+static double sdot(const int *idx, int m, const double *x, const double *y) {
+    int i; double s = 0.0;
+    for (i = 0; i < m; i++) s += x[idx[i]] * y[idx[i]];
+    return s;
+}
+
+/* ------------------------------------------------------------------ laws */
+static inline double at(const double *x, int k) { return k >= 0 ? x[k] : 0.0; }
+
+static LawPar law_par(const FModel *M, int j) {
+    LawPar p;
+    p.j0 = M->j0[j]; p.lk = M->lk[j]; p.lc = M->lc[j]; p.kc = M->kc[j]; p.cc = M->cc[j]; p.Re = M->Re[j];
+    p.mus = M->mus[j]; p.mud = M->mud[j]; p.xi = M->xi[j]; p.vr = M->vr[j];
+    return p;
+}
+
+/* candidate j at the state (x, v, Om): local (F_x, F_y, T_z), N, G, tangent D (or NULL) */
+static void wall(const DSInstance *d, int j, const double *x, const double *v, double Om, double F[3], double *N,
+                 double *G, double *D) {
+    const FModel *M = &d->M;
+    const int *q = M->cdof + 3 * j;
+    LawPar p = law_par(M, j);
+    double nearw;
+    law_body(&p, VAL(d, VR_MU_SCALE), VAL(d, VR_CONTACT_DAMPING_SCALE), M->c_s[3 * j] + at(x, q[0]),
+             M->c_s[3 * j + 1] + at(x, q[1]), at(v, q[0]), at(v, q[1]), at(v, q[2]), Om, 1, F, N, G, D, &nearw);
+}
+
+static void bit_local(const DSInstance *d, double w, double wd, double om_bit, double *WOB, double *TOB) {
+    const FModel *M = &d->M;
+    ds_bit_law(d->S + d->o_val, M->bit_s[2], M->WOB_s, M->c_ax, M->R_b, w, wd, om_bit, WOB, TOB);
+}
+
+/* bit penetration into the rock (> 0: in contact); -1 when k_bit = 0 */
+static double bit_pen(const DSInstance *d, const double *x) {
+    const FModel *M = &d->M;
+    double k = VAL(d, VR_K_BIT);
+    if (k <= 0.0) return -1.0;
+    return at(x, M->bdof[2]) + M->WOB_s / k + (VAL(d, VR_WOB_SET) - M->WOB_s) * (M->c_ax + 1.0 / k);
+}
+
+/* bit tangent by forward differences on (w, wd, thd, Om) (as the reduced core):
+   Db[0..3] = d(-WOB)/d(.), Db[4..7] = d(-TOB)/d(.) */
+static void bit_tangent(const DSInstance *d, const double *x, const double *v, double Om, double Db[8]) {
+    const FModel *M = &d->M;
+    double xb[4], hb[4], W0, T0, W1, T1;
+    int k;
+    xb[0] = M->bit_s[2] + at(x, M->bdof[2]); xb[1] = at(v, M->bdof[2]); xb[2] = at(v, M->bdof[3]); xb[3] = Om;
+    hb[0] = 1e-9; hb[1] = 1e-6; hb[2] = hb[3] = 1e-6;
+    bit_local(d, xb[0], xb[1], xb[3] + xb[2], &W0, &T0);
+    for (k = 0; k < 4; k++) {
+        double xs[4];
+        memcpy(xs, xb, sizeof xs);
+        xs[k] += hb[k];
+        bit_local(d, xs[0], xs[1], xs[3] + xs[2], &W1, &T1);
+        Db[k] = -(W1 - W0) / hb[k];
+        Db[4 + k] = -(T1 - T0) / hb[k];
+    }
+}
+
+/* f = f_bias + sum_j S_j^T F_j + S_bit^T F_bit at (x, v, Om); aux = WOB, TOB, N_max, n_contacts */
+static void forces(DSInstance *d, const double *x, const double *v, double Om, double *f) {
+    const FModel *M = &d->M;
+    int j, nc = M->nc;
+    double Nmax = 0.0, ncont = 0.0, WOB, TOB;
+    memcpy(f, M->f_bias, sizeof(double) * M->n);
+    for (j = 0; j < nc; j++) {
+        const int *q = M->cdof + 3 * j;
+        double F[3], N, G;
+        wall(d, j, x, v, Om, F, &N, &G, NULL);
+        if (q[0] >= 0) f[q[0]] += F[0];
+        if (q[1] >= 0) f[q[1]] += F[1];
+        if (q[2] >= 0) f[q[2]] += F[2];
+        if (N > Nmax) Nmax = N;
+        if (G > 0.0) ncont += 1.0;
+    }
+    bit_local(d, M->bit_s[2] + at(x, M->bdof[2]), at(v, M->bdof[2]), Om + at(v, M->bdof[3]), &WOB, &TOB);
+    if (M->bdof[2] >= 0) f[M->bdof[2]] -= WOB;
+    if (M->bdof[3] >= 0) f[M->bdof[3]] -= TOB;
+    d->S[d->o_aux + 0] = WOB; d->S[d->o_aux + 1] = TOB; d->S[d->o_aux + 2] = Nmax; d->S[d->o_aux + 3] = ncont;
+    d->S[d->o_aux + 4] += 1.0;
+}
+
+/* contact signature of the state: the sign of G at every candidate and of the bit penetration
+   (a change of it means the iteration matrix lost or gained a contact stiffness) */
+static void signature(const DSInstance *d, const double *x, double *sig) {
+    const FModel *M = &d->M;
+    int j;
+    for (j = 0; j < M->nc; j++) {
+        const int *q = M->cdof + 3 * j;
+        double u = M->c_s[3 * j] + at(x, q[0]), w = M->c_s[3 * j + 1] + at(x, q[1]);
+        sig[j] = u * u + w * w > M->j0[j] * M->j0[j] ? 1.0 : 0.0;
+    }
+    sig[M->nc] = bit_pen(d, x) > 0.0 ? 1.0 : 0.0;
+}
+
+/* top-drive equation */
+static double td_torque(const DSInstance *d, const double *x) {
+    return d->M.T_s + sdot(d->M.Tnz, d->M.nT, d->M.T_row, x);
+}
+static double phi(const DSInstance *d, const double *x, double Om) {
+    if ((int)VAL(d, VR_DRIVE_MODE) == 1) return (VAL(d, VR_TORQUE_MOTOR) - td_torque(d, x)) / VAL(d, VR_J_TD);
+    return (VAL(d, VR_OMEGA_TD_SET) - Om) / VAL(d, VR_TAU_TD);
+}
+
+/* ------------------------------------------------------------------ iteration matrix */
+/* add s * D (rows: the candidate's dofs rq, columns: cq) into band A */
+static inline void band_add(double *A, int W, int bw, int r, int c, double v) {
+    if (r >= 0 && c >= 0) A[(size_t)r * W + (c - r + bw)] += v;
+}
+
+/* A = mk M + ck (sd C0 + Om G - J_v) + kk (K0 + Om^2 K2 - J_x) with the local tangents at (x, v, Om);
+   cO = dg/dOm = 2 Om K2 x + G v - df/dOm (when cO != NULL); records the contact signature */
+static void assemble(DSInstance *d, double *A, const double *x, const double *v, double Om, double mk, double ck,
+                     double kk, double *cO) {
+    const FModel *M = &d->M;
+    int n = M->n, W = M->W, bw = M->bw, j, k;
+    size_t e, nW = (size_t)n * W;
+    double sd = VAL(d, VR_DAMPING_SCALE), O2 = Om * Om, Db[8];
+    for (e = 0; e < nW; e++)
+        A[e] = mk * M->Mb[e] + (ck * (sd * M->C0b[e] + Om * M->Gb[e]) + kk * (M->K0b[e] + O2 * M->K2b[e]));
+    if (cO) {
+        band_mv(M, M->K2b, x, cO);
+        band_mv(M, M->Gb, v, d->tmp2);
+        for (k = 0; k < n; k++) cO[k] = 2.0 * Om * cO[k] + d->tmp2[k];
+    }
+    for (j = 0; j < M->nc; j++) {
+        const int *q = M->cdof + 3 * j;
+        double F[3], N, G, D[ND];
+        int a;
+        wall(d, j, x, v, Om, F, &N, &G, D);
+        for (a = 0; a < 3; a++) {
+            band_add(A, W, bw, q[a], q[0], -kk * D[2 * a] - ck * D[6 + 3 * a]);
+            band_add(A, W, bw, q[a], q[1], -kk * D[2 * a + 1] - ck * D[6 + 3 * a + 1]);
+            band_add(A, W, bw, q[a], q[2], -ck * D[6 + 3 * a + 2]);
+            if (cO && q[a] >= 0) cO[q[a]] -= D[15 + a];
+        }
+    }
+    bit_tangent(d, x, v, Om, Db);
+    {
+        int w = M->bdof[2], t = M->bdof[3];
+        band_add(A, W, bw, w, w, -kk * Db[0] - ck * Db[1]);
+        band_add(A, W, bw, w, t, -ck * Db[2]);
+        band_add(A, W, bw, t, w, -kk * Db[4] - ck * Db[5]);
+        band_add(A, W, bw, t, t, -ck * Db[6]);
+        if (cO) { if (w >= 0) cO[w] -= Db[3]; if (t >= 0) cO[t] -= Db[7]; }
+    }
+    signature(d, x, d->S + d->o_sig);
+}
+
+static double c_beta(const DSInstance *d) { double a = d->M.alpha; return 0.25 * (1.0 - a) * (1.0 - a); }
+static double c_gamma(const DSInstance *d) { return 0.5 - d->M.alpha; }
+
+/* the bordered iteration matrix at the iterate (x1, v1, Om1) for step h: LU of S, z = S^-1 c and the
+   Schur complement d - b^T z. 0: ok, 1: non-positive pivot */
+static int factor(DSInstance *d, double h, const double *x1, const double *v1, double Om1) {
+    FModel *M = &d->M;
+    int n = M->n, i, mode1 = (int)VAL(d, VR_DRIVE_MODE) == 1;
+    double al = M->alpha, be = c_beta(d), ga = c_gamma(d), *A = d->S + d->o_lu, *z = d->S + d->o_z, s;
+    double bb = be * h * h;
+    assemble(d, A, x1, v1, Om1, 1.0, (1.0 + al) * ga * h, (1.0 + al) * bb, d->cO);
+    d->S[d->o_aux + 8] += 1.0;
+    d->S[d->o_jvalid] = 0.0;
+    if (band_lu(A, n, M->bw) != 0) return 1;
+    for (i = 0; i < n; i++) z[i] = (1.0 + al) * (M->r_theta[i] + 0.5 * h * d->cO[i]);
+    band_solve(A, n, M->bw, z);
+    /* Schur complement of the top-drive row: d - b^T z, b = beta h^2 T_row / J_td (drive_mode 1) */
+    if (mode1) s = 1.0 - bb / VAL(d, VR_J_TD) * sdot(M->Tnz, M->nT, M->T_row, z);
+    else s = 1.0 + 0.5 * h / VAL(d, VR_TAU_TD);
+    if (!(fabs(s) > 1e-300) || !isfinite(s)) return 1;
+    d->S[d->o_schur] = s;
+    d->S[d->o_hJ] = h;
+    d->S[d->o_OmJ] = Om1;
+    d->S[d->o_sdJ] = VAL(d, VR_DAMPING_SCALE);
+    d->S[d->o_jvalid] = 1.0;
+    d->S[d->o_gen] += 1.0;
+    return 0;
+}
+
+/* (da, dw) = -(bordered matrix)^-1 (R1, R2) with the stored factors */
+static void bordered_solve(DSInstance *d, double h, const double *R1, double R2, double *da, double *dw) {
+    FModel *M = &d->M;
+    int n = M->n, i;
+    const double *z = d->S + d->o_z;
+    double bb = c_beta(d) * h * h, by = 0.0, w;
+    for (i = 0; i < n; i++) da[i] = -R1[i];
+    band_solve(d->S + d->o_lu, n, M->bw, da);
+    if ((int)VAL(d, VR_DRIVE_MODE) == 1) by = bb / VAL(d, VR_J_TD) * sdot(M->Tnz, M->nT, M->T_row, da);
+    w = (-R2 - by) / d->S[d->o_schur];
+    for (i = 0; i < n; i++) da[i] -= z[i] * w;
+    *dw = w;
+}
+
+/* ------------------------------------------------------------------ integrator */
+#define KAPPA 0.03
+#define MAXIT 10
+#define THETA_STALE 0.3
+
+/* x1, v1, Om1 from the unknowns (a1, w1) */
+static void predict(const DSInstance *d, double h, const double *a1, double w1, double *x1, double *v1, double *Om1) {
+    const FModel *M = &d->M;
+    int n = M->n, i;
+    const double *x0 = d->S + d->o_x, *v0 = d->S + d->o_v, *a0 = d->S + d->o_a;
+    double be = c_beta(d), ga = c_gamma(d), h2 = h * h;
+    for (i = 0; i < n; i++) {
+        x1[i] = x0[i] + h * v0[i] + h2 * ((0.5 - be) * a0[i] + be * a1[i]);
+        v1[i] = v0[i] + h * ((1.0 - ga) * a0[i] + ga * a1[i]);
+    }
+    *Om1 = d->S[d->o_om] + 0.5 * h * (d->S[d->o_omd] + w1);
+}
+
+/* g = K(Om) x + C(Om) v + r_theta w - f(x, v, Om) into g (f is left in d->f) */
+static void g_of(DSInstance *d, const double *x, const double *v, double Om, double w, double *g) {
+    const FModel *M = &d->M;
+    int n = M->n, i;
+    forces(d, x, v, Om, d->f);
+    band_linear(M, x, v, NULL, Om, VAL(d, VR_DAMPING_SCALE), g);
+    for (i = 0; i < n; i++) g[i] += M->r_theta[i] * w - d->f[i];
+}
+
+static double mnorm(const DSInstance *d, const double *y) { /* |y|_M with the band M */
+    band_mv(&d->M, d->M.Mb, y, d->tmp2);
+    { double s = dot(d->M.n, y, d->tmp2); return sqrt(s > 0.0 ? s : 0.0); }
+}
+
+/* one HHT-alpha step of size h. 0: accepted (state advanced); 1: error too large (*err);
+   2: Newton failed (or a non-positive pivot) with a fresh iteration matrix.
+   The iteration matrix is refactored at the first iterate when it is missing, was built for
+   another step size or damping scale, or the last step converged slowly; and at the current
+   iterate when Newton diverges or would not converge within MAXIT on a matrix not built in this
+   step (an impact: the contact stiffness is absent at the predictor but present at the iterates). */
+static int try_step(DSInstance *d, double h, double *err) {
+    FModel *M = &d->M;
+    int n = M->n, i, it, converged = 0, fresh = 0;
+    double *x1 = d->x1, *v1 = d->v1, *R = d->R, *da = d->da, *a1 = d->xp, w1, Om1 = 0.0, dw, prev = 0.0;
+    const double *a0 = d->S + d->o_a, *ap = d->S + d->o_ap, *g0 = d->S + d->o_g;
+    double al = M->alpha, be = c_beta(d), omd0 = d->S[d->o_omd], hp = d->S[d->o_hp];
+    double rho = hp > 0.0 ? h / hp : 0.0, rtol = VAL(d, VR_RTOL), xref = M->q_ref, theta = 0.0;
+    if (rho > 2.0) rho = 2.0;
+    /* predictor: linear extrapolation of the accelerations of the last two steps */
+    for (i = 0; i < n; i++) a1[i] = a0[i] + rho * (a0[i] - ap[i]);
+    w1 = omd0 + rho * (omd0 - ap[n]);
+    for (it = 0; it < MAXIT; it++) {
+        double nrm = 0.0, R2, xn = 0.0;
+        predict(d, h, a1, w1, x1, v1, &Om1);
+        if (it == 0) {
+            int need = d->S[d->o_jvalid] == 0.0 || d->S[d->o_hJ] != h || d->S[d->o_jstale] != 0.0 ||
+                       d->S[d->o_sdJ] != VAL(d, VR_DAMPING_SCALE);
+            if (need) {
+                if (factor(d, h, x1, v1, Om1) != 0) return 2;
+                fresh = 1;
+            }
+            d->S[d->o_jstale] = 0.0;
+        }
+        g_of(d, x1, v1, Om1, w1, d->tmp);
+        band_mv(M, M->Mb, a1, R);
+        for (i = 0; i < n; i++) R[i] += (1.0 + al) * d->tmp[i] - al * g0[i];
+        R2 = w1 - phi(d, x1, Om1);
+        d->S[d->o_aux + 5] += 1.0;
+        bordered_solve(d, h, R, R2, da, &dw);
+        for (i = 0; i < n; i++) {
+            double t = be * h * h * da[i];
+            nrm += M->mdiag[i] * t * t;
+            xn += M->mdiag[i] * x1[i] * x1[i];
+        }
+        nrm = sqrt(nrm) / (rtol * (sqrt(xn) + xref));
+        { double t = 0.5 * h * dw / (rtol * (fabs(Om1) + 1.0)); nrm = sqrt(nrm * nrm + t * t); }
+        if (!isfinite(nrm)) return 2;
+        if (prev > 0.0) {
+            theta = nrm / prev;
+            if (theta >= 1.0 || pow(theta, MAXIT - 1 - it) / (1.0 - theta) * nrm > KAPPA) {
+                /* diverging, or too slow to converge within MAXIT */
+                if (fresh) return 2;
+                if (factor(d, h, x1, v1, Om1) != 0) return 2; /* at this iterate; redo its increment */
+                fresh = 1;
+                prev = 0.0;
+                bordered_solve(d, h, R, R2, da, &dw);
+                nrm = 0.0;
+                for (i = 0; i < n; i++) { double t = be * h * h * da[i]; nrm += M->mdiag[i] * t * t; }
+                nrm = sqrt(nrm) / (rtol * (sqrt(xn) + xref));
+                { double t = 0.5 * h * dw / (rtol * (fabs(Om1) + 1.0)); nrm = sqrt(nrm * nrm + t * t); }
+                if (!isfinite(nrm)) return 2;
+            }
+        }
+        for (i = 0; i < n; i++) a1[i] += da[i];
+        w1 += dw;
+        if (prev > 0.0) {
+            if (theta / (1.0 - theta) * nrm <= KAPPA) { converged = 1; break; }
+        } else if (nrm <= 1e-3 * KAPPA) { converged = 1; break; }
+        prev = nrm;
+    }
+    if (!converged) return 2;
+    if (it >= 3 || theta > THETA_STALE) d->S[d->o_jstale] = 1.0;
+    predict(d, h, a1, w1, x1, v1, &Om1);
+    /* local error: |beta - 1/6| h^2 |a1 - a0|_M / (rtol (|x1|_M + x_ref)) and the Omega term */
+    for (i = 0; i < n; i++) d->tmp[i] = a1[i] - a0[i];
+    {
+        double e = fabs(be - 1.0 / 6.0) * h * h * mnorm(d, d->tmp) / (rtol * (mnorm(d, x1) + xref));
+        double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0));
+        *err = sqrt(e * e + eo * eo);
+    }
+    if (!isfinite(*err)) return 2;
+    if (*err > 1.0) return 1;
+    /* accepted: g1 from R = 0, g1 = (alpha g0 - M a1)/(1 + alpha) (to the Newton tolerance) */
+    band_mv(M, M->Mb, a1, d->tmp);
+    for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - d->tmp[i]) / (1.0 + al);
+    memcpy(d->S + d->o_ap, a0, sizeof(double) * n);
+    d->S[d->o_ap + n] = omd0;
+    d->S[d->o_hp] = h;
+    memcpy(d->S + d->o_x, x1, sizeof(double) * n);
+    memcpy(d->S + d->o_v, v1, sizeof(double) * n);
+    memcpy(d->S + d->o_a, a1, sizeof(double) * n);
+    d->S[d->o_om] = Om1;
+    d->S[d->o_omd] = w1;
+    return 0;
+}
+
+/* consistent acceleration M a = -g(x, v, Om, w) with w = phi, at the current state; by the
+   banded LU of M (in the LU area: the iteration matrix is refactored by the next step) */
+static int consistent_accel(DSInstance *d) {
+    FModel *M = &d->M;
+    int n = M->n, i;
+    double *x = d->S + d->o_x, *v = d->S + d->o_v, *a = d->S + d->o_a, Om = d->S[d->o_om], w, *A = d->S + d->o_lu;
+    w = phi(d, x, Om);
+    g_of(d, x, v, Om, w, d->S + d->o_g);
+    memcpy(A, M->Mb, sizeof(double) * (size_t)n * M->W);
+    d->S[d->o_jvalid] = 0.0;
+    if (band_lu(A, n, M->bw) != 0) return 1;
+    for (i = 0; i < n; i++) a[i] = -d->S[d->o_g + i];
+    band_solve(A, n, M->bw, a);
+    d->S[d->o_omd] = w;
+    return 0;
+}
+
+/* ------------------------------------------------------------------ stick-slip index */
+static double omega_bit(const DSInstance *d) { return d->S[d->o_om] + at(d->S + d->o_v, d->M.bdof[3]); }
+
+static void ssi_sample(DSInstance *d, double t) {
+    double *b = d->S + d->o_ssi, w = omega_bit(d), bw = VAL(d, VR_SSI_WINDOW) / DS_NB;
+    double id = floor((t - d->S[2]) / bw + 1e-9);
+    double *slot = b + 3 + 5 * ((long)fmod(id, (double)DS_NB));
+    if (slot[0] != id) { slot[0] = id; slot[1] = w; slot[2] = w; slot[3] = 0.0; slot[4] = 0.0; }
+    if (w < slot[1]) slot[1] = w;
+    if (w > slot[2]) slot[2] = w;
+    if (b[2] != 0.0) { double dt = t - b[0]; slot[3] += 0.5 * (w + b[1]) * dt; slot[4] += dt; }
+    b[0] = t; b[1] = w; b[2] = 1.0;
+}
+
+static double ssi_value(const DSInstance *d) {
+    const double *b = d->S + d->o_ssi;
+    double bw = VAL(d, VR_SSI_WINDOW) / DS_NB, cur = floor((d->S[1] - d->S[2]) / bw + 1e-9);
+    double wmin = 1e300, wmax = -1e300, I = 0.0, T = 0.0, mean;
+    int k, any = 0;
+    for (k = 0; k < DS_NB; k++) {
+        const double *s = b + 3 + 5 * k;
+        if (s[0] < 0.0 || s[0] <= cur - DS_NB) continue;
+        any = 1;
+        if (s[1] < wmin) wmin = s[1];
+        if (s[2] > wmax) wmax = s[2];
+        I += s[3]; T += s[4];
+    }
+    if (!any) return 0.0;
+    mean = T > 0.0 ? I / T : 0.5 * (wmin + wmax);
+    if (fabs(mean) < 1e-9) return 0.0;
+    return (wmax - wmin) / (2.0 * fabs(mean));
+}
+
+/* ------------------------------------------------------------------ outputs */
+static int is_contact_output(const DSInstance *d, unsigned vr) {
+    return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS || vr == VR_ENERGY ||
+           (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout));
+}
+
+static void update_outputs(DSInstance *d) {
+    FModel *M = &d->M;
+    const double *x = d->S + d->o_x, *v = d->S + d->o_v;
+    double Om = d->S[d->o_om], WOB, TOB, u, w;
+    bit_local(d, M->bit_s[2] + at(x, M->bdof[2]), at(v, M->bdof[2]), Om + at(v, M->bdof[3]), &WOB, &TOB);
+    VAL(d, VR_OMEGA_BIT) = omega_bit(d);
+    VAL(d, VR_OMEGA_SURFACE) = Om;
+    VAL(d, VR_TORQUE_SURFACE) = td_torque(d, x);
+    VAL(d, VR_TOB) = TOB;
+    VAL(d, VR_WOB) = WOB;
+    VAL(d, VR_HOOK_LOAD) = M->H_s + sdot(M->Hnz, M->nH, M->H_row, x);
+    u = M->bit_s[0] + at(x, M->bdof[0]);
+    w = M->bit_s[1] + at(x, M->bdof[1]);
+    VAL(d, VR_BIT_LATERAL) = sqrt(u * u + w * w);
+    VAL(d, VR_BIT_AXIAL) = at(x, M->bdof[2]);
+    VAL(d, VR_SSI) = ssi_value(d);
+    VAL(d, VR_SUBSTEPS) = d->S[d->o_nsteps];
+    d->S[d->o_cstale] = 1.0;
+}
+
+/* the contact group and the energy, evaluated at the current state when read */
+static void contact_outputs(DSInstance *d) {
+    FModel *M = &d->M;
+    int n = M->n, i, j, k;
+    const double *x = d->S + d->o_x, *v = d->S + d->o_v;
+    double Om = d->S[d->o_om], E = 0.0, kb = VAL(d, VR_K_BIT), *kx = d->tmp, *mv = d->tmp2;
+    forces(d, x, v, Om, d->f);
+    VAL(d, VR_CONTACT_FORCE_MAX) = d->S[d->o_aux + 2] > 0.0 ? d->S[d->o_aux + 2] : 0.0;
+    VAL(d, VR_N_CONTACTS) = d->S[d->o_aux + 3];
+    /* energy in the frame turning at Omega: 1/2 v^T M v + 1/2 x^T (K0 + Om^2 K2) x - f_bias^T x + U
+       (the reduced core's definition in physical coordinates) */
+    band_mv(M, M->K2b, x, kx);
+    band_mv(M, M->Mb, v, mv);
+    for (i = 0; i < n; i++) E += 0.5 * v[i] * mv[i] + 0.5 * Om * Om * x[i] * kx[i] - M->f_bias[i] * x[i];
+    band_mv(M, M->K0b, x, kx);
+    for (i = 0; i < n; i++) E += 0.5 * x[i] * kx[i];
+    for (j = 0; j < M->nc; j++) {
+        const int *q = M->cdof + 3 * j;
+        double u = M->c_s[3 * j] + at(x, q[0]), w = M->c_s[3 * j + 1] + at(x, q[1]);
+        E += contact_potential(M->kc[j], M->lk[j], sqrt(u * u + w * w) - M->j0[j]);
+    }
+    if (kb > 0.0) {
+        double w_rock = M->bit_s[2] - M->WOB_s / kb - (VAL(d, VR_WOB_SET) - M->WOB_s) * (M->c_ax + 1.0 / kb);
+        E += bit_potential(kb, M->bit_s[2] + at(x, M->bdof[2]) - w_rock);
+    }
+    VAL(d, VR_ENERGY) = E;
+    for (k = 0; k < M->nout; k++) {
+        int jj = M->out_idx[k];
+        const int *q = M->cdof + 3 * jj;
+        double u = M->c_s[3 * jj] + at(x, q[0]), w = M->c_s[3 * jj + 1] + at(x, q[1]), F[3], N, G;
+        wall(d, jj, x, v, Om, F, &N, &G, NULL);
+        d->S[d->o_dyn + k] = sqrt(u * u + w * w);
+        d->S[d->o_dyn + M->nout + k] = N > 0.0 ? N : 0.0;
+    }
+    d->S[d->o_cstale] = 0.0;
+}
+
+/* ------------------------------------------------------------------ parameters */
+static int check_params(DSInstance *d) {
+    struct { unsigned vr; const char *name; double lo; int strict; } lim[] = {
+        {VR_TAU_TD, "tau_td", 0.0, 1}, {VR_J_TD, "J_td", 0.0, 1}, {VR_MU_SCALE, "mu_scale", 0.0, 0},
+        {VR_DAMPING_SCALE, "damping_scale", 0.0, 0}, {VR_CONTACT_DAMPING_SCALE, "contact_damping_scale", 0.0, 0},
+        {VR_MU_BS, "mu_bs", 0.0, 0}, {VR_MU_BD, "mu_bd", 0.0, 0}, {VR_V_RB, "v_rb", 0.0, 1},
+        {VR_CUT_EPS, "cut_eps", 0.0, 0}, {VR_CUT_ZETA, "cut_zeta", 0.0, 1}, {VR_CUT_MU_GAMMA, "cut_mu_gamma", 0.0, 0},
+        {VR_ROP, "rop", 0.0, 0}, {VR_OMEGA_REG, "omega_reg", 0.0, 1}, {VR_K_BIT, "k_bit", 0.0, 0},
+        {VR_C_BIT, "c_bit", 0.0, 0}, {VR_RTOL, "rtol", 0.0, 1}, {VR_H_MAX, "h_max", 0.0, 1},
+        {VR_SSI_WINDOW, "ssi_window", 0.0, 1}};
+    size_t i;
+    for (i = 0; i < sizeof lim / sizeof lim[0]; i++) {
+        double v = VAL(d, lim[i].vr);
+        if (lim[i].strict ? !(v > lim[i].lo) : !(v >= lim[i].lo)) {
+            ds_log(d, DS_ERROR, "logStatusError", "%s: got %g; expected %s %g", lim[i].name, v,
+                   lim[i].strict ? ">" : ">=", lim[i].lo);
+            return DS_ERROR;
+        }
+    }
+    if (!(VAL(d, VR_RTOL) < 1.0)) { ds_log(d, DS_ERROR, "logStatusError", "rtol: got %g; expected < 1", VAL(d, VR_RTOL)); return DS_ERROR; }
+    if (VAL(d, VR_MU_BD) > VAL(d, VR_MU_BS)) { ds_log(d, DS_ERROR, "logStatusError", "mu_bd: got %g; expected <= mu_bs = %g", VAL(d, VR_MU_BD), VAL(d, VR_MU_BS)); return DS_ERROR; }
+    if (VAL(d, VR_DRIVE_MODE) != 0.0 && VAL(d, VR_DRIVE_MODE) != 1.0) { ds_log(d, DS_ERROR, "logStatusError", "drive_mode: got %g; expected 0 or 1", VAL(d, VR_DRIVE_MODE)); return DS_ERROR; }
+    if (VAL(d, VR_BIT_LAW) != 0.0 && VAL(d, VR_BIT_LAW) != 1.0) { ds_log(d, DS_ERROR, "logStatusError", "bit_law: got %g; expected 0 or 1", VAL(d, VR_BIT_LAW)); return DS_ERROR; }
+    if (VAL(d, VR_KICK_MODE) < 0.0 || VAL(d, VR_KICK_MODE) > d->M.n) { ds_log(d, DS_ERROR, "logStatusError", "kick_mode: got %g; expected 0..%d (a free dof)", VAL(d, VR_KICK_MODE), d->M.n); return DS_ERROR; }
+    return DS_OK;
+}
+
+int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
+    if (vr >= 1 && vr <= VR_N_FIXED) return DS_IS_INT[vr - 1] == (want_integer ? 1 : 0);
+    if (want_integer) return 0;
+    return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout);
+}
+
+static const DSVarTable VARS = {VR_N_FIXED, DS_MIN, DS_MAX, DS_IS_INT, DS_CAUSALITY, DS_VARIABILITY, DS_NAME};
+
+uint64_t ds_resource_id(const DSInstance *d) { return d->M.resource_id; }
+
+int ds_set(DSInstance *d, unsigned vr, double value) {
+    int mode = ds_mode(d);
+    if (ds_check_set(d, vr, value, &VARS) != DS_OK) return DS_ERROR;
+    if (VAL(d, vr) != value && (mode == DS_MODE_STEP || mode == DS_MODE_INIT)) {
+        int no_effect = vr == VR_RTOL || vr == VR_H_MAX || vr == VR_SSI_WINDOW || vr == VR_MAX_SUBSTEPS;
+        if (!no_effect) {
+            d->S[d->o_dirty] = 2.0;    /* consistent acceleration redone at the next step */
+            d->S[d->o_jstale] = 1.0;   /* and the iteration matrix */
+            d->S[d->o_cstale] = 1.0;
+        }
+    }
+    VAL(d, vr) = value;
+    return DS_OK;
+}
+
+int ds_get(DSInstance *d, unsigned vr, double *value) {
+    int no = d->M.nout;
+    if (d->S[d->o_cstale] != 0.0 && is_contact_output(d, vr)) contact_outputs(d);
+    if (vr >= 1 && vr <= VR_N_FIXED) { *value = VAL(d, vr); return DS_OK; }
+    if (vr >= VR_DYN_BASE && vr - VR_DYN_BASE < (unsigned)(2 * no)) { *value = d->S[d->o_dyn + vr - VR_DYN_BASE]; return DS_OK; }
+    ds_log(d, DS_ERROR, "logStatusError", "value reference %u does not exist", vr);
+    return DS_ERROR;
+}
+
+/* ------------------------------------------------------------------ life cycle */
+static void layout(DSInstance *d) {
+    int n = d->M.n, nc = d->M.nc;
+    size_t o = 3;
+    d->o_val = o; o += VR_N_FIXED;
+    d->o_x = o; o += n; d->o_v = o; o += n; d->o_a = o; o += n; d->o_g = o; o += n;
+    d->o_ap = o; o += n + 1;
+    d->o_om = o++; d->o_omd = o++; d->o_h = o++; d->o_nsteps = o++; d->o_hp = o++;
+    d->o_jvalid = o++; d->o_jstale = o++; d->o_dirty = o++; d->o_cstale = o++;
+    d->o_ssi = o; o += 3 + 5 * DS_NB;
+    d->o_dyn = o; o += 2 * d->M.nout;
+    /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
+       rejected steps, failed Newton solves, factorisations */
+    d->o_aux = o; o += N_AUX;
+    /* caches (not in the rollback copy): the factored iteration matrix and what it was built for */
+    d->o_cache = o;
+    d->o_lu = o; o += (size_t)n * d->M.W;
+    d->o_z = o; o += n;
+    d->o_sig = o; o += nc + 1;
+    d->o_hJ = o++; d->o_OmJ = o++; d->o_sdJ = o++; d->o_schur = o++; d->o_gen = o++;
+    d->L = o;
+}
+
+void ds_reset(DSInstance *d) {
+    int i;
+    memset(d->S, 0, sizeof(double) * d->L);
+    for (i = 0; i < VR_N_FIXED; i++) d->S[d->o_val + i] = DS_START[i];
+    VAL(d, VR_OMEGA_TD_SET) = d->M.Omega0;
+    VAL(d, VR_TORQUE_MOTOR) = d->M.T_s;
+    VAL(d, VR_WOB_SET) = d->M.WOB_s;
+    VAL(d, VR_K_BIT) = d->M.k_bit0;
+    VAL(d, VR_C_BIT) = d->M.c_bit0;
+    d->S[d->o_om] = d->M.Omega0;
+    for (i = 0; i < DS_NB; i++) d->S[d->o_ssi + 3 + 5 * i] = -1.0;
+    ds_set_mode(d, DS_MODE_INSTANTIATED);
+}
+
+void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double tolerance) {
+    d->S[1] = start_time;
+    d->S[2] = start_time;
+    if (tolerance_defined && tolerance > 0.0 && tolerance < 1.0) VAL(d, VR_RTOL) = tolerance;
+}
+
+/* Equilibrium (K0 + Om^2 K2) x = f(x, 0, Om) at the initial speed, from x = 0 (the quasi-static
+   state, where only the friction law differs: mu(v_g) instead of the static mu_s), by Newton on
+   the banded tangent K - J_x (in the LU area) with backtracking on the residual norm. 0: converged
+   (full Newton step below 1e-10 of |x|_Md + x_ref, or residual below 1e-9 |f_bias| + 1e-6 N) */
+static int equilibrium(DSInstance *d) {
+    FModel *M = &d->M;
+    int n = M->n, i, it;
+    double *x = d->S + d->o_x, *zero = d->v1, Om = d->S[d->o_om], *A = d->S + d->o_lu, *R = d->R, *dx = d->da;
+    double fb = sqrt(dot(n, M->f_bias, M->f_bias)), nr, nt;
+    memset(zero, 0, sizeof(double) * n);
+    d->S[d->o_jvalid] = 0.0;
+    g_of(d, x, zero, Om, 0.0, R); /* r_theta w with w = 0: the equilibrium at constant speed */
+    nr = sqrt(dot(n, R, R));
+    for (it = 0; it < 60; it++) {
+        double lam = 1.0, sx = 0.0, sn = 0.0;
+        if (nr <= 1e-9 * fb + 1e-6) return 0;
+        assemble(d, A, x, zero, Om, 0.0, 0.0, 1.0, NULL);
+        if (band_lu(A, n, M->bw) != 0) return 1;
+        for (i = 0; i < n; i++) dx[i] = -R[i];
+        band_solve(A, n, M->bw, dx);
+        memcpy(d->x1, x, sizeof(double) * n);
+        for (;;) {
+            for (i = 0; i < n; i++) x[i] = d->x1[i] + lam * dx[i];
+            g_of(d, x, zero, Om, 0.0, R);
+            nt = sqrt(dot(n, R, R));
+            if (nt <= (1.0 - 1e-4 * lam) * nr || lam < 1e-4) break;
+            lam *= 0.5;
+        }
+        nr = nt;
+        for (i = 0; i < n; i++) { sx += M->mdiag[i] * dx[i] * dx[i]; sn += M->mdiag[i] * x[i] * x[i]; }
+        if (sqrt(sx) < 1e-10 * (sqrt(sn) + M->q_ref)) return 0;
+    }
+    return nr <= 1e-6 * fb ? 0 : 1;
+}
+
+int ds_exit_init(DSInstance *d) {
+    int n = d->M.n, k;
+    if (check_params(d) != DS_OK) return DS_ERROR;
+    d->S[1] = d->S[2];
+    memset(d->S + d->o_x, 0, sizeof(double) * 4 * n);
+    d->S[d->o_om] = VAL(d, VR_OMEGA_TD_SET);
+    if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1 && equilibrium(d) != 0) {
+        memset(d->S + d->o_x, 0, sizeof(double) * n);
+        ds_log(d, DS_WARNING, "logStatusWarning", "initial equilibrium not found; starting from the quasi-static state x = 0");
+    }
+    k = (int)VAL(d, VR_KICK_MODE);
+    if (k >= 1) d->S[d->o_v + k - 1] = VAL(d, VR_KICK_QD);
+    d->S[d->o_jvalid] = 0.0;
+    d->S[d->o_jstale] = 0.0;
+    d->S[d->o_h] = 0.0;
+    d->S[d->o_hp] = 0.0;
+    d->S[d->o_dirty] = 0.0;
+    if (consistent_accel(d) != 0) {
+        ds_log(d, DS_ERROR, "logStatusError", "mass matrix: a non-positive pivot in its banded LU");
+        return DS_ERROR;
+    }
+    memset(d->S + d->o_ap, 0, sizeof(double) * (n + 1));
+    ssi_sample(d, d->S[1]);
+    update_outputs(d);
+    contact_outputs(d);
+    return DS_OK;
+}
+
+static void save_step_start(DSInstance *d) { memcpy(d->S0, d->S, sizeof(double) * d->o_cache); }
+
+static int step_discarded(DSInstance *d, double t, double at_t, double ht) {
+    ds_log(d, DS_DISCARD, "logStatusDiscard",
+           "integrator failed at t = %.9g (step size %g, rtol %g, max_substeps %.0f): step from t = %.9g discarded, "
+           "state rolled back to it; retry with a shorter communication step", at_t, ht, VAL(d, VR_RTOL),
+           VAL(d, VR_MAX_SUBSTEPS), t);
+    memcpy(d->S, d->S0, sizeof(double) * d->o_cache);
+    d->S[d->o_jvalid] = 0.0; /* the iteration matrix is refactored by the next step */
+    return DS_DISCARD;
+}
+
+int ds_do_step(DSInstance *d, double t, double H) {
+    double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0, max_sub = VAL(d, VR_MAX_SUBSTEPS);
+    long nsub = 0;
+    if (!(H > 0.0) || !isfinite(H)) {
+        ds_log(d, DS_ERROR, "logStatusError", "communicationStepSize: got %g; expected a finite number > 0", H);
+        return DS_ERROR;
+    }
+    if (!isfinite(t) || fabs(t - d->S[1]) > 1e-9 * (1.0 + fabs(t))) {
+        ds_log(d, DS_ERROR, "logStatusError", "currentCommunicationPoint: got %.17g; expected the FMU time %.17g", t, d->S[1]);
+        return DS_ERROR;
+    }
+    if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; }
+    save_step_start(d);
+    if (d->S[d->o_dirty] != 0.0) {
+        if (consistent_accel(d) != 0) return step_discarded(d, t, t, 0.0);
+        d->S[d->o_hp] = 0.0; /* no extrapolation across an input jump */
+    }
+    d->S[d->o_dirty] = 0.0;
+    ht = d->S[d->o_h];
+    if (!(ht > 0.0) || ht > hmax) ht = hmax;
+    while (rem > 0.0) {
+        double N = ceil(rem / ht * (1.0 - 1e-12)), h;
+        int r;
+        if (N < 1.0) N = 1.0;
+        h = rem / N;
+        r = try_step(d, h, &err);
+        if (r == 0) {
+            double fac = 0.9 * pow(err > 1e-8 ? err : 1e-8, -1.0 / 3.0);
+            if (N == 1.0) rem = 0.0; else { rem -= h; if (rem < 1e-12 * H) rem = 0.0; }
+            elapsed = H - rem;
+            d->S[d->o_nsteps] += 1.0;
+            ssi_sample(d, rem == 0.0 ? t + H : t + elapsed);
+            if (fac >= 1.5) { double hn = h * (fac < 2.0 ? fac : 2.0); if (hn > ht) ht = hn < hmax ? hn : hmax; }
+            else if (fac < 0.9) ht = h * fac;
+        } else if (r == 1) {
+            double fac = 0.9 * pow(err, -1.0 / 3.0);
+            d->S[d->o_aux + 6] += 1.0;
+            ht = h * (fac > 0.2 ? fac : 0.2);
+        } else {
+            d->S[d->o_aux + 7] += 1.0;
+            ht = 0.25 * h;
+            d->S[d->o_jvalid] = 0.0;
+        }
+        if (ht < 1e-13 * (1.0 + fabs(t)) || (double)++nsub > max_sub) return step_discarded(d, t, t + elapsed, ht);
+    }
+    d->S[d->o_h] = ht;
+    d->S[1] = t + H;
+    update_outputs(d);
+    return DS_OK;
+}
+
+DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_log_fn log, void *log_env,
+                   int logging_on) {
+    DSInstance *d = (DSInstance *)calloc(1, sizeof(DSInstance));
+    int n;
+    if (!d) return NULL;
+    d->log = log; d->log_env = log_env; d->logging_on = logging_on;
+    d->name = (char *)malloc(strlen(instance_name ? instance_name : "drillstring") + 1);
+    if (!d->name) { free(d); return NULL; }
+    strcpy(d->name, instance_name ? instance_name : "drillstring");
+    if (load_model(d, resource_location) != DS_OK) { ds_free(d); return NULL; }
+    n = d->M.n;
+    layout(d);
+    d->S = (double *)calloc(d->L, sizeof(double));
+    d->S0 = (double *)calloc(d->o_cache, sizeof(double));
+    d->x1 = (double *)calloc(n, sizeof(double));
+    d->v1 = (double *)calloc(n, sizeof(double));
+    d->R = (double *)calloc(n, sizeof(double));
+    d->da = (double *)calloc(n, sizeof(double));
+    d->f = (double *)calloc(n, sizeof(double));
+    d->tmp = (double *)calloc(n, sizeof(double));
+    d->tmp2 = (double *)calloc(n, sizeof(double));
+    d->cO = (double *)calloc(n, sizeof(double));
+    d->xp = (double *)calloc(n + 1, sizeof(double));
+    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp) {
+        ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
+        ds_free(d);
+        return NULL;
+    }
+    ds_reset(d);
+    return d;
+}
+
+void ds_free(DSInstance *d) {
+    if (!d) return;
+    if (d->S && getenv("DS_DEBUG")) {
+        const double *a = d->S + d->o_aux;
+        fprintf(stderr, "ds(full): steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f factorisations %.0f\n",
+                d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8]);
+    }
+    free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.idblk);
+    free(d->S); free(d->S0); free(d->x1); free(d->v1); free(d->R); free(d->da); free(d->f); free(d->tmp);
+    free(d->tmp2); free(d->cO); free(d->xp); free(d->name);
+    free(d);
+}
+
+/* ------------------------------------------------------------------ FMU state */
+/* serialised: u32 magic, u32 n, u64 L, L doubles, u64 fnv1a */
+typedef struct { uint32_t magic; uint32_t n; uint64_t L; double *S; } DSState;
+
+size_t ds_state_size(const DSInstance *d) { return 16 + 8 * d->L + 8; }
+
+void *ds_state_alloc_copy(const DSInstance *d) {
+    DSState *s = (DSState *)malloc(sizeof(DSState));
+    if (!s) return NULL;
+    s->S = (double *)malloc(sizeof(double) * d->L);
+    if (!s->S) { free(s); return NULL; }
+    s->magic = DF_STATE_MAGIC; s->n = (uint32_t)d->M.n; s->L = d->L;
+    memcpy(s->S, d->S, sizeof(double) * d->L);
+    return s;
+}
+
+void ds_state_update(const DSInstance *d, void *state) {
+    DSState *s = (DSState *)state;
+    memcpy(s->S, d->S, sizeof(double) * d->L);
+}
+
+int ds_state_restore(DSInstance *d, const void *state) {
+    const DSState *s = (const DSState *)state;
+    if (!s || s->magic != DF_STATE_MAGIC || s->L != d->L || s->n != (uint32_t)d->M.n) {
+        ds_log(d, DS_ERROR, "logStatusError", "FMU state does not belong to this model");
+        return DS_ERROR;
+    }
+    memcpy(d->S, s->S, sizeof(double) * d->L);
+    return DS_OK;
+}
+
+void ds_state_free(void *state) {
+    DSState *s = (DSState *)state;
+    if (!s) return;
+    free(s->S);
+    free(s);
+}
+
+int ds_state_serialize(const DSInstance *d, const void *state, unsigned char *buf, size_t size) {
+    const DSState *s = (const DSState *)state;
+    uint64_t h;
+    if (!s || size != ds_state_size(d) || s->L != d->L) return DS_ERROR;
+    memcpy(buf, &s->magic, 4); memcpy(buf + 4, &s->n, 4); memcpy(buf + 8, &s->L, 8);
+    memcpy(buf + 16, s->S, 8 * s->L);
+    h = fnv1a(buf, 16 + 8 * s->L);
+    memcpy(buf + 16 + 8 * s->L, &h, 8);
+    return DS_OK;
+}
+
+void *ds_state_deserialize(DSInstance *d, const unsigned char *buf, size_t size) {
+    DSState *s;
+    uint32_t magic, n;
+    uint64_t L, h;
+    if (!buf || size < 24) { ds_log(d, DS_ERROR, "logStatusError", "serialized FMU state too short (%lu bytes)", (unsigned long)size); return NULL; }
+    memcpy(&magic, buf, 4); memcpy(&n, buf + 4, 4); memcpy(&L, buf + 8, 8);
+    if (magic != DF_STATE_MAGIC || L != d->L || n != (uint32_t)d->M.n || size != ds_state_size(d)) {
+        ds_log(d, DS_ERROR, "logStatusError", "serialized FMU state does not belong to this model");
+        return NULL;
+    }
+    memcpy(&h, buf + 16 + 8 * L, 8);
+    if (fnv1a(buf, 16 + 8 * L) != h) { ds_log(d, DS_ERROR, "logStatusError", "serialized FMU state: checksum mismatch"); return NULL; }
+    s = (DSState *)malloc(sizeof(DSState));
+    if (!s) return NULL;
+    s->S = (double *)malloc(sizeof(double) * L);
+    if (!s->S) { free(s); return NULL; }
+    s->magic = magic; s->n = n; s->L = L;
+    memcpy(s->S, buf + 16, 8 * L);
+    return s;
+}

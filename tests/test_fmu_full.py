@@ -1,0 +1,169 @@
+"""The full-order FMU (``export-fmu --model full``, fmu/c/full_model.c; issue 11 item 1): band
+storage, the C integrator against the Python full-order reference (fmu/validation/full_order.py)
+while a contact opens and closes, energy conservation, FMI 2/3 validation, state save/restore,
+Discard with rollback, the coarser transient mesh. academic-1: 600 free dofs, builds in seconds."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from drillstring.fmu.export import package_full_fmu
+from drillstring.fmu.full import coarser_case, from_band, full_case, to_band
+from drillstring.fmu.validation.full_order import equilibrium, integrate
+from drillstring.fmu.validation.reference import default_params
+from drillstring.fmu.validation.slave import open_slave, unzip
+from drillstring.model.case_load import load_case
+from drillstring.model.pipeline import build_model
+
+ALPHA = -0.1  # HHT-alpha of the comparison (both integrators): damps the impact ringing near 1/h
+
+
+@pytest.fixture(scope="module")
+def a1(tmp_path_factory):
+    d = tmp_path_factory.mktemp("full")
+    out = {}
+    for alpha in (0.0, ALPHA):
+        fm, ts, prof = full_case("academic-1", alpha=alpha)
+        out[alpha] = (fm, ts, {v: package_full_fmu(fm, d / f"a{alpha}-{v}.fmu", v, profile=prof) for v in (2, 3)})
+    return out, d
+
+
+def _kick(fm, ts, speed):
+    """Kick of the stop node's lateral dof closest to its inner normal (away from the wall): (dof, velocity)."""
+    j = int(np.argmax(np.abs(ts.c_static[0, :2])))
+    return int(fm.cand_dofs[0, j]), -speed * float(np.sign(ts.c_static[0, j]))
+
+
+def test_band_storage_holds_every_matrix_exactly_within_half_bandwidth_11(a1):
+    """Free dofs ordered node by node, 6 dofs per node, 2-node elements: a dof couples to the 12
+    dofs of its element's two nodes, so |i - j| <= 11 (the gyroscopic and fluid terms included)."""
+    fm, ts, _ = a1[0][0.0]
+    assert fm.bw <= 11
+    for k in ("M", "C0", "G", "K0", "K2"):
+        A = sp.csr_matrix(getattr(ts, k))
+        assert (from_band(to_band(A, fm.bw)) != A).nnz == 0
+    # every node with a stop carries the wall law, no permanent-contact spring is left
+    mesh = build_model("academic-1").mesh
+    assert np.array_equal(ts.cand_nodes, np.flatnonzero(mesh.can_contact))
+
+
+def test_full_fmu_matches_the_python_full_order_reference_when_the_contact_opens_and_closes(a1, tmp_path):
+    """academic-1, the tube resting on its mid-span stop: a 2 m/s kick of the stop node's lateral
+    dof away from the wall lifts it, it lands and bounces. The C core and the Python reference
+    integrate the same equations (same matrices, laws, HHT-alpha scheme and local error estimate),
+    each at rtol 1e-5; they differ by their step sequences only, i.e. by their global errors.
+    Measured: the Python reference at rtol 1e-5 and 1e-6 differ by 0.6 % of the lift in r and
+    0.1 % in the peak force; the FMU and the reference by 1-2 % of the lift; tolerances: 5 % of the
+    lift, 2 % of the peak force, 1 % of the contact impulse."""
+    fm, ts, fmus = a1[0][ALPHA]
+    dof, qd = _kick(fm, ts, 2.0)
+    p = default_params(fm)
+    dt, t_end, rtol = 2.5e-4, 0.05, 1e-5
+    ref = integrate(ts, p, t_end, dt, x0=equilibrium(ts, p), v0=qd * np.eye(ts.n)[dof], obs=ts.P_c[:2], rtol=rtol,
+                    alpha=ALPHA)
+    s = open_slave(unzip(fmus[2], tmp_path / "u"))
+    s.init(kick_mode=dof + 1, kick_qd=qd, rtol=rtol)
+    r0, n0 = s.get("lateral_1", "contact_force_1")
+    _, y = s.run(t_end, dt, ("lateral_1", "contact_force_1"))
+    s.free()
+    j0 = ts.j0[0]
+    r_ref = np.linalg.norm(ref.y + ts.c_static[0, :2], axis=1)
+    r_fmu = np.r_[r0, y[:, 0]]
+    N_ref, N_fmu = np.maximum(ref.N[:, 0], 0.0), np.maximum(np.r_[n0, y[:, 1]], 0.0)
+    # precondition: the contact opens and closes (at least twice each)
+    assert np.count_nonzero(np.diff((r_ref > j0).astype(int))) >= 4
+    lift = j0 - r_ref.min()
+    assert lift > 0
+    assert np.abs(r_fmu - r_ref).max() < 0.05 * lift
+    assert abs(N_fmu.max() - N_ref.max()) < 0.02 * N_ref.max()
+    J_ref = np.trapezoid(N_ref, ref.t)
+    assert abs(np.trapezoid(N_fmu, ref.t) - J_ref) < 0.01 * J_ref
+
+
+def test_energy_is_conserved_without_damping_friction_and_bit_torque_at_constant_speed(a1, tmp_path):
+    """Trapezoidal rule (alpha = 0), damping, wall friction, contact damping and bit friction off,
+    speed constant: the motion in the frame turning at Omega is conservative (M, K0 symmetric,
+    G skew, the wall and bit-rock springs have potentials). The kick lifts the stop node, so the
+    energy passes through the nonlinear contact; the trapezoidal rule conserves the energy of the
+    linear part exactly and that of the contact to the local error (rtol 1e-8): drift below 1e-4
+    of the kick's kinetic energy (measured 1e-6)."""
+    fm, ts, fmus = a1[0][0.0]
+    dof, qd = _kick(fm, ts, 2.0)
+    s = open_slave(unzip(fmus[3], tmp_path / "u"))
+    s.init(kick_mode=dof + 1, kick_qd=qd, rtol=1e-8, damping_scale=0.0, mu_scale=0.0, contact_damping_scale=0.0,
+           mu_bs=0.0, mu_bd=0.0)
+    E0 = s.get("energy")[0]
+    _, y = s.run(0.05, 1e-3, ("energy", "n_contacts", "omega_surface"))
+    s.free()
+    m_dof = fm.bands["M"][dof, fm.bw]
+    Ek = 0.5 * m_dof * qd**2  # kinetic energy of the kick (the mass matrix diagonal at the dof)
+    assert np.ptp(y[:, 1]) > 0  # the contact opened or closed
+    assert np.ptp(y[:, 2]) == 0  # constant speed
+    assert np.abs(y[:, 0] - E0).max() < 1e-4 * Ek
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_full_fmu_passes_fmpy_validate_and_stays_at_its_equilibrium(a1, version):
+    import fmpy
+    fm, ts, fmus = a1[0][0.0]
+    path = fmus[version]
+    assert validate_fmu(str(path)) == []
+    r = fmpy.simulate_fmu(str(path), stop_time=0.05, output_interval=1e-3, output=["omega_bit", "lateral_1", "wob"])
+    # the start is the equilibrium at the set speed (Newton to 1e-9 of the loads): nothing moves
+    # beyond round-off and the Newton tolerance
+    assert np.allclose(r["omega_bit"], fm.Omega0, rtol=1e-9)
+    assert np.ptp(r["lateral_1"]) < 1e-9 * ts.j0[0]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_full_fmu_state_save_restore_and_serialisation_replay_bit_for_bit(a1, tmp_path, version):
+    fm, ts, fmus = a1[0][ALPHA]
+    dof, qd = _kick(fm, ts, 0.5)
+    s = open_slave(unzip(fmus[version], tmp_path / "u"))
+    names = ("omega_bit", "lateral_1", "contact_force_1", "energy", "substeps")
+    s.init(kick_mode=dof + 1, kick_qd=qd)
+    s.run(0.01, 1e-3, names)
+    fmu = s.fmu
+    get, put = (fmu.getFMUstate, fmu.setFMUstate) if version == 2 else (fmu.getFMUState, fmu.setFMUState)
+    state = get()
+    blob = fmu.serializeFMUstate(state) if version == 2 else fmu.serializeFMUState(state)
+    _, y1 = s.run(0.03, 1e-3, names, t0=0.01)
+    put(state)
+    _, y2 = s.run(0.03, 1e-3, names, t0=0.01)
+    put(fmu.deSerializeFMUstate(blob) if version == 2 else fmu.deserializeFMUState(blob))
+    _, y3 = s.run(0.03, 1e-3, names, t0=0.01)
+    s.free()
+    assert np.ptp(y1[:, 1]) > 0
+    assert np.array_equal(y1, y2) and np.array_equal(y1, y3)
+
+
+def test_full_fmu_integrator_failure_is_discard_with_the_state_rolled_back(a1, tmp_path):
+    fm, ts, fmus = a1[0][ALPHA]
+    dof, qd = _kick(fm, ts, 0.5)
+    s = open_slave(unzip(fmus[2], tmp_path / "u"), logger=True)
+    s.init(kick_mode=dof + 1, kick_qd=qd)
+    s.run(0.01, 1e-3, ("lateral_1",))
+    names = ("lateral_1", "contact_force_1", "energy", "substeps", "omega_bit")
+    before = s.get(*names)
+    s.set(max_substeps=5)  # a 0.1 s doStep needs >= 100 internal steps (h_max 1 ms)
+    with pytest.raises(FMICallException) as e:
+        s.step(0.01, 0.1)
+    assert e.value.status == 2
+    assert np.array_equal(s.get(*names), before)
+    s.set(max_substeps=2000000)
+    s.run(0.02, 1e-3, ("lateral_1",), t0=0.01)  # and it continues
+    s.free()
+
+
+def test_coarser_transient_mesh_keeps_the_string_and_raises_every_element_limit():
+    case = load_case("paper-3d")
+    c = coarser_case(case, 9.5)
+    assert c.mesh.max_element_length == 9.5
+    assert all(a.max_element_length is None or a.max_element_length == 9.5 for a in c.string)
+    assert [(a.kind, a.length, a.count) for a in c.string] == [(a.kind, a.length, a.count) for a in case.string]
+    fine, coarse = build_model(case).mesh, build_model(c).mesh
+    assert coarse.n_nodes < 0.5 * fine.n_nodes
+    assert coarse.md[-1] == pytest.approx(fine.md[-1])
