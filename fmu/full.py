@@ -127,21 +127,42 @@ def full_system(case, lm, *, static_problem=None, K_a_full=None, n_out: int = 5,
 
     :func:`drillstring.fmu.reduce.transient_system` with an unlimited margin and candidate count:
     ``K_t = K_a + K_geo`` (no ``K_b``), ``f_bias = -(F_cs(all stops) + F_bit,s)``. ``c_ax`` is the
-    axial static compliance at the bit of ``K_t - J_x``, ``J_x`` the wall law's tangent at the
-    quasi-static state (the stops that hold the string there hold it in the transient) [m/N].
+    axial static compliance at the bit of ``K_t + K_w``, ``K_w`` the wall law's frictionless
+    stiffness at the quasi-static state (:func:`wall_stiffness`: the stops that hold the string
+    there hold it in the transient) [m/N].
     """
-    from .validation.full_order import _local_jacobians
-    from .validation.reference import Params
-
     ts = transient_system(case, lm, static_problem=static_problem, K_a_full=K_a_full, margin=np.inf,
                           max_candidates=np.iinfo(np.int64).max, n_out=n_out, k_bit=k_bit, c_bit=c_bit)
     bit_w = ts.P_bit[2].toarray().ravel()
     c_ax = 0.0
     if bit_w.any():
-        p = Params(omega_td_set=ts.Omega0, wob_set=ts.WOB_s, k_bit=0.0)
-        Jx, _ = _local_jacobians(replace(ts, k_bit=0.0), p, np.zeros(ts.n), np.zeros(ts.n), ts.Omega0)
-        c_ax = float(bit_w @ spla.splu((ts.K0 - Jx).tocsc()).solve(bit_w))
+        c_ax = float(bit_w @ spla.splu((ts.K0 + wall_stiffness(ts)).tocsc()).solve(bit_w))
     return replace(ts, c_ax=c_ax)
+
+
+def wall_stiffness(ts: TransientSystem) -> sp.csr_matrix:
+    """Frictionless stiffness of the wall law (eq. 2) at the static positions ``c_static`` of the
+    candidates, on the free dofs: per node ``dN/dG n n^T + (N/r) (I - n n^T)`` on (u, v), with
+    ``N = K_c(G) G``, ``dN/dG = K_c + G dK_c/dG``, ``K_c = k_c/2 [(2/pi) atan(pi lam_k G) + 1]``
+    [N/m]."""
+    uv = np.asarray(ts.c_static)[:, :2]
+    r = np.maximum(np.linalg.norm(uv, axis=1), 1e-15)
+    nrm = uv / r[:, None]
+    G = r - ts.j0
+    x = np.pi * ts.lam_k * G
+    Kc = 0.5 * ts.k_c * ((2 / np.pi) * np.arctan(x) + 1)
+    kn = Kc + G * ts.k_c * ts.lam_k / (1 + x**2)
+    N = Kc * G
+    blocks = kn[:, None, None] * nrm[:, :, None] * nrm[:, None, :] + (N / r)[:, None, None] * (
+        np.eye(2)[None] - nrm[:, :, None] * nrm[:, None, :])
+    S = sp.csr_matrix(ts.P_c)
+    Suv = sp.vstack([S[0::3], S[1::3]], format="csr")  # rows: u of every candidate, then v
+    nc = ts.nc
+    rows = np.concatenate([np.arange(nc), np.arange(nc), nc + np.arange(nc), nc + np.arange(nc)])
+    cols = np.concatenate([np.arange(nc), nc + np.arange(nc), np.arange(nc), nc + np.arange(nc)])
+    vals = np.concatenate([blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 0], blocks[:, 1, 1]])
+    B = sp.csr_matrix((vals, (rows, cols)), shape=(2 * nc, 2 * nc))
+    return (Suv.T @ B @ Suv).tocsr()
 
 
 def full_model(ts: TransientSystem, *, alpha: float = DEFAULT_ALPHA, name: str = "drillstring") -> FullModel:

@@ -661,9 +661,10 @@ static int try_step(DSInstance *d, double h, double *err) {
         if (!isfinite(nrm)) return 2;
         if (prev > 0.0) {
             theta = nrm / prev;
-            if (theta >= 1.0 || pow(theta, MAXIT - 1 - it) / (1.0 - theta) * nrm > KAPPA) {
-                /* diverging, or too slow to converge within MAXIT */
-                if (fresh) return 2;
+            int slow = theta >= 1.0 || pow(theta, MAXIT - 1 - it) / (1.0 - theta) * nrm > KAPPA;
+            if (fresh && theta >= 1.0) return 2; /* diverging on a matrix of this step */
+            if (slow && !fresh) {
+                /* diverging, or too slow to converge within MAXIT, on an older matrix */
                 if (factor(d, h, x1, v1, Om1) != 0) return 2; /* at this iterate; redo its increment */
                 fresh = 1;
                 prev = 0.0;
