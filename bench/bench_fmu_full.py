@@ -29,7 +29,6 @@ def run(case: str, element_length: float | None, seconds: float, work: Path) -> 
     t0 = time.perf_counter()
     s.init()
     t_init = time.perf_counter() - t0
-    n_dofs = int(s.md_n) if hasattr(s, "md_n") else -1
     t0 = time.perf_counter()
     _, y = s.run(seconds, 1e-3, NAMES)
     wall = time.perf_counter() - t0

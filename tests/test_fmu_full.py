@@ -167,3 +167,19 @@ def test_coarser_transient_mesh_keeps_the_string_and_raises_every_element_limit(
     fine, coarse = build_model(case).mesh, build_model(c).mesh
     assert coarse.n_nodes < 0.5 * fine.n_nodes
     assert coarse.md[-1] == pytest.approx(fine.md[-1])
+
+
+def test_export_fmu_cli_model_full_writes_the_full_order_fmu_and_refuses_a_mesh_option_without_it(tmp_path):
+    import subprocess
+    import sys
+    import zipfile
+    out = tmp_path / "f.fmu"
+    r = subprocess.run([sys.executable, "-m", "drillstring.cli", "export-fmu", "academic-1", "--model", "full",
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    md = zipfile.ZipFile(out).read("modelDescription.xml").decode()
+    assert 'model="full"' in md and 'name="q_1"' not in md
+    r = subprocess.run([sys.executable, "-m", "drillstring.cli", "export-fmu", "academic-1", "--element-length", "2",
+                        "--out", str(tmp_path / "g.fmu")], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "--element-length" in r.stderr
