@@ -54,10 +54,11 @@ def test_full_fmu_matches_the_python_full_order_reference_when_the_contact_opens
     """academic-1, the tube resting on its mid-span stop: a 2 m/s kick of the stop node's lateral
     dof away from the wall lifts it, it lands and bounces. The C core and the Python reference
     integrate the same equations (same matrices, laws, HHT-alpha scheme and local error estimate),
-    each at rtol 1e-5; they differ by their step sequences only, i.e. by their global errors.
-    Measured: the Python reference at rtol 1e-5 and 1e-6 differ by 0.6 % of the lift in r and
-    0.1 % in the peak force; the FMU and the reference by 1-2 % of the lift; tolerances: 5 % of the
-    lift, 2 % of the peak force, 1 % of the contact impulse."""
+    each at rtol 1e-5; they differ by their step sequences only, i.e. by their global errors. The
+    size of those: the reference itself changes from rtol 1e-5 to 1e-6 by 3.5 % of the lift in r,
+    6.1 % in the peak force and 5.6 % in the contact impulse (measured; the bounces chatter, 40
+    openings and closings in 50 ms). Tolerances: 5 % of the lift, 10 % of the peak force and of
+    the impulse (measured FMU against the reference at rtol 1e-5: 3.0 %, 0.25 %, 0.94 %)."""
     fm, ts, fmus = a1[0][ALPHA]
     dof, qd = _kick(fm, ts, 2.0)
     p = default_params(fm)
@@ -78,9 +79,9 @@ def test_full_fmu_matches_the_python_full_order_reference_when_the_contact_opens
     lift = j0 - r_ref.min()
     assert lift > 0
     assert np.abs(r_fmu - r_ref).max() < 0.05 * lift
-    assert abs(N_fmu.max() - N_ref.max()) < 0.02 * N_ref.max()
+    assert abs(N_fmu.max() - N_ref.max()) < 0.10 * N_ref.max()
     J_ref = np.trapezoid(N_ref, ref.t)
-    assert abs(np.trapezoid(N_fmu, ref.t) - J_ref) < 0.01 * J_ref
+    assert abs(np.trapezoid(N_fmu, ref.t) - J_ref) < 0.10 * J_ref
 
 
 def test_energy_is_conserved_without_damping_friction_and_bit_torque_at_constant_speed(a1, tmp_path):
@@ -89,7 +90,7 @@ def test_energy_is_conserved_without_damping_friction_and_bit_torque_at_constant
     G skew, the wall and bit-rock springs have potentials). The kick lifts the stop node, so the
     energy passes through the nonlinear contact; the trapezoidal rule conserves the energy of the
     linear part exactly and that of the contact to the local error (rtol 1e-8): drift below 1e-4
-    of the kick's kinetic energy (measured 1e-6)."""
+    of the kick's kinetic energy (measured 4.5e-6)."""
     fm, ts, fmus = a1[0][0.0]
     dof, qd = _kick(fm, ts, 2.0)
     s = open_slave(unzip(fmus[3], tmp_path / "u"))
