@@ -35,6 +35,8 @@ simulated seconds). What it holds (display units in brackets; the MCAP log stays
     ``TextLog`` of the run events.
 
 Charts against MD, rpm or frequency are drawn with axes by :mod:`drillstring.cosim.view_charts`.
+The blueprint (:func:`blueprint`) puts them in four tabs (:data:`TABS`), the 3D view and the main
+series first.
 """
 from __future__ import annotations
 
@@ -105,9 +107,25 @@ class Layout:
     panels: tuple = tuple(PANELS)
 
 
-def blueprint(layout: Layout | None = None):
-    """The default Rerun blueprint of a run: 3D string, Campbell and spectrogram on top, profiles
-    along MD and the bit orbit in the middle, time series (one unit per panel) and events below."""
+#: The tabs of the blueprint, in order: the first is open when the viewer starts.
+TABS = ("overview", "time series", "profiles along MD", "Campbell and spectrum")
+#: The time-series panels of the overview tab, beside the 3D view (the rest are in "time series").
+OVERVIEW_PANELS = ("speed", "torque", "lateral")
+
+
+def blueprint(layout: Layout | None = None, active_tab: str = TABS[0]):
+    """The default Rerun blueprint of a run: four tabs (:data:`TABS`), each laid out for a
+    1920 x 1080 screen, every panel large enough to read.
+
+    * overview: the 3D string in the well (three fifths of the width) beside the rotary speed,
+      torque and bit lateral displacement (:data:`OVERVIEW_PANELS`);
+    * time series: every panel of :data:`PANELS` (one unit each) and the events, in a 2-column grid;
+    * profiles along MD: lateral displacement, contact force, axial force, torque and the bit orbit;
+    * Campbell and spectrum: the Campbell chart (with the measured one on a speed ramp) beside
+      the spectrogram.
+
+    ``active_tab``: the tab shown first (a name of :data:`TABS`).
+    """
     import rerun.blueprint as rrb
     lo = layout or Layout()
     ch = lo.charts
@@ -118,29 +136,33 @@ def blueprint(layout: Layout | None = None):
                                  visual_bounds=None if c is None else c.bounds(legend),
                                  background=(20, 20, 24))
 
+    def series_view(p):
+        rng = lo.series.get(p)
+        return rrb.TimeSeriesView(origin=f"/series/{p}", name=PANELS[p][0],
+                                  axis_y=rrb.ScalarAxis(range=rng, zoom_lock=False) if rng else None,
+                                  plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop))
+
     m = f"lateral x {lo.magnify:g}" if lo.magnify else "lateral magnified"
-    top = rrb.Horizontal(
-        rrb.Spatial3DView(origin="/well3d", name=f"string in the well ({m}; wall at clearance x the same)",
-                          background=(20, 20, 24), line_grid=rrb.LineGrid3D(visible=False),
-                          eye_controls=None if lo.eye is None else rrb.EyeControls3D(
-                              position=lo.eye[0], look_target=lo.eye[1], eye_up=(0.0, 0.0, -1.0))),
+    well = rrb.Spatial3DView(origin="/well3d", name=f"string in the well ({m}; wall at clearance x the same)",
+                             background=(20, 20, 24), line_grid=rrb.LineGrid3D(visible=False),
+                             eye_controls=None if lo.eye is None else rrb.EyeControls3D(
+                                 position=lo.eye[0], look_target=lo.eye[1], eye_up=(0.0, 0.0, -1.0)))
+    first = [p for p in OVERVIEW_PANELS if p in lo.panels]
+    overview = rrb.Horizontal(well, rrb.Vertical(*(series_view(p) for p in first), name="main series"),
+                              column_shares=[3, 2], name=TABS[0])
+    series = rrb.Grid(*(series_view(p) for p in lo.panels), rrb.TextLogView(origin="/events", name="events"),
+                      grid_columns=2, name=TABS[1])
+    profiles = rrb.Grid(*(chart_view(f"profiles/{k}", f"{v[0]} vs MD [m]") for k, v in PROFILES.items()),
+                        chart_view("bit_orbit", "bit orbit [mm] (trailing window)"), grid_columns=3, name=TABS[2])
+    spectra = rrb.Horizontal(
         chart_view("campbell", "Campbell: frequency [Hz] vs rotary speed [rpm]" + (
             "; measured: spectrogram vs speed (grey)" if lo.waterfall else ""), legend=True),
         chart_view("spectrogram", "spectrogram: frequency [Hz] vs time [s]"),
-        column_shares=[3, 2, 2])
-    middle = rrb.Horizontal(
-        chart_view("bit_orbit", "bit orbit [mm] (trailing window)"),
-        *(chart_view(f"profiles/{k}", f"{v[0]} vs MD [m]") for k, v in PROFILES.items()),
-        column_shares=[1, 1.3, 1.3, 1.3, 1.3])
-    series = []
-    for p in lo.panels:
-        rng = lo.series.get(p)
-        series.append(rrb.TimeSeriesView(origin=f"/series/{p}", name=PANELS[p][0],
-                                         axis_y=rrb.ScalarAxis(range=rng, zoom_lock=False) if rng else None,
-                                         plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop)))
-    bottom = rrb.Horizontal(*series[:4], rrb.Tabs(*series[4:], rrb.TextLogView(origin="/events", name="events")))
-    return rrb.Blueprint(rrb.Vertical(top, middle, bottom, row_shares=[3.6, 2.8, 2.6]),
-                         rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"), collapse_panels=True)
+        column_shares=[3, 2], name=TABS[3])
+    # (rerun 0.41 finds a tab by name among views only: containers by index)
+    return rrb.Blueprint(rrb.Tabs(overview, series, profiles, spectra, active_tab=TABS.index(active_tab)),
+                         rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
+                         collapse_panels=True)
 
 
 def eye_of(shape: StringShape) -> tuple:
@@ -151,7 +173,8 @@ def eye_of(shape: StringShape) -> tuple:
     h = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-6 else np.array([1.0, 0.0])
     n = np.array([-h[1], h[0], 0.0])
     L = float(np.ptp(shape.xyz, axis=0).max())
-    return tuple((c + 0.8 * L * n + np.array([0.0, 0.0, -0.2 * L])).tolist()), tuple(c.tolist())
+    # 1.6 L away: the whole well fits the overview's 3D view (3/5 of a 1920 px screen) with a margin
+    return tuple((c + 1.6 * L * n + np.array([0.0, 0.0, -0.4 * L])).tolist()), tuple(c.tolist())
 
 
 def _frames(n: int, max_frames: int) -> np.ndarray:
@@ -211,8 +234,15 @@ def log_campbell(rec, campbell, chart: Chart, waterfall=None) -> None:
                                                     draw_order=15.0), static=True)
     rec.log(f"{chart.plot}/orders/labels", rr.Points2D(ends, labels=[f"{k}x" for k in ORDERS], colors=[(200, 200, 200)],
                                                        radii=[ui(0.1)], show_labels=True), static=True)
-    if waterfall is not None:
-        log_image(rec, f"{chart.plot}/measured", *waterfall, cmap="gray")
+    if waterfall is not None:  # the frequency rows inside the chart only (the image stays in the frame)
+        x_edges, y_edges, values, lo, hi = waterfall
+        df = (y_edges[-1] - y_edges[0]) / values.shape[0]
+        lower = y_edges[0] + df * np.arange(values.shape[0])
+        rows = np.flatnonzero((lower >= chart.y[0] - 1e-9 * df) & (lower + df <= chart.y[1] + 1e-9 * df))
+        if rows.size:
+            i0, i1 = int(rows[0]), int(rows[-1]) + 1
+            log_image(rec, f"{chart.plot}/measured", x_edges, np.array([lower[i0], lower[i0] + df * (i1 - i0)]),
+                      values[i0:i1], lo, hi, cmap="gray")
 
 
 def log_image(rec, entity: str, x_edges, y_edges, values, lo, hi, cmap: str = "viridis") -> None:
@@ -250,7 +280,8 @@ def spectrogram_of(t, x, fmax: float, seg_seconds: float = 4.0):
 def log_spectrogram(rec, f, ts, S, label: str) -> Chart:
     """The spectrogram chart (time [s] x frequency [Hz], log10 PSD over five decades), static."""
     df, dt = f[1] - f[0], ts[1] - ts[0]
-    ch = Chart("/spectrogram", (float(ts[0] - dt / 2), float(ts[-1] + dt / 2)), (0.0, float(f[-1] + df / 2)),
+    # the y range holds the whole first bin (centred on f[0] = 0 Hz): the image stays inside the frame
+    ch = Chart("/spectrogram", (float(ts[0] - dt / 2), float(ts[-1] + dt / 2)), (float(f[0] - df / 2), float(f[-1] + df / 2)),
                "time [s]", f"Hz; {label}, log10 PSD (5 decades)", box=(1.3, 1.0))
     ch.log_axes(rec)
     log_image(rec, f"{ch.plot}/psd", np.array([ts[0] - dt / 2, ts[-1] + dt / 2]),

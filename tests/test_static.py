@@ -153,6 +153,7 @@ def test_one_stop_equilibrium_matches_a_condensed_two_dof_solution():
     # start; residual scaled by the flexibility so that it reads in metres)
     res = lambda uv: uv - (x_free[[iu, iv]] + C @ fc(uv))  # noqa: E731
     ref = so.root(res, s.delta[[300, 301]] * 1.01, method="lm", options={"xtol": 1e-15, "ftol": 1e-15})
+    ref = so.root(res, ref.x, method="hybr", options={"xtol": 1e-15})  # polish: LM may stop on its step
     assert np.abs(res(ref.x)).max() < 1e-14  # the reference itself is converged (metres)
     assert s.delta[300:302] == pytest.approx(ref.x, rel=1e-7, abs=1e-12)
 
@@ -198,8 +199,7 @@ def test_fluid_buoyancy_reduces_the_contact_forces():
 def test_torsional_equilibrium_surface_torque_is_tob_plus_friction_torques():
     m = with_changes("academic-2", loads={"tob": 150.0})
     s = solve_model_static(m)
-    # signed sum: nodes off contact carry the law's -k_c/(pi^2 lam_k) ~ -0.0145 N normal force
-    # (notes §3) and so a 1.7e-4 N m friction torque of the other sign each
+    # signed sum over all stops (those off the wall carry no force: model.contact)
     assert s.surface_torque == pytest.approx(150.0 - np.sum(s.friction_torque), rel=1e-9)
     assert s.surface_torque == pytest.approx(150.0 + np.sum(np.abs(s.friction_torque[s.in_contact])), rel=1e-3)
     assert s.torque[0] == pytest.approx(s.surface_torque, rel=1e-6)  # first element carries it all
@@ -265,3 +265,20 @@ def test_newton_history_is_reported_and_converges_quadratically_at_the_end():
     res = [h[0] for h in s.history]
     assert s.converged and s.residual < 1e-8 and s.iterations == len(s.history)
     assert res[-1] < 1e-3 * res[-3]
+
+
+def test_axial_stiffening_by_its_linear_map_equals_the_assembled_geometric_stiffness():
+    """``K_GF`` is linear in the element axial forces; the solver forms it from two assemblies
+    (even and odd elements at unit force) instead of assembling it for every ``F_a``: the same
+    matrix to round-off (1e-14 of its largest entry), in both rotation readings."""
+    from drillstring.model.assembly import assemble
+    from drillstring.model.elements import geometric_axial
+    from drillstring.model.static import _AxialStiffening
+
+    m = with_changes("academic-2")
+    F_a = np.random.default_rng(3).normal(scale=1e5, size=m.mesh.n_el)
+    for reading in ("paper", "bend"):
+        p = model_static_problem(m, reading=reading)
+        ref = p.K + assemble(m.mesh, geometric_axial(m.mesh.length, F_a), reading)
+        got = _AxialStiffening(p)(F_a).K
+        assert abs(got - ref).max() <= 1e-14 * abs(ref - p.K).max(), reading
