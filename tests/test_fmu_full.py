@@ -144,7 +144,7 @@ def test_full_fmu_state_save_restore_and_serialisation_replay_bit_for_bit(a1, tm
 def test_full_fmu_integrator_failure_is_discard_with_the_state_rolled_back(a1, tmp_path):
     fm, ts, fmus = a1[0][ALPHA]
     dof, qd = _kick(fm, ts, 0.5)
-    s = open_slave(unzip(fmus[2], tmp_path / "u"), logger=True)
+    s = open_slave(unzip(fmus[2], tmp_path / "u"))
     s.init(kick_mode=dof + 1, kick_qd=qd)
     s.run(0.01, 1e-3, ("lateral_1",))
     names = ("lateral_1", "contact_force_1", "energy", "substeps", "omega_bit")
@@ -153,6 +153,7 @@ def test_full_fmu_integrator_failure_is_discard_with_the_state_rolled_back(a1, t
     with pytest.raises(FMICallException) as e:
         s.step(0.01, 0.1)
     assert e.value.status == 2
+    assert any("discarded, state rolled back" in m for m in s.messages), s.messages
     assert np.array_equal(s.get(*names), before)
     s.set(max_substeps=2000000)
     s.run(0.02, 1e-3, ("lateral_1",), t0=0.01)  # and it continues
