@@ -35,6 +35,7 @@
  */
 #include "model_core.h"
 #include "ds_laws.h"
+#include "ds_resources.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -102,13 +103,6 @@ double ds_time(const DSInstance *d) { return d->S[1]; }
 #define VAL(d, vr) ((d)->S[(d)->o_val + (vr) - 1])
 
 /* ------------------------------------------------------------------ resources */
-static uint64_t fnv1a(const unsigned char *p, size_t n) {
-    uint64_t h = 1469598103934665603ull;
-    size_t i;
-    for (i = 0; i < n; i++) { h ^= p[i]; h *= 1099511628211ull; }
-    return h;
-}
-
 /* FNV-1a 64 over the little-endian 64-bit words of p (zero-padded to a multiple of 8): the
    checksum of the full-order resources (fmu/full.py checksum) */
 static uint64_t fnv1a_words(const unsigned char *p, size_t n) {
@@ -123,19 +117,6 @@ static uint64_t fnv1a_words(const unsigned char *p, size_t n) {
     return h;
 }
 
-static char *resource_file(const char *dir) {
-    size_t k;
-    char *out;
-    if (!dir) return NULL;
-    k = strlen(dir);
-    out = (char *)malloc(k + 32);
-    if (!out) return NULL;
-    memcpy(out, dir, k);
-    while (k > 1 && (out[k - 1] == '/' || out[k - 1] == '\\')) k--;
-    memcpy(out + k, "/drillstring.bin", 17);
-    return out;
-}
-
 static int derive_model(DSInstance *d);
 
 /* resources/drillstring.bin of a full-order export (fmu/full.py, to_bytes):
@@ -147,70 +128,16 @@ static int derive_model(DSInstance *d);
  * scalars = Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit, c_bit, c_ax, q_ref, alpha, 0 x 5 */
 static int load_model(DSInstance *d, const char *loc) {
     FModel *M = &d->M;
-    char *path = resource_file(loc);
-    FILE *fp;
-    long fsize;
-    unsigned char *buf = NULL;
-    uint32_t version, n_int;
-    uint64_t n_dbl, stored, expect;
-    size_t pos, need;
+    uint32_t n_int;
+    uint64_t n_dbl, expect;
     int n, nc, nout, bw, W, i, j;
     double *p;
-    if (!path) { ds_log(d, DS_ERROR, "logStatusError", "no resource location given"); return DS_ERROR; }
-    fp = fopen(path, "rb");
-    if (!fp) {
-        ds_log(d, DS_ERROR, "logStatusError", "cannot open resource file %s", path);
-        free(path);
-        return DS_ERROR;
-    }
-    fseek(fp, 0, SEEK_END);
-    fsize = ftell(fp);
-    fseek(fp, 0, SEEK_SET);
-    if (fsize < 8 + 4 + 4 + 8 + 8) {
-        ds_log(d, DS_ERROR, "logStatusError", "resource file %s truncated (%ld bytes)", path, fsize);
-        fclose(fp); free(path); return DS_ERROR;
-    }
-    buf = (unsigned char *)malloc((size_t)fsize);
-    if (!buf || fread(buf, 1, (size_t)fsize, fp) != (size_t)fsize) {
-        ds_log(d, DS_ERROR, "logStatusError", "cannot read resource file %s", path);
-        fclose(fp); free(buf); free(path); return DS_ERROR;
-    }
-    fclose(fp);
-    if (memcmp(buf, DF_MAGIC, 8) != 0) {
-        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: bad magic (not a full-order drillstring FMU data file)", path);
-        free(buf); free(path); return DS_ERROR;
-    }
-    memcpy(&version, buf + 8, 4);
-    memcpy(&n_int, buf + 12, 4);
-    memcpy(&n_dbl, buf + 16, 8);
-    if (version != DF_FORMAT_VERSION) {
-        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: format version %u, expected %u", path,
-               (unsigned)version, DF_FORMAT_VERSION);
-        free(buf); free(path); return DS_ERROR;
-    }
-    if (n_int < DF_N_INT_FIXED || n_int > 100000000u || n_dbl > 4000000000ull) {
-        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: corrupt header", path);
-        free(buf); free(path); return DS_ERROR;
-    }
-    need = 24 + 4 * (size_t)n_int + 8 * (size_t)n_dbl + 8;
-    if ((size_t)fsize != need) {
-        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: size %ld bytes, header announces %lu (truncated or corrupt)",
-               path, fsize, (unsigned long)need);
-        free(buf); free(path); return DS_ERROR;
-    }
-    memcpy(&stored, buf + need - 8, 8);
-    M->resource_id = stored;
-    if (fnv1a_words(buf, need - 8) != stored) {
-        ds_log(d, DS_ERROR, "logStatusError", "resource file %s: checksum mismatch (corrupt)", path);
-        free(buf); free(path); return DS_ERROR;
-    }
-    M->iblob = (int *)malloc(sizeof(int) * n_int);
-    M->blob = (double *)malloc(sizeof(double) * (size_t)(n_dbl ? n_dbl : 1));
-    if (!M->iblob || !M->blob) { free(buf); free(path); return DS_FATAL; }
-    pos = 24;
-    for (i = 0; i < (int)n_int; i++) { int32_t v; memcpy(&v, buf + pos, 4); M->iblob[i] = v; pos += 4; }
-    memcpy(M->blob, buf + pos, 8 * (size_t)n_dbl);
-    free(buf);
+    DSResources r;
+    char *path;
+    int st = ds_read_resources(d, loc, DF_MAGIC, "full-order drillstring FMU data file", DF_FORMAT_VERSION, DF_N_INT_FIXED, 4000000000ull, fnv1a_words, &r);
+    if (st != DS_OK) return st;
+    path = r.path; M->iblob = r.ints; M->blob = r.dbls; M->resource_id = r.id;
+    n_int = r.n_int; n_dbl = r.n_dbl;
     n = M->iblob[0]; nc = M->iblob[1]; nout = M->iblob[2]; bw = M->iblob[3];
     if (n < 1 || n > 10000000 || nc < 0 || nc > n || nout < 0 || nout > nc || bw < 0 || bw >= n + 1 || bw > 64 ||
         (int)n_int != DF_N_INT_FIXED + nout + 3 * nc + 4) {
@@ -1141,7 +1068,7 @@ int ds_state_serialize(const DSInstance *d, const void *state, unsigned char *bu
     if (!s || size != ds_state_size(d) || s->L != d->L) return DS_ERROR;
     memcpy(buf, &s->magic, 4); memcpy(buf + 4, &s->n, 4); memcpy(buf + 8, &s->L, 8);
     memcpy(buf + 16, s->S, 8 * s->L);
-    h = fnv1a(buf, 16 + 8 * s->L);
+    h = ds_fnv1a(buf, 16 + 8 * s->L);
     memcpy(buf + 16 + 8 * s->L, &h, 8);
     return DS_OK;
 }
@@ -1157,7 +1084,7 @@ void *ds_state_deserialize(DSInstance *d, const unsigned char *buf, size_t size)
         return NULL;
     }
     memcpy(&h, buf + 16 + 8 * L, 8);
-    if (fnv1a(buf, 16 + 8 * L) != h) { ds_log(d, DS_ERROR, "logStatusError", "serialized FMU state: checksum mismatch"); return NULL; }
+    if (ds_fnv1a(buf, 16 + 8 * L) != h) { ds_log(d, DS_ERROR, "logStatusError", "serialized FMU state: checksum mismatch"); return NULL; }
     s = (DSState *)malloc(sizeof(DSState));
     if (!s) return NULL;
     s->S = (double *)malloc(sizeof(double) * L);
