@@ -656,35 +656,8 @@ static int consistent_accel(DSInstance *d) {
 /* ------------------------------------------------------------------ stick-slip index */
 static double omega_bit(const DSInstance *d) { return d->S[d->o_om] + at(d->S + d->o_v, d->M.bdof[3]); }
 
-static void ssi_sample(DSInstance *d, double t) {
-    double *b = d->S + d->o_ssi, w = omega_bit(d), bw = VAL(d, VR_SSI_WINDOW) / DS_NB;
-    double id = floor((t - d->S[2]) / bw + 1e-9);
-    double *slot = b + 3 + 5 * ((long)fmod(id, (double)DS_NB));
-    if (slot[0] != id) { slot[0] = id; slot[1] = w; slot[2] = w; slot[3] = 0.0; slot[4] = 0.0; }
-    if (w < slot[1]) slot[1] = w;
-    if (w > slot[2]) slot[2] = w;
-    if (b[2] != 0.0) { double dt = t - b[0]; slot[3] += 0.5 * (w + b[1]) * dt; slot[4] += dt; }
-    b[0] = t; b[1] = w; b[2] = 1.0;
-}
+#include "ds_ssi.h"
 
-static double ssi_value(const DSInstance *d) {
-    const double *b = d->S + d->o_ssi;
-    double bw = VAL(d, VR_SSI_WINDOW) / DS_NB, cur = floor((d->S[1] - d->S[2]) / bw + 1e-9);
-    double wmin = 1e300, wmax = -1e300, I = 0.0, T = 0.0, mean;
-    int k, any = 0;
-    for (k = 0; k < DS_NB; k++) {
-        const double *s = b + 3 + 5 * k;
-        if (s[0] < 0.0 || s[0] <= cur - DS_NB) continue;
-        any = 1;
-        if (s[1] < wmin) wmin = s[1];
-        if (s[2] > wmax) wmax = s[2];
-        I += s[3]; T += s[4];
-    }
-    if (!any) return 0.0;
-    mean = T > 0.0 ? I / T : 0.5 * (wmin + wmax);
-    if (fabs(mean) < 1e-9) return 0.0;
-    return (wmax - wmin) / (2.0 * fabs(mean));
-}
 
 /* ------------------------------------------------------------------ outputs */
 static int is_contact_output(const DSInstance *d, unsigned vr) {
