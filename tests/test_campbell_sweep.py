@@ -3,6 +3,7 @@ survey and sections cut at the bit), case values by dotted path with units, and 
 critical speeds at the case's own depth equal to those of `drillstring campbell` on the case."""
 from __future__ import annotations
 
+import distributed  # noqa: F401  (the test extra installs it: a missing one fails here, not skipped)
 import numpy as np
 import pytest
 
@@ -10,8 +11,6 @@ from drillstring.cli.main import main
 from drillstring.model.case_load import load_case
 from drillstring.model.errors import CaseError
 from drillstring.sweep.depth import case_at_depth, si_value
-
-pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="module")

@@ -46,7 +46,8 @@ def test_quasi_static_normal_force_is_eq2_without_its_offset_vanishing_off_the_w
     avoids the cancellation of K_c(G) G against the offset). Off the wall ``f = k_c / (3 pi^4
     lam_k^3 G^2) + ...`` (1e-17 N at 1 mm); in contact ``f = k_c G``; ``df/dG = (k_c/2)[1 + (2/pi)
     (arctan x + x / (1 + x^2))]``, ``x = pi lam_k G``, lies in [0, k_c]: f increases from 0."""
-    mpmath = pytest.importorskip("mpmath")
+    import mpmath  # the test extra installs it (also a sympy dependency)
+
     mpmath.mp.dps = 50
     k_c, lam = 1e9, 7e9
     law = ContactLaw(k_c=k_c, lam_k=lam)

@@ -224,7 +224,6 @@ def _cmake_project(src: Path, build_dir: Path) -> tuple[Path, str]:
     return build_dir / "b" / f"{ident}.so", b.stdout + b.stderr
 
 
-@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not on PATH")
 def test_cmake_build_from_the_build_description_alone_has_no_warnings_links_libm_and_runs(fmus, tmp_path):
     d = unzip(fmus[3], tmp_path / "fmu3")
     bd = (d / "sources" / "buildDescription.xml").read_text()

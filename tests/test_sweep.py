@@ -14,11 +14,10 @@ import sys
 import time
 from pathlib import Path
 
+import distributed  # noqa: F401  (the test extra installs it: a missing one fails here, not skipped)
 import numpy as np
 import pytest
-
-pytest.importorskip("distributed")
-xr = pytest.importorskip("xarray")
+import xarray as xr
 
 from drillstring.cli.main import main
 from drillstring.cosim.mcap_read import read_log
