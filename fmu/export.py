@@ -75,25 +75,30 @@ def _annotation(rm: ReducedModel, case_hash: str, res_sha: str, profile: dict | 
     return "".join(parts)
 
 
-def drillstring_spec(rm: ReducedModel, profile: dict | None = None, description: str | None = None,
-                     case_hash: str = "") -> FmuSpec:
-    """The :class:`FmuSpec` of the drillstring FMU of ``rm``."""
-    variables = variable_table(rm.n, rm.n_out, defaults_of(rm))
-    desc = description or f"reduced nonlinear drillstring '{rm.name}' (n = {rm.n} modes, {rm.nc} contact candidates)"
-    data = to_bytes(rm)
+def _resources(data: bytes, profile: dict | None) -> tuple[dict, str]:
+    """The FMU's resources (``drillstring.bin``, and ``profile.npz`` when a profile is given,
+    byte-stable) and the SHA-256 of ``drillstring.bin``."""
     resources = {"drillstring.bin": data}
     if profile is not None:
         buf = io.BytesIO()
         np.savez_compressed(buf, **profile)
         resources["profile.npz"] = _stable_npz(buf.getvalue())
-    res_sha = hashlib.sha256(data).hexdigest()
+    return resources, hashlib.sha256(data).hexdigest()
+
+
+def drillstring_spec(rm: ReducedModel, profile: dict | None = None, description: str | None = None,
+                     case_hash: str = "") -> FmuSpec:
+    """The :class:`FmuSpec` of the drillstring FMU of ``rm``."""
+    variables = variable_table(rm.n, rm.n_out, defaults_of(rm))
+    desc = description or f"reduced nonlinear drillstring '{rm.name}' (n = {rm.n} modes, {rm.nc} contact candidates)"
+    resources, res_sha = _resources(to_bytes(rm), profile)
     case_html = (f"<p>Case <b>{escape(rm.name)}</b>{' (sha256 ' + case_hash + ')' if case_hash else ''}: "
                  f"n = {rm.n} modes, {rm.nc} wall-contact candidate nodes, {rm.n_out} output nodes; static speed "
                  f"{rm.Omega0:.6g} rad/s, surface torque {rm.T_s:.6g} N m, WOB {rm.WOB_s:.6g} N, hook load "
                  f"{rm.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
     return FmuSpec(
         model_identifier=MODEL_IDENTIFIER, model_name="drillstring", description=desc, variables=variables,
-        core_files=CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(data),
+        core_files=CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(resources["drillstring.bin"]),
         experiment=EXPERIMENT, annotation=_annotation(rm, case_hash, res_sha, profile),
         documentation=index_html(f"drillstring FMU: {rm.name}", desc, variables,
                                  (("Equations", EQUATIONS), ("Case", case_html))))
@@ -169,13 +174,7 @@ def full_spec(fm, profile: dict | None = None, description: str | None = None, c
     variables = variable_table(fm.n, fm.n_out, defaults_of(fm), model="full")
     desc = description or (f"full-order nonlinear drillstring '{fm.name}' ({fm.n} free dofs, {fm.nc} nodes with a "
                            f"stop, band half-width {fm.bw})")
-    data = full_bytes(fm)
-    resources = {"drillstring.bin": data}
-    if profile is not None:
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **profile)
-        resources["profile.npz"] = _stable_npz(buf.getvalue())
-    res_sha = hashlib.sha256(data).hexdigest()
+    resources, res_sha = _resources(full_bytes(fm), profile)
     cand = np.asarray(fm.cand_nodes, int)
     out = cand[np.asarray(fm.out_idx, int)] if fm.n_out else np.zeros(0, int)
     annotation = (f'<drillstring xmlns="urn:drillstring:fmu" model="full" case={quoteattr(fm.name)} '
@@ -190,7 +189,7 @@ def full_spec(fm, profile: dict | None = None, description: str | None = None, c
                  f"{fm.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
     return FmuSpec(
         model_identifier=MODEL_IDENTIFIER, model_name="drillstring", description=desc, variables=variables,
-        core_files=FULL_CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(data),
+        core_files=FULL_CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(resources["drillstring.bin"]),
         experiment=EXPERIMENT, annotation=annotation,
         documentation=index_html(f"drillstring FMU (full order): {fm.name}", desc, variables,
                                  (("Equations", FULL_EQUATIONS), ("Case", case_html))))
