@@ -220,8 +220,8 @@ def coarser_case(case, element_length: float):
     from drillstring.model.errors import CaseError
     if not (np.isfinite(element_length) and element_length > 0):
         raise CaseError("element_length", element_length, "expected a length > 0 m")
-    string = [c.model_copy(update={"max_element_length": max(c.max_element_length, element_length)})
-              if c.max_element_length is not None else c for c in case.string]
+    string = tuple(c.model_copy(update={"max_element_length": max(c.max_element_length, element_length)})
+                   if c.max_element_length is not None else c for c in case.string)
     mesh = case.mesh.model_copy(update={"max_element_length": max(case.mesh.max_element_length, element_length)})
     return case.model_copy(update={"string": string, "mesh": mesh})
 
