@@ -8,13 +8,13 @@ as row bands, the data of the C core ``fmu/c/full_model.c``; :func:`to_bytes` wr
 ``resources/drillstring.bin``. File layout (little endian)::
 
     char[8]  magic "DSFULBIN"
-    uint32   format version (1)
+    uint32   format version (2)
     uint32   n_int
     uint64   n_dbl
     int32    ints[n_int]  = n, nc, n_out, bw, 0 x 4, out_idx[n_out], cand_dofs[3 nc], bit_dofs[4]
     float64  dbls[n_dbl]  = scalars[16], M, C0, G, K0, K2 (n (2 bw + 1) each, row bands),
                             r_theta, f_bias, T_row, H_row (n each), bit_static (4), c_static (3 nc),
-                            j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r (nc each)
+                            j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r, cand_md (nc each)
     uint64   checksum of all preceding bytes (:func:`checksum`: FNV-1a 64 over 64-bit words)
 
 scalars = Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit, c_bit, c_ax, q_ref, alpha, 0 x 5. A row band
@@ -36,7 +36,7 @@ from .reduced import TransientData
 from .transient import TransientSystem
 
 MAGIC = b"DSFULBIN"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 N_SCALARS = 16
 N_INT_FIXED = 8
 _SCALARS = ("Omega0", "T_s", "H_s", "WOB_s", "TOB_s", "R_b", "k_bit", "c_bit", "c_ax", "q_ref", "alpha")
@@ -89,7 +89,8 @@ class FullModel(TransientData):
     """The full-order transient (:func:`full_system`) in the layout of the C core.
 
     ``bands``: dict ``M, C0, G, K0, K2`` -> row band ``(n, 2 bw + 1)`` [kg, N s/m, N s/m, N/m, N s^2/m];
-    ``cand_dofs`` (nc, 3) and ``bit_dofs`` (4,) free-dof indices (-1 held); ``alpha`` the HHT-alpha
+    ``cand_dofs`` (nc, 3) and ``bit_dofs`` (4,) free-dof indices (-1 held); ``cand_md`` (nc,) the
+    measured depth of each node with a stop [m] (outputs ``*_md``); ``alpha`` the HHT-alpha
     parameter in [-1/3, 0]; other fields as :class:`drillstring.fmu.reduced.TransientData`
     (``q_ref`` [kg^0.5 m] the absolute scale of the M-norm error control).
     """
@@ -99,6 +100,7 @@ class FullModel(TransientData):
     bands: dict
     cand_dofs: np.ndarray
     bit_dofs: np.ndarray
+    cand_md: np.ndarray
     alpha: float = DEFAULT_ALPHA
     name: str = "drillstring"
     info: dict = field(default_factory=dict)
@@ -165,8 +167,12 @@ def wall_stiffness(ts: TransientSystem) -> sp.csr_matrix:
     return (Suv.T @ B @ Suv).tocsr()
 
 
-def full_model(ts: TransientSystem, *, alpha: float = DEFAULT_ALPHA, name: str = "drillstring") -> FullModel:
-    """:class:`FullModel` of the sparse system ``ts`` (free dofs ordered node by node)."""
+def full_model(ts: TransientSystem, cand_md, *, alpha: float = DEFAULT_ALPHA, name: str = "drillstring") -> FullModel:
+    """:class:`FullModel` of the sparse system ``ts`` (free dofs ordered node by node); ``cand_md``
+    the measured depth of each of its candidates (``mesh.md[ts.cand_nodes]``) [m]."""
+    cand_md = np.asarray(cand_md, float)
+    if cand_md.shape != (ts.nc,):
+        raise ValueError(f"cand_md: got shape {cand_md.shape}; expected ({ts.nc},), one depth per candidate")
     if not -1.0 / 3.0 <= alpha <= 0.0:
         raise ValueError(f"alpha: got {alpha}; expected a number in [-1/3, 0]")
     mats = {k: getattr(ts, k) for k in _BANDS}
@@ -174,7 +180,8 @@ def full_model(ts: TransientSystem, *, alpha: float = DEFAULT_ALPHA, name: str =
     kw = {f: getattr(ts, f) for f in TransientData.__dataclass_fields__}
     return FullModel(
         **kw, n=ts.n, bw=bw, bands={k: to_band(A, bw) for k, A in mats.items()},
-        cand_dofs=_row_dofs(ts.P_c, 3), bit_dofs=_row_dofs(ts.P_bit, 4).ravel(), alpha=float(alpha), name=name,
+        cand_dofs=_row_dofs(ts.P_c, 3), bit_dofs=_row_dofs(ts.P_bit, 4).ravel(), cand_md=cand_md,
+        alpha=float(alpha), name=name,
         info={"free": ts.free, "out_nodes": ts.out_nodes})
 
 
@@ -199,7 +206,7 @@ def to_bytes(fm: FullModel) -> bytes:
     scal[: len(_SCALARS)] = [float(getattr(fm, k)) for k in _SCALARS]
     parts = [scal] + [np.asarray(fm.bands[k], float).ravel() for k in _BANDS] + [
         np.asarray(getattr(fm, k), float).ravel() for k in ("r_theta", "f_bias", "T_row", "H_row", "bit_static",
-                                                            "c_static", *_CAND)]
+                                                            "c_static", *_CAND, "cand_md")]
     dbl = np.concatenate(parts).astype("<f8")
     body = MAGIC + struct.pack("<IIQ", FORMAT_VERSION, ints.size, dbl.size) + ints.tobytes() + dbl.tobytes()
     return body + struct.pack("<Q", checksum(body))
@@ -247,8 +254,8 @@ def full_case(case, *, alpha: float = DEFAULT_ALPHA, element_length: float | Non
     lm = chain.linear
     ts = full_system(chain.model.case, lm, static_problem=chain.problem,
                      K_a_full=sp.csr_matrix(chain.model.matrices.K_a), n_out=n_out, k_bit=k_bit, c_bit=c_bit)
-    fm = full_model(ts, alpha=alpha, name=getattr(case, "name", "drillstring") or "drillstring")
     mesh = lm.mesh
+    fm = full_model(ts, mesh.md[ts.cand_nodes], alpha=alpha, name=getattr(case, "name", "drillstring") or "drillstring")
     profile = {"md": mesh.md, "xyz": mesh.xyz, "node_frames": mesh.node_frames, "clearance": mesh.clearance,
                "hole_radius": mesh.hole_radius, "contact_radius": mesh.contact_radius,
                "delta_static": by_node(lm.static.delta), "free": ts.free, "cand_nodes": ts.cand_nodes,

@@ -155,7 +155,8 @@ FULL_DESCRIPTIONS = {
                  "by node, u v w theta_x theta_y theta_z; 0: none); a free-response test input",
     "kick_qd": "initial velocity of the dof kick_mode [m/s or rad/s]",
     "energy": "mechanical energy of the FE motion in the frame turning at Omega (kinetic + elastic + contact - load work)",
-    "init_equilibrium": "1: start from the full-order equilibrium at the initial speed (Newton); 0: start at x = 0",
+    "init_equilibrium": "1: start from the full-order equilibrium of the transient laws at the initial speed (Newton, "
+                        "k_c continuation; Error if not found, residual in equilibrium_residual); 0: start at x = 0",
 }
 
 #: Number of variables whose value reference is the same in every export.
@@ -163,6 +164,21 @@ N_FIXED = len(_FIXED)
 #: Value reference of the first per-node output (``lateral_1``).
 VR_DYN_BASE = N_FIXED + 1
 
+#: Outputs of the full-order FMU only (``--model full``), after ``contact_force_k``: value references
+#: ``VR_DYN_BASE + 2 n_out + k - 1`` in this order (issue 11 item 4). Evaluated over EVERY node with a
+#: stop (not only the output nodes) at the communication point. name, unit, variability, description.
+FULL_OUTPUTS: tuple[tuple[str, str, str, str], ...] = (
+    ("penetration_ratio_max", "", "continuous",
+     "largest wall penetration over all nodes with a stop as a fraction of the local radial clearance, "
+     "max_j G_j/j0_j (G_j = r_j - j0_j > 0 in contact; 0: no node in contact)"),
+    ("penetration_ratio_max_md", "m", "discrete", "measured depth of the node of penetration_ratio_max (0: none)"),
+    ("contact_force_max_md", "m", "discrete", "measured depth of the node of contact_force_max (0: none)"),
+    ("bit_u", "m", "continuous", "bit lateral displacement u (static + transient, bit node frame; bit_lateral = |(u, v)|)"),
+    ("bit_v", "m", "continuous", "bit lateral displacement v (static + transient, bit node frame)"),
+    ("equilibrium_residual", "N", "discrete",
+     "residual norm |(K0 + Omega^2 K2) x - f(x, 0, Omega)| of the initial equilibrium (init_equilibrium = 1; "
+     "0 otherwise)"),
+)
 
 def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None = None,
                    model: str = "reduced") -> tuple[Variable, ...]:
@@ -214,6 +230,8 @@ def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None =
         out.append(Variable(f"contact_force_{k}", len(out) + 1, "Real", "output", "continuous", "N", None,
                             f"wall normal contact force at output node {k}"))
     if model == "full":
+        for name, unit, var, desc in FULL_OUTPUTS:
+            out.append(Variable(name, len(out) + 1, "Real", "output", var, unit, None, desc))
         return tuple(out)
     for i in range(1, n_modes + 1):
         out.append(Variable(f"q_{i}", len(out) + 1, "Real", "output", "continuous", "", None,
@@ -312,6 +330,14 @@ def render_markdown(n_modes_example: int = 2, n_out_example: int = 2) -> str:
         dep = (", ".join(f"`{d}`" for d in v.depends) or "-") if v.causality == "output" else ""
         txt.append(f"| {v.vr} | `{v.name}` | {v.kind} | {v.causality} | {v.variability} | "
                    f"{v.unit or '-'} | {start} | {lo} | {hi} | {dep} | {v.description} |")
+    full = variable_table(n_modes_example, n_out_example, model="full")[N_FIXED + 2 * n_out_example:]
+    txt += ["", "## Full-order FMU only (`export-fmu --model full`)", "",
+            "No `q_i`, `qd_i`; after `contact_force_k` (vr = " f"{VR_DYN_BASE} + 2 n_out + k-1, shown for n_out = "
+            f"{n_out_example}):", "",
+            "| vr | name | type | causality | variability | unit | description |", "|---:|---|---|---|---|---|---|"]
+    for v in full:
+        txt.append(f"| {v.vr} | `{v.name}` | {v.kind} | {v.causality} | {v.variability} | {v.unit or '-'} | "
+                   f"{v.description} |")
     return "\n".join(txt) + "\n"
 
 

@@ -112,11 +112,78 @@ def test_full_fmu_passes_fmpy_validate_and_stays_at_its_equilibrium(a1, version)
     fm, ts, fmus = a1[0][0.0]
     path = fmus[version]
     assert validate_fmu(str(path)) == []
-    r = fmpy.simulate_fmu(str(path), stop_time=0.05, output_interval=1e-3, output=["omega_bit", "lateral_1", "wob"])
+    r = fmpy.simulate_fmu(str(path), stop_time=0.05, output_interval=1e-3,
+                          output=["omega_bit", "lateral_1", "wob", "equilibrium_residual"])
     # the start is the equilibrium at the set speed (Newton to 1e-9 of the loads): nothing moves
     # beyond round-off and the Newton tolerance
+    assert r["equilibrium_residual"][0] <= 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
     assert np.allclose(r["omega_bit"], fm.Omega0, rtol=1e-9)
     assert np.ptp(r["lateral_1"]) < 1e-9 * ts.j0[0]
+
+
+STAY = ("bit_u", "bit_v", "bit_lateral", "lateral_2", "wob", "torque_surface", "contact_force_max", "omega_bit",
+        "penetration_ratio_max", "equilibrium_residual")
+
+
+def _stay_run(path, tmp, **init):
+    """Outputs at t = 0 and every 1 ms over 0.2 s, and the largest second difference / dt^2 of each
+    (the accelerations seen in the outputs) [unit/s^2]."""
+    s = open_slave(unzip(path, tmp))
+    s.init(**init)
+    y0 = np.array(s.get(*STAY))
+    _, y = s.run(0.2, 1e-3, STAY)
+    s.free()
+    y = np.vstack([y0, y])
+    return y, np.abs(np.diff(y, 2, axis=0)).max(axis=0) / 1e-6
+
+
+def test_full_fmu_starts_at_the_equilibrium_of_its_own_laws_and_stays_put_on_a_coarse_3d_case(tmp_path):
+    """paper-3d on the coarse transient mesh (9.5 m, 2616 free dofs, 437 stops), 60 rpm, 40 kN: the
+    quasi-static state is not an equilibrium of the transient laws (the wall friction mu(v_g) of
+    the rotating string instead of the quasi-static solver's), the start solves it (Newton with k_c
+    continuation, pivoted band LU: the static tangent is indefinite where a span turns above its
+    lateral critical speed). Residual below 1e-9 of the loads + 1e-6 N; the accelerations read off
+    the outputs (second differences at 1 ms) stay at the round-off of the outputs: below 1e-8 m/s^2
+    at the bit (measured 5e-11), 1e-3 rad/s^2 in the bit speed (8.6e-5), 1 N/s^2 in WOB and surface
+    torque (2e-3) over 0.2 s. The same FMU started from the quasi-static state (init_equilibrium =
+    0) moves by orders of magnitude more (measured: bit 3-13 m/s^2, bit speed 4e7 rad/s^2, WOB 1e6
+    N/s^2), so the test tells the two starts apart."""
+    fm, ts, prof = full_case("paper-3d", element_length=9.5)
+    path = package_full_fmu(fm, tmp_path / "p.fmu", 2, profile=prof)
+    y, acc = _stay_run(path, tmp_path / "eq", omega_td_set=2 * np.pi)
+    k = {n: i for i, n in enumerate(STAY)}
+    assert 0 < y[0, k["equilibrium_residual"]] <= 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
+    assert max(acc[k["bit_u"]], acc[k["bit_v"]], acc[k["lateral_2"]]) < 1e-8
+    assert acc[k["omega_bit"]] < 1e-3
+    assert max(acc[k["wob"]], acc[k["torque_surface"]]) < 1.0
+    assert np.allclose(y[:, k["omega_bit"]], 2 * np.pi, rtol=1e-9)
+    # bit_u, bit_v are the components of bit_lateral
+    assert np.allclose(np.hypot(y[:, k["bit_u"]], y[:, k["bit_v"]]), y[:, k["bit_lateral"]], rtol=1e-12)
+    # contrast: from the quasi-static state
+    y0, acc0 = _stay_run(path, tmp_path / "qs", omega_td_set=2 * np.pi, init_equilibrium=0)
+    assert y0[0, k["equilibrium_residual"]] == 0.0
+    assert max(acc0[k["bit_u"]], acc0[k["bit_v"]]) > 1e3 * 1e-8 and acc0[k["omega_bit"]] > 1e3 * 1e-3
+
+
+def test_full_fmu_penetration_and_force_outputs_cover_every_stop_with_the_node_depth(a1, tmp_path):
+    """academic-1 has one stop: the largest penetration over all stops is that node's (r - j0)/j0,
+    the largest force its contact_force_1, both at its measured depth; during a kick's bounces too."""
+    fm, ts, fmus = a1[0][ALPHA]
+    dof, qd = _kick(fm, ts, 0.5)
+    s = open_slave(unzip(fmus[2], tmp_path / "u"))
+    s.init(kick_mode=dof + 1, kick_qd=qd)
+    names = ("lateral_1", "contact_force_1", "contact_force_max", "penetration_ratio_max",
+             "penetration_ratio_max_md", "contact_force_max_md")
+    _, y = s.run(0.03, 1e-3, names)
+    s.free()
+    j0, md = ts.j0[0], fm.cand_md[0]
+    pen = np.maximum(y[:, 0] - j0, 0.0) / j0
+    assert (pen == 0).any() and (pen > 0).any()  # precondition: it lifts off and lands
+    assert np.allclose(y[:, 3], pen, rtol=1e-9, atol=1e-15)
+    assert np.array_equal(y[:, 2], y[:, 1])
+    assert np.all(y[pen > 0, 4] == md) and np.all(y[pen == 0, 4] == 0.0)
+    assert np.all(y[y[:, 2] > 0, 5] == md)
+    assert md == pytest.approx(build_model("academic-1").mesh.md[ts.cand_nodes[0]])
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -45,12 +45,13 @@
 #include <string.h>
 
 #define DF_MAGIC "DSFULBIN"
-#define DF_FORMAT_VERSION 1u
+#define DF_FORMAT_VERSION 2u
 #define DF_N_SCALARS 16
 #define DF_N_INT_FIXED 8
 #define DS_NB 100                  /* bins of the stick-slip window */
 #define DF_STATE_MAGIC 0x44534646u /* "DSFF" */
 #define N_AUX 12
+#define N_FOUT 6 /* full-order-only outputs after contact_force_k (fmu/variables.py FULL_OUTPUTS) */
 
 typedef struct {
     int n, nc, nout, bw, W;
@@ -60,7 +61,7 @@ typedef struct {
     double Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit0, c_bit0, c_ax, q_ref, alpha;
     double *Mb, *C0b, *Gb, *K0b, *K2b; /* n x W row bands */
     double *r_theta, *f_bias, *T_row, *H_row, *bit_s, *c_s;
-    double *j0, *Re, *kc, *lk, *cc, *lc, *mus, *mud, *vr;
+    double *j0, *Re, *kc, *lk, *cc, *lc, *mus, *mud, *vr, *md;
     double *xi, *mdiag; /* derived: sqrt(1 - mu_d/mu_s), diagonal of M */
     int *Tnz, nT, *Hnz, nH; /* nonzeros of T_row, H_row */
     double *blob, *dblk;
@@ -78,7 +79,7 @@ struct DSInstance {
     double *S0; /* its part [0, o_cache) at the start of the current doStep (rollback) */
     size_t L;
     size_t o_val, o_x, o_v, o_a, o_g, o_ap, o_om, o_omd, o_h, o_nsteps, o_hp, o_jvalid, o_jstale, o_dirty,
-        o_cstale, o_ssi, o_dyn, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
+        o_cstale, o_ssi, o_dyn, o_fout, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
     /* workspace */
     double *x1, *v1, *R, *da, *f, *tmp, *tmp2, *cO, *xp;
 };
@@ -123,7 +124,7 @@ static int derive_model(DSInstance *d);
  *   char[8] "DSFULBIN", uint32 version, uint32 n_int, uint64 n_dbl,
  *   int32 ints = n, nc, n_out, bw, 0 x 4, out_idx[n_out], cdof[3 nc], bdof[4]
  *   float64 dbls = scalars[16], M, C0, G, K0, K2 (n W each, row bands), r_theta, f_bias, T_row,
- *     H_row (n each), bit_static (4), c_static (3 nc), j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r
+ *     H_row (n each), bit_static (4), c_static (3 nc), j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r, md
  *   uint64 fnv1a_words of all preceding bytes
  * scalars = Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit, c_bit, c_ax, q_ref, alpha, 0 x 5 */
 static int load_model(DSInstance *d, const char *loc) {
@@ -145,7 +146,7 @@ static int load_model(DSInstance *d, const char *loc) {
         free(path); return DS_ERROR;
     }
     W = 2 * bw + 1;
-    expect = DF_N_SCALARS + 5ull * n * W + 4ull * n + 4 + 3ull * nc + 9ull * nc;
+    expect = DF_N_SCALARS + 5ull * n * W + 4ull * n + 4 + 3ull * nc + 10ull * nc;
     if (n_dbl != expect) {
         ds_log(d, DS_ERROR, "logStatusError", "resource file %s: %lu doubles, expected %lu for n=%d nc=%d bw=%d", path,
                (unsigned long)n_dbl, (unsigned long)expect, n, nc, bw);
@@ -185,7 +186,7 @@ static int load_model(DSInstance *d, const char *loc) {
     M->r_theta = p; p += n; M->f_bias = p; p += n; M->T_row = p; p += n; M->H_row = p; p += n;
     M->bit_s = p; p += 4; M->c_s = p; p += 3 * nc;
     M->j0 = p; p += nc; M->Re = p; p += nc; M->kc = p; p += nc; M->lk = p; p += nc; M->cc = p; p += nc;
-    M->lc = p; p += nc; M->mus = p; p += nc; M->mud = p; p += nc; M->vr = p; p += nc;
+    M->lc = p; p += nc; M->mus = p; p += nc; M->mud = p; p += nc; M->vr = p; p += nc; M->md = p; p += nc;
     for (i = 0; i < (int)n_dbl; i++)
         if (!isfinite(M->blob[i])) {
             ds_log(d, DS_ERROR, "logStatusError", "resources: non-finite value at double %d", i);
@@ -313,6 +314,55 @@ static void band_solve(const double *A, int n, int bw, double *b) {
     }
 }
 
+/* Banded LU WITH partial pivoting (LAPACK dgbtf2, unblocked), for the equilibrium only: about the
+ * quasi-static state the static tangent K0 + Om^2 K2 - J_x is indefinite where a span turns above
+ * its own lateral critical speed (the centrifugal -Om^2 M of the turning frame exceeds its bending
+ * stiffness; gyroscopic coupling keeps the motion stable, not the static tangent), so the
+ * pivot-free band_lu does not apply. Column storage AB[(kv + i - j) + j ldab], kv = 2 bw,
+ * ldab = 3 bw + 1 (row exchanges widen U to 2 bw). B is the row band of the matrix (n x W).
+ * 0: ok, 1: a zero pivot. */
+static int band_lu_piv(const double *B, int n, int bw, double *AB, int *ipiv) {
+    int W = 2 * bw + 1, kv = 2 * bw, ldab = 3 * bw + 1, i, j, c, ju = 0;
+#define AB_(r, cc) AB[(size_t)(kv + (r) - (cc)) + (size_t)(cc) * ldab]
+    memset(AB, 0, sizeof(double) * (size_t)n * ldab);
+    for (i = 0; i < n; i++)
+        for (c = 0; c < W; c++) { j = i + c - bw; if (j >= 0 && j < n) AB_(i, j) = B[(size_t)i * W + c]; }
+    for (j = 0; j < n; j++) {
+        int km = bw < n - 1 - j ? bw : n - 1 - j, p = 0, jp;
+        double amax = fabs(AB_(j, j)), piv;
+        for (i = 1; i <= km; i++) if (fabs(AB_(j + i, j)) > amax) { amax = fabs(AB_(j + i, j)); p = i; }
+        jp = j + p;
+        ipiv[j] = jp;
+        if (!(amax > 0.0) || !isfinite(amax)) return 1;
+        if (j + bw + p > ju) ju = j + bw + p < n - 1 ? j + bw + p : n - 1;
+        if (jp != j) for (c = j; c <= ju; c++) { double t = AB_(j, c); AB_(j, c) = AB_(jp, c); AB_(jp, c) = t; }
+        piv = 1.0 / AB_(j, j);
+        for (i = 1; i <= km; i++) AB_(j + i, j) *= piv;
+        for (c = j + 1; c <= ju; c++) {
+            double u = AB_(j, c);
+            if (u != 0.0) for (i = 1; i <= km; i++) AB_(j + i, c) -= AB_(j + i, j) * u;
+        }
+    }
+    return 0;
+}
+
+static void band_solve_piv(const double *AB, const int *ipiv, int n, int bw, double *b) {
+    int kv = 2 * bw, ldab = 3 * bw + 1, i, j;
+    for (j = 0; j < n - 1; j++) {
+        int km = bw < n - 1 - j ? bw : n - 1 - j, l = ipiv[j];
+        double t;
+        if (l != j) { t = b[l]; b[l] = b[j]; b[j] = t; }
+        t = b[j];
+        for (i = 1; i <= km; i++) b[j + i] -= AB_(j + i, j) * t;
+    }
+    for (j = n - 1; j >= 0; j--) {
+        int lo = j - kv > 0 ? j - kv : 0;
+        double t = (b[j] /= AB_(j, j));
+        for (i = lo; i < j; i++) b[i] -= AB_(i, j) * t;
+    }
+#undef AB_
+}
+
 static double dot(int n, const double *x, const double *y) {
     int i; double s = 0.0;
     for (i = 0; i < n; i++) s += x[i] * y[i];
@@ -382,7 +432,8 @@ static void bit_tangent(const DSInstance *d, const double *x, const double *v, d
 static void forces(DSInstance *d, const double *x, const double *v, double Om, double *f) {
     const FModel *M = &d->M;
     int j, nc = M->nc;
-    double Nmax = 0.0, ncont = 0.0, WOB, TOB;
+    double Nmax = 0.0, ncont = 0.0, WOB, TOB, pmax = 0.0;
+    int jN = -1, jP = -1;
     memcpy(f, M->f_bias, sizeof(double) * M->n);
     for (j = 0; j < nc; j++) {
         const int *q = M->cdof + 3 * j;
@@ -391,13 +442,14 @@ static void forces(DSInstance *d, const double *x, const double *v, double Om, d
         if (q[0] >= 0) f[q[0]] += F[0];
         if (q[1] >= 0) f[q[1]] += F[1];
         if (q[2] >= 0) f[q[2]] += F[2];
-        if (N > Nmax) Nmax = N;
-        if (G > 0.0) ncont += 1.0;
+        if (N > Nmax) { Nmax = N; jN = j; }
+        if (G > 0.0) { ncont += 1.0; if (G > pmax * M->j0[j]) { pmax = G / M->j0[j]; jP = j; } }
     }
     bit_local(d, M->bit_s[2] + at(x, M->bdof[2]), at(v, M->bdof[2]), Om + at(v, M->bdof[3]), &WOB, &TOB);
     if (M->bdof[2] >= 0) f[M->bdof[2]] -= WOB;
     if (M->bdof[3] >= 0) f[M->bdof[3]] -= TOB;
     d->S[d->o_aux + 0] = WOB; d->S[d->o_aux + 1] = TOB; d->S[d->o_aux + 2] = Nmax; d->S[d->o_aux + 3] = ncont;
+    d->S[d->o_aux + 9] = jN; d->S[d->o_aux + 10] = pmax; d->S[d->o_aux + 11] = jP;
     d->S[d->o_aux + 4] += 1.0;
 }
 
@@ -662,7 +714,7 @@ static double omega_bit(const DSInstance *d) { return d->S[d->o_om] + at(d->S + 
 /* ------------------------------------------------------------------ outputs */
 static int is_contact_output(const DSInstance *d, unsigned vr) {
     return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS || vr == VR_ENERGY ||
-           (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout));
+           (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + N_FOUT - 1)); /* not the residual */
 }
 
 static void update_outputs(DSInstance *d) {
@@ -694,6 +746,15 @@ static void contact_outputs(DSInstance *d) {
     forces(d, x, v, Om, d->f);
     VAL(d, VR_CONTACT_FORCE_MAX) = d->S[d->o_aux + 2] > 0.0 ? d->S[d->o_aux + 2] : 0.0;
     VAL(d, VR_N_CONTACTS) = d->S[d->o_aux + 3];
+    {
+        int jN = (int)d->S[d->o_aux + 9], jP = (int)d->S[d->o_aux + 11];
+        double *fo = d->S + d->o_fout;
+        fo[0] = d->S[d->o_aux + 10];
+        fo[1] = jP >= 0 ? M->md[jP] : 0.0;
+        fo[2] = jN >= 0 && d->S[d->o_aux + 2] > 0.0 ? M->md[jN] : 0.0;
+        fo[3] = M->bit_s[0] + at(x, M->bdof[0]);
+        fo[4] = M->bit_s[1] + at(x, M->bdof[1]);
+    }
     /* energy in the frame turning at Omega: 1/2 v^T M v + 1/2 x^T (K0 + Om^2 K2) x - f_bias^T x + U
        (the reduced core's definition in physical coordinates) */
     band_mv(M, M->K2b, x, kx);
@@ -752,7 +813,7 @@ static int check_params(DSInstance *d) {
 int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
     if (vr >= 1 && vr <= VR_N_FIXED) return DS_IS_INT[vr - 1] == (want_integer ? 1 : 0);
     if (want_integer) return 0;
-    return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout);
+    return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + N_FOUT);
 }
 
 static const DSVarTable VARS = {VR_N_FIXED, DS_MIN, DS_MAX, DS_IS_INT, DS_CAUSALITY, DS_VARIABILITY, DS_NAME};
@@ -779,6 +840,10 @@ int ds_get(DSInstance *d, unsigned vr, double *value) {
     if (d->S[d->o_cstale] != 0.0 && is_contact_output(d, vr)) contact_outputs(d);
     if (vr >= 1 && vr <= VR_N_FIXED) { *value = VAL(d, vr); return DS_OK; }
     if (vr >= VR_DYN_BASE && vr - VR_DYN_BASE < (unsigned)(2 * no)) { *value = d->S[d->o_dyn + vr - VR_DYN_BASE]; return DS_OK; }
+    if (vr >= VR_DYN_BASE + 2 * no && vr - VR_DYN_BASE - 2 * no < (unsigned)N_FOUT) {
+        *value = d->S[d->o_fout + vr - VR_DYN_BASE - 2 * no];
+        return DS_OK;
+    }
     ds_log(d, DS_ERROR, "logStatusError", "value reference %u does not exist", vr);
     return DS_ERROR;
 }
@@ -794,6 +859,7 @@ static void layout(DSInstance *d) {
     d->o_jvalid = o++; d->o_jstale = o++; d->o_dirty = o++; d->o_cstale = o++;
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
+    d->o_fout = o; o += N_FOUT;
     /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
        rejected steps, failed Newton solves, factorisations */
     d->o_aux = o; o += N_AUX;
@@ -826,26 +892,30 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
     if (tolerance_defined && tolerance > 0.0 && tolerance < 1.0) VAL(d, VR_RTOL) = tolerance;
 }
 
-/* Equilibrium (K0 + Om^2 K2) x = f(x, 0, Om) at the initial speed, from x = 0 (the quasi-static
-   state, where only the friction law differs: mu(v_g) instead of the static mu_s), by Newton on
-   the banded tangent K - J_x (in the LU area) with backtracking on the residual norm. 0: converged
-   (full Newton step below 1e-10 of |x|_Md + x_ref, or residual below 1e-9 |f_bias| + 1e-6 N) */
-static int equilibrium(DSInstance *d) {
+/* Newton on the equilibrium g(x) = (K0 + Om^2 K2) x - f(x, 0, Om) = 0 at the speed Om (the
+   transient laws at rest in the turning frame: wall law with mu(v_g = Om R_e), bit law), from the
+   current x, on the banded tangent K - J_x (in the LU area) with backtracking on the residual
+   norm. *res: the residual norm |g| [N] at the returned x, *iters += the iterations.
+   0: converged: full Newton step below 1e-10 of |x|_Md + x_ref, or residual below tol;
+   1: not converged. */
+static int equilibrium_at(DSInstance *d, double Om, int maxit, double tol, double *res, int *iters, double *AB,
+                          int *ipiv) {
     FModel *M = &d->M;
     int n = M->n, i, it;
-    double *x = d->S + d->o_x, *zero = d->v1, Om = d->S[d->o_om], *A = d->S + d->o_lu, *R = d->R, *dx = d->da;
-    double fb = sqrt(dot(n, M->f_bias, M->f_bias)), nr, nt;
+    double *x = d->S + d->o_x, *zero = d->v1, *A = d->S + d->o_lu, *R = d->R, *dx = d->da, nr, nt = 0.0;
     memset(zero, 0, sizeof(double) * n);
     d->S[d->o_jvalid] = 0.0;
     g_of(d, x, zero, Om, 0.0, R); /* r_theta w with w = 0: the equilibrium at constant speed */
     nr = sqrt(dot(n, R, R));
-    for (it = 0; it < 60; it++) {
+    *res = nr;
+    for (it = 0; it < maxit; it++) {
         double lam = 1.0, sx = 0.0, sn = 0.0;
-        if (nr <= 1e-9 * fb + 1e-6) return 0;
+        if (nr <= tol) return 0;
+        ++*iters;
         assemble(d, A, x, zero, Om, 0.0, 0.0, 1.0, NULL);
-        if (band_lu(A, n, M->bw) != 0) return 1;
+        if (band_lu_piv(A, n, M->bw, AB, ipiv) != 0) return 1;
         for (i = 0; i < n; i++) dx[i] = -R[i];
-        band_solve(A, n, M->bw, dx);
+        band_solve_piv(AB, ipiv, n, M->bw, dx);
         memcpy(d->x1, x, sizeof(double) * n);
         for (;;) {
             for (i = 0; i < n; i++) x[i] = d->x1[i] + lam * dx[i];
@@ -855,10 +925,56 @@ static int equilibrium(DSInstance *d) {
             lam *= 0.5;
         }
         nr = nt;
+        *res = nr;
         for (i = 0; i < n; i++) { sx += M->mdiag[i] * dx[i] * dx[i]; sn += M->mdiag[i] * x[i] * x[i]; }
-        if (sqrt(sx) < 1e-10 * (sqrt(sn) + M->q_ref)) return 0;
+        if (lam == 1.0 && sqrt(sx) < 1e-10 * (sqrt(sn) + M->q_ref)) return 0;
     }
-    return nr <= 1e-6 * fb ? 0 : 1;
+    return nr <= tol ? 0 : 1;
+}
+
+/* The equilibrium at the initial speed, from x = 0 (the quasi-static state, where the static
+   friction mu_s of the quasi-static solver acts instead of the transient mu(v_g)). Newton first;
+   when it fails (hundreds of stops whose stiffness switches from 0 to k_c over 1/(pi lam_k) ~ 5e-11 m:
+   the line search stalls when a step moves nodes across the wall), by continuation in the stop
+   stiffness as the reduced core and the quasi-static solver: k_c scaled by s = 1e-4, 30 s, ... 1,
+   each stage from the equilibrium of the softer one (a failed stage retried with the square root
+   of the factor; a failed first stage with s = 1e-3, 1e-2, 0.1); k_c restored exactly afterwards.
+   Converged when the residual |g| is below 1e-9 |f_bias| + 1e-6 N (or the full Newton step is
+   negligible). *res the final residual [N], *iters the Newton iterations, *start the first
+   continuation factor (0: plain Newton). 0: converged, 1: not. */
+static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out) {
+    FModel *M = &d->M;
+    int n = M->n, nc = M->nc, j, r = 1;
+    double *x = d->S + d->o_x, Om = d->S[d->o_om], start, *kc0, *xs;
+    double tol = 1e-9 * sqrt(dot(n, M->f_bias, M->f_bias)) + 1e-6, *AB;
+    int *ipiv;
+    *iters = 0; *start_out = 0.0;
+    kc0 = (double *)malloc(sizeof(double) * ((size_t)nc + n + 1 + (size_t)n * (3 * M->bw + 1)));
+    ipiv = (int *)malloc(sizeof(int) * (size_t)n);
+    if (!kc0 || !ipiv) { free(kc0); free(ipiv); *res = -1.0; return 1; }
+    xs = kc0 + nc;
+    AB = xs + n;
+    if (equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv) == 0) { free(kc0); free(ipiv); return 0; }
+    memcpy(kc0, M->kc, sizeof(double) * nc);
+    for (start = 1e-4; r != 0 && start < 0.5; start *= 10.0) {
+        double scale = start, fac = 30.0;
+        *start_out = start;
+        memset(x, 0, sizeof(double) * n);
+        for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * scale;
+        r = equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv);
+        while (r == 0 && scale < 1.0) {
+            double next = scale * fac > 1.0 ? 1.0 : scale * fac;
+            memcpy(xs, x, sizeof(double) * n);
+            for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * next;
+            if (equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv) == 0) scale = next;
+            else if ((fac = sqrt(fac)) < 1.1) r = 1;
+            else memcpy(x, xs, sizeof(double) * n);
+        }
+    }
+    memcpy(M->kc, kc0, sizeof(double) * nc);
+    free(kc0);
+    free(ipiv);
+    return r;
 }
 
 int ds_exit_init(DSInstance *d) {
@@ -866,10 +982,22 @@ int ds_exit_init(DSInstance *d) {
     if (check_params(d) != DS_OK) return DS_ERROR;
     d->S[1] = d->S[2];
     memset(d->S + d->o_x, 0, sizeof(double) * 4 * n);
+    d->S[d->o_fout + 5] = 0.0;
     d->S[d->o_om] = VAL(d, VR_OMEGA_TD_SET);
-    if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1 && equilibrium(d) != 0) {
-        memset(d->S + d->o_x, 0, sizeof(double) * n);
-        ds_log(d, DS_WARNING, "logStatusWarning", "initial equilibrium not found; starting from the quasi-static state x = 0");
+    if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1) {
+        double res, start, fb = sqrt(dot(n, d->M.f_bias, d->M.f_bias));
+        int iters;
+        if (equilibrium(d, &res, &iters, &start) != 0) {
+            ds_log(d, DS_ERROR, "logStatusError",
+                   "initial equilibrium at omega = %g rad/s not found: residual %.3g N (%.3g of the static loads "
+                   "%.3g N) after %d Newton iterations with k_c continuation; set init_equilibrium = 0 to start "
+                   "from the quasi-static state", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), fb, iters);
+            return DS_ERROR;
+        }
+        d->S[d->o_fout + 5] = res;
+        ds_log(d, DS_OK, "logEvents", "initial equilibrium at omega = %g rad/s: residual %.3g N (%.3g of the static "
+               "loads), %d Newton iterations%s", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), iters,
+               start > 0.0 ? " with k_c continuation" : "");
     }
     k = (int)VAL(d, VR_KICK_MODE);
     if (k >= 1) d->S[d->o_v + k - 1] = VAL(d, VR_KICK_QD);
