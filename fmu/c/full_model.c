@@ -79,7 +79,11 @@ struct DSInstance {
     double *S0; /* its part [0, o_cache) at the start of the current doStep (rollback) */
     size_t L;
     size_t o_val, o_x, o_v, o_a, o_g, o_ap, o_om, o_omd, o_h, o_nsteps, o_hp, o_jvalid, o_jstale, o_dirty,
-        o_cstale, o_ssi, o_dyn, o_fout, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
+        o_cstale, o_estale, o_ssi, o_dyn, o_fout, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
+    /* K(Om) = K0 + Om^2 K2 and C(Om) = sd C0 + Om G as two bands for the (Om, sd) of keyOm, keySd
+       (keyValid): a pure function of them, outside the state block (see residual) */
+    double *Keff, *Ceff, keyOm, keySd;
+    int keyValid;
     /* workspace */
     double *x1, *v1, *R, *da, *f, *tmp, *tmp2, *cO, *xp;
 };
@@ -253,15 +257,45 @@ static void band_linear(const FModel *M, const double *x, const double *v, const
     }
 }
 
+/* The band products are latency-bound sums (the compiler keeps the order of a floating-point
+   sum: no vectorised reduction without -ffast-math): interior rows are taken four at a time, each
+   with its own sum in the same order as row by row, so that four independent chains are in
+   flight and the results are those of the row-by-row loop. */
+#define INTERIOR4(i, bw, n) ((i) >= (bw) && (i) + 3 < (n) - (bw))
+
 /* out = B y for one band B */
 static void band_mv(const FModel *M, const double *B, const double *y, double *out) {
+    int n = M->n, bw = M->bw, W = M->W, i = 0, k;
+    while (i < n) {
+        if (INTERIOR4(i, bw, n)) {
+            const double *b0 = B + (size_t)i * W, *b1 = b0 + W, *b2 = b1 + W, *b3 = b2 + W, *yy = y + i - bw;
+            double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+            for (k = 0; k < W; k++) {
+                s0 += b0[k] * yy[k]; s1 += b1[k] * yy[k + 1]; s2 += b2[k] * yy[k + 2]; s3 += b3[k] * yy[k + 3];
+            }
+            out[i] = s0; out[i + 1] = s1; out[i + 2] = s2; out[i + 3] = s3;
+            i += 4;
+        } else {
+            const double *b = B + (size_t)i * W, *yy = y + i - bw;
+            int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+            double s = 0.0;
+            for (k = lo; k < hi; k++) s += b[k] * yy[k];
+            out[i] = s;
+            i++;
+        }
+    }
+}
+
+/* o1 = B y1, o2 = B y2, o3 = B y3 in one pass over B (each as band_mv) */
+static void band_mv3(const FModel *M, const double *B, const double *y1, const double *y2, const double *y3,
+                     double *o1, double *o2, double *o3) {
     int n = M->n, bw = M->bw, W = M->W, i, k;
     for (i = 0; i < n; i++) {
-        const double *b = B + (size_t)i * W, *yy = y + i - bw;
+        const double *b = B + (size_t)i * W, *p1 = y1 + i - bw, *p2 = y2 + i - bw, *p3 = y3 + i - bw;
         int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
-        double s = 0.0;
-        for (k = lo; k < hi; k++) s += b[k] * yy[k];
-        out[i] = s;
+        double s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (k = lo; k < hi; k++) { s1 += b[k] * p1[k]; s2 += b[k] * p2[k]; s3 += b[k] * p3[k]; }
+        o1[i] = s1; o2[i] = s2; o3[i] = s3;
     }
 }
 
@@ -295,22 +329,29 @@ static int band_lu(double *A, int n, int bw) {
     return 0;
 }
 
-/* solve (L U) y = b in place */
+/* solve (L U) y = b in place. Each row's sum over its (up to bw) band entries in four partial
+   sums (k mod 4): four independent chains instead of one (the rows themselves are sequential). */
 static void band_solve(const double *A, int n, int bw, double *b) {
     int W = 2 * bw + 1, i, k;
     for (i = 0; i < n; i++) { /* L: unit lower */
-        const double *ri = A + (size_t)i * W;
+        const double *ri = A + (size_t)i * W, *bb = b + i - bw;
         int lo = i < bw ? bw - i : 0;
-        double s = b[i];
-        for (k = lo; k < bw; k++) s -= ri[k] * b[i - bw + k];
-        b[i] = s;
+        double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
+        for (k = lo; k + 3 < bw; k += 4) {
+            p0 += ri[k] * bb[k]; p1 += ri[k + 1] * bb[k + 1]; p2 += ri[k + 2] * bb[k + 2]; p3 += ri[k + 3] * bb[k + 3];
+        }
+        for (; k < bw; k++) p0 += ri[k] * bb[k];
+        b[i] -= (p0 + p1) + (p2 + p3);
     }
     for (i = n - 1; i >= 0; i--) { /* U */
-        const double *ri = A + (size_t)i * W;
+        const double *ri = A + (size_t)i * W + bw, *bb = b + i;
         int hi = i + bw >= n ? bw - (i + bw - n + 1) : bw;
-        double s = b[i];
-        for (k = 1; k <= hi; k++) s -= ri[bw + k] * b[i + k];
-        b[i] = s / ri[bw];
+        double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
+        for (k = 1; k + 3 <= hi; k += 4) {
+            p0 += ri[k] * bb[k]; p1 += ri[k + 1] * bb[k + 1]; p2 += ri[k + 2] * bb[k + 2]; p3 += ri[k + 3] * bb[k + 3];
+        }
+        for (; k <= hi; k++) p0 += ri[k] * bb[k];
+        b[i] = (b[i] - ((p0 + p1) + (p2 + p3))) / ri[0];
     }
 }
 
@@ -590,10 +631,64 @@ static void g_of(DSInstance *d, const double *x, const double *v, double Om, dou
     for (i = 0; i < n; i++) g[i] += M->r_theta[i] * w - d->f[i];
 }
 
-static double mnorm(const DSInstance *d, const double *y) { /* |y|_M with the band M */
-    band_mv(&d->M, d->M.Mb, y, d->tmp2);
-    { double s = dot(d->M.n, y, d->tmp2); return sqrt(s > 0.0 ? s : 0.0); }
+/* the HHT residual R = M a1 + (1 + alpha) g1 - alpha g0, g1 = g(x1, v1, Om1, w1) into g (as g_of),
+   in one pass over the five bands (the values of g_of and band_mv, operation for operation) */
+static void residual(DSInstance *d, const double *x, const double *v, const double *a, double Om, double w,
+                     const double *g0, double *g, double *R) {
+    const FModel *M = &d->M;
+    int n = M->n, bw = M->bw, W = M->W, i, k;
+    double O2 = Om * Om, sd = VAL(d, VR_DAMPING_SCALE), al = M->alpha, *f = d->f;
+    forces(d, x, v, Om, f);
+    if ((int)VAL(d, VR_DRIVE_MODE) == 0 && Om == VAL(d, VR_OMEGA_TD_SET) && d->Keff) {
+        /* at the set speed (drive_mode 0: Omega stays there exactly): three bands instead of five,
+           K(Om) and C(Om) combined once per (Om, sd); the path depends only on the state and the
+           inputs, so a replay gives the same numbers */
+        if (!d->keyValid || d->keyOm != Om || d->keySd != sd) {
+            size_t e, nW = (size_t)n * W;
+            for (e = 0; e < nW; e++) {
+                d->Keff[e] = M->K0b[e] + O2 * M->K2b[e];
+                d->Ceff[e] = sd * M->C0b[e] + Om * M->Gb[e];
+            }
+            d->keyOm = Om; d->keySd = sd; d->keyValid = 1;
+        }
+        for (i = 0; i < n; i++) {
+            size_t r = (size_t)i * W;
+            const double *kk = d->Keff + r, *cc = d->Ceff + r, *m = M->Mb + r;
+            const double *xx = x + i - bw, *vv = v + i - bw, *aa = a + i - bw;
+            int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+            double sk = 0.0, sc = 0.0, sm = 0.0, gi;
+            for (k = lo; k < hi; k++) {
+                sk += kk[k] * xx[k];
+                sc += cc[k] * vv[k];
+                sm += m[k] * aa[k];
+            }
+            gi = sk + sc;
+            gi += M->r_theta[i] * w - f[i];
+            g[i] = gi;
+            R[i] = sm + ((1.0 + al) * gi - al * g0[i]);
+        }
+        return;
+    }
+    for (i = 0; i < n; i++) {
+        size_t r = (size_t)i * W;
+        const double *k0 = M->K0b + r, *k2 = M->K2b + r, *c0 = M->C0b + r, *gb = M->Gb + r, *m = M->Mb + r;
+        const double *xx = x + i - bw, *vv = v + i - bw, *aa = a + i - bw;
+        int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+        double s0 = 0.0, s2 = 0.0, sc = 0.0, sg = 0.0, sm = 0.0, gi;
+        for (k = lo; k < hi; k++) {
+            s0 += k0[k] * xx[k];
+            s2 += k2[k] * xx[k];
+            sc += c0[k] * vv[k];
+            sg += gb[k] * vv[k];
+            sm += m[k] * aa[k];
+        }
+        gi = (s0 + O2 * s2) + (sd * sc + Om * sg) + 0.0;
+        gi += M->r_theta[i] * w - f[i];
+        g[i] = gi;
+        R[i] = sm + ((1.0 + al) * gi - al * g0[i]);
+    }
 }
+
 
 /* one HHT-alpha step of size h. 0: accepted (state advanced); 1: error too large (*err);
    2: Newton failed (or a non-positive pivot) with a fresh iteration matrix.
@@ -624,9 +719,7 @@ static int try_step(DSInstance *d, double h, double *err) {
             }
             d->S[d->o_jstale] = 0.0;
         }
-        g_of(d, x1, v1, Om1, w1, d->tmp);
-        band_mv(M, M->Mb, a1, R);
-        for (i = 0; i < n; i++) R[i] += (1.0 + al) * d->tmp[i] - al * g0[i];
+        residual(d, x1, v1, a1, Om1, w1, g0, d->tmp, R);
         R2 = w1 - phi(d, x1, Om1);
         d->S[d->o_aux + 5] += 1.0;
         bordered_solve(d, h, R, R2, da, &dw);
@@ -666,17 +759,19 @@ static int try_step(DSInstance *d, double h, double *err) {
     if (it >= 3 || theta > THETA_STALE) d->S[d->o_jstale] = 1.0;
     predict(d, h, a1, w1, x1, v1, &Om1);
     /* local error: |beta - 1/6| h^2 |a1 - a0|_M / (rtol (|x1|_M + x_ref)) and the Omega term */
+    /* one pass over M: M (a1 - a0), M x1 (the norms) and M a1 (g1 below) */
     for (i = 0; i < n; i++) d->tmp[i] = a1[i] - a0[i];
+    band_mv3(M, M->Mb, d->tmp, x1, a1, d->tmp2, R, da);
     {
-        double e = fabs(be - 1.0 / 6.0) * h * h * mnorm(d, d->tmp) / (rtol * (mnorm(d, x1) + xref));
+        double ea = dot(n, d->tmp, d->tmp2), ex = dot(n, x1, R);
+        double e = fabs(be - 1.0 / 6.0) * h * h * sqrt(ea > 0.0 ? ea : 0.0) / (rtol * (sqrt(ex > 0.0 ? ex : 0.0) + xref));
         double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0));
         *err = sqrt(e * e + eo * eo);
     }
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
     /* accepted: g1 from R = 0, g1 = (alpha g0 - M a1)/(1 + alpha) (to the Newton tolerance) */
-    band_mv(M, M->Mb, a1, d->tmp);
-    for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - d->tmp[i]) / (1.0 + al);
+    for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - da[i]) / (1.0 + al); /* da = M a1 */
     memcpy(d->S + d->o_ap, a0, sizeof(double) * n);
     d->S[d->o_ap + n] = omd0;
     d->S[d->o_hp] = h;
@@ -713,7 +808,7 @@ static double omega_bit(const DSInstance *d) { return d->S[d->o_om] + at(d->S + 
 
 /* ------------------------------------------------------------------ outputs */
 static int is_contact_output(const DSInstance *d, unsigned vr) {
-    return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS || vr == VR_ENERGY ||
+    return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS ||
            (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + N_FOUT - 1)); /* not the residual */
 }
 
@@ -735,14 +830,15 @@ static void update_outputs(DSInstance *d) {
     VAL(d, VR_SSI) = ssi_value(d);
     VAL(d, VR_SUBSTEPS) = d->S[d->o_nsteps];
     d->S[d->o_cstale] = 1.0;
+    d->S[d->o_estale] = 1.0;
 }
 
 /* the contact group and the energy, evaluated at the current state when read */
 static void contact_outputs(DSInstance *d) {
     FModel *M = &d->M;
-    int n = M->n, i, j, k;
+    int k;
     const double *x = d->S + d->o_x, *v = d->S + d->o_v;
-    double Om = d->S[d->o_om], E = 0.0, kb = VAL(d, VR_K_BIT), *kx = d->tmp, *mv = d->tmp2;
+    double Om = d->S[d->o_om];
     forces(d, x, v, Om, d->f);
     VAL(d, VR_CONTACT_FORCE_MAX) = d->S[d->o_aux + 2] > 0.0 ? d->S[d->o_aux + 2] : 0.0;
     VAL(d, VR_N_CONTACTS) = d->S[d->o_aux + 3];
@@ -755,6 +851,24 @@ static void contact_outputs(DSInstance *d) {
         fo[3] = M->bit_s[0] + at(x, M->bdof[0]);
         fo[4] = M->bit_s[1] + at(x, M->bdof[1]);
     }
+    for (k = 0; k < M->nout; k++) {
+        int jj = M->out_idx[k];
+        const int *q = M->cdof + 3 * jj;
+        double u = M->c_s[3 * jj] + at(x, q[0]), w = M->c_s[3 * jj + 1] + at(x, q[1]), F[3], N, G;
+        wall(d, jj, x, v, Om, F, &N, &G, NULL);
+        d->S[d->o_dyn + k] = sqrt(u * u + w * w);
+        d->S[d->o_dyn + M->nout + k] = N > 0.0 ? N : 0.0;
+    }
+    d->S[d->o_cstale] = 0.0;
+}
+
+/* the energy output, evaluated at the current state when read (three band products: not at every
+   communication point where only the contact outputs are read) */
+static void energy_output(DSInstance *d) {
+    FModel *M = &d->M;
+    int n = M->n, i, j;
+    const double *x = d->S + d->o_x, *v = d->S + d->o_v;
+    double Om = d->S[d->o_om], E = 0.0, kb = VAL(d, VR_K_BIT), *kx = d->tmp, *mv = d->tmp2;
     /* energy in the frame turning at Omega: 1/2 v^T M v + 1/2 x^T (K0 + Om^2 K2) x - f_bias^T x + U
        (the reduced core's definition in physical coordinates) */
     band_mv(M, M->K2b, x, kx);
@@ -772,15 +886,7 @@ static void contact_outputs(DSInstance *d) {
         E += bit_potential(kb, M->bit_s[2] + at(x, M->bdof[2]) - w_rock);
     }
     VAL(d, VR_ENERGY) = E;
-    for (k = 0; k < M->nout; k++) {
-        int jj = M->out_idx[k];
-        const int *q = M->cdof + 3 * jj;
-        double u = M->c_s[3 * jj] + at(x, q[0]), w = M->c_s[3 * jj + 1] + at(x, q[1]), F[3], N, G;
-        wall(d, jj, x, v, Om, F, &N, &G, NULL);
-        d->S[d->o_dyn + k] = sqrt(u * u + w * w);
-        d->S[d->o_dyn + M->nout + k] = N > 0.0 ? N : 0.0;
-    }
-    d->S[d->o_cstale] = 0.0;
+    d->S[d->o_estale] = 0.0;
 }
 
 /* ------------------------------------------------------------------ parameters */
@@ -829,6 +935,7 @@ int ds_set(DSInstance *d, unsigned vr, double value) {
             d->S[d->o_dirty] = 2.0;    /* consistent acceleration redone at the next step */
             d->S[d->o_jstale] = 1.0;   /* and the iteration matrix */
             d->S[d->o_cstale] = 1.0;
+            d->S[d->o_estale] = 1.0;
         }
     }
     VAL(d, vr) = value;
@@ -838,6 +945,7 @@ int ds_set(DSInstance *d, unsigned vr, double value) {
 int ds_get(DSInstance *d, unsigned vr, double *value) {
     int no = d->M.nout;
     if (d->S[d->o_cstale] != 0.0 && is_contact_output(d, vr)) contact_outputs(d);
+    if (d->S[d->o_estale] != 0.0 && vr == VR_ENERGY) energy_output(d);
     if (vr >= 1 && vr <= VR_N_FIXED) { *value = VAL(d, vr); return DS_OK; }
     if (vr >= VR_DYN_BASE && vr - VR_DYN_BASE < (unsigned)(2 * no)) { *value = d->S[d->o_dyn + vr - VR_DYN_BASE]; return DS_OK; }
     if (vr >= VR_DYN_BASE + 2 * no && vr - VR_DYN_BASE - 2 * no < (unsigned)N_FOUT) {
@@ -856,7 +964,7 @@ static void layout(DSInstance *d) {
     d->o_x = o; o += n; d->o_v = o; o += n; d->o_a = o; o += n; d->o_g = o; o += n;
     d->o_ap = o; o += n + 1;
     d->o_om = o++; d->o_omd = o++; d->o_h = o++; d->o_nsteps = o++; d->o_hp = o++;
-    d->o_jvalid = o++; d->o_jstale = o++; d->o_dirty = o++; d->o_cstale = o++;
+    d->o_jvalid = o++; d->o_jstale = o++; d->o_dirty = o++; d->o_cstale = o++; d->o_estale = o++;
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
     d->o_fout = o; o += N_FOUT;
@@ -1014,6 +1122,7 @@ int ds_exit_init(DSInstance *d) {
     ssi_sample(d, d->S[1]);
     update_outputs(d);
     contact_outputs(d);
+    energy_output(d);
     return DS_OK;
 }
 
@@ -1103,6 +1212,10 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->tmp2 = (double *)calloc(n, sizeof(double));
     d->cO = (double *)calloc(n, sizeof(double));
     d->xp = (double *)calloc(n + 1, sizeof(double));
+    d->Keff = (double *)malloc(sizeof(double) * (size_t)n * d->M.W); /* optional: NULL -> five-band path */
+    d->Ceff = d->Keff ? (double *)malloc(sizeof(double) * (size_t)n * d->M.W) : NULL;
+    if (!d->Ceff) { free(d->Keff); d->Keff = NULL; }
+    d->keyValid = 0;
     if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
@@ -1121,7 +1234,7 @@ void ds_free(DSInstance *d) {
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.idblk);
     free(d->S); free(d->S0); free(d->x1); free(d->v1); free(d->R); free(d->da); free(d->f); free(d->tmp);
-    free(d->tmp2); free(d->cO); free(d->xp); free(d->name);
+    free(d->tmp2); free(d->cO); free(d->xp); free(d->Keff); free(d->Ceff); free(d->name);
     free(d);
 }
 
