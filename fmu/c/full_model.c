@@ -43,6 +43,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define DF_MAGIC "DSFULBIN"
 #define DF_FORMAT_VERSION 2u
@@ -82,8 +83,12 @@ struct DSInstance {
         o_cstale, o_estale, o_ssi, o_dyn, o_fout, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
     /* K(Om) = K0 + Om^2 K2 and C(Om) = sd C0 + Om G as two bands for the (Om, sd) of keyOm, keySd
        (keyValid): a pure function of them, outside the state block (see residual) */
-    double *Keff, *Ceff, keyOm, keySd;
+    double *Keff, *Ceff, keyOm, keySd, *work; /* work: n x W, the band being factored */
     int keyValid;
+    /* DS_DEBUG profile: processor time [s] in doStep, the residuals, the solves, the factorisations,
+       the initialisation (clock(), only when DS_DEBUG is set at instantiation) */
+    int prof;
+    double t_step, t_res, t_solve, t_fac, t_init;
     /* workspace */
     double *x1, *v1, *R, *da, *f, *tmp, *tmp2, *cO, *xp;
 };
@@ -286,16 +291,28 @@ static void band_mv(const FModel *M, const double *B, const double *y, double *o
     }
 }
 
-/* o1 = B y1, o2 = B y2, o3 = B y3 in one pass over B (each as band_mv) */
+/* o1 = B y1, o2 = B y2, o3 = B y3 in one pass over B (each as band_mv; interior rows two at a time) */
 static void band_mv3(const FModel *M, const double *B, const double *y1, const double *y2, const double *y3,
                      double *o1, double *o2, double *o3) {
-    int n = M->n, bw = M->bw, W = M->W, i, k;
-    for (i = 0; i < n; i++) {
+    int n = M->n, bw = M->bw, W = M->W, i = 0, k;
+    while (i < n) {
         const double *b = B + (size_t)i * W, *p1 = y1 + i - bw, *p2 = y2 + i - bw, *p3 = y3 + i - bw;
-        int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
-        double s1 = 0.0, s2 = 0.0, s3 = 0.0;
-        for (k = lo; k < hi; k++) { s1 += b[k] * p1[k]; s2 += b[k] * p2[k]; s3 += b[k] * p3[k]; }
-        o1[i] = s1; o2[i] = s2; o3[i] = s3;
+        if (i >= bw && i + 1 < n - bw) {
+            const double *c = b + W;
+            double s1 = 0.0, s2 = 0.0, s3 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+            for (k = 0; k < W; k++) {
+                s1 += b[k] * p1[k]; s2 += b[k] * p2[k]; s3 += b[k] * p3[k];
+                t1 += c[k] * p1[k + 1]; t2 += c[k] * p2[k + 1]; t3 += c[k] * p3[k + 1];
+            }
+            o1[i] = s1; o2[i] = s2; o3[i] = s3; o1[i + 1] = t1; o2[i + 1] = t2; o3[i + 1] = t3;
+            i += 2;
+        } else {
+            int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+            double s1 = 0.0, s2 = 0.0, s3 = 0.0;
+            for (k = lo; k < hi; k++) { s1 += b[k] * p1[k]; s2 += b[k] * p2[k]; s3 += b[k] * p3[k]; }
+            o1[i] = s1; o2[i] = s2; o3[i] = s3;
+            i++;
+        }
     }
 }
 
@@ -329,12 +346,28 @@ static int band_lu(double *A, int n, int bw) {
     return 0;
 }
 
-/* solve (L U) y = b in place. Each row's sum over its (up to bw) band entries in four partial
-   sums (k mod 4): four independent chains instead of one (the rows themselves are sequential). */
-static void band_solve(const double *A, int n, int bw, double *b) {
+/* The factors in the layout of the solves (P, n W doubles): L row by row (n x bw: L(i, i-bw..i-1)),
+   then per row 1/U(i, i) and U(i, i+1..i+bw) (n x (bw + 1)). Each sweep of band_solve reads only
+   its own triangle, contiguously, and multiplies by the stored reciprocal of the pivot. */
+static void band_pack(const double *A, int n, int bw, double *P) {
     int W = 2 * bw + 1, i, k;
+    double *L = P, *U = P + (size_t)n * bw;
+    for (i = 0; i < n; i++) {
+        const double *ri = A + (size_t)i * W;
+        for (k = 0; k < bw; k++) L[(size_t)i * bw + k] = ri[k];
+        U[(size_t)i * (bw + 1)] = 1.0 / ri[bw];
+        for (k = 1; k <= bw; k++) U[(size_t)i * (bw + 1) + k] = ri[bw + k];
+    }
+}
+
+/* solve (L U) y = b in place with the packed factors P (band_pack). Each row's sum over its (up
+   to bw) band entries in four partial sums (k mod 4): four independent chains instead of one (the
+   rows themselves are sequential). */
+static void band_solve(const double *P, int n, int bw, double *b) {
+    int i, k;
+    const double *L = P, *U = P + (size_t)n * bw;
     for (i = 0; i < n; i++) { /* L: unit lower */
-        const double *ri = A + (size_t)i * W, *bb = b + i - bw;
+        const double *ri = L + (size_t)i * bw, *bb = b + i - bw;
         int lo = i < bw ? bw - i : 0;
         double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
         for (k = lo; k + 3 < bw; k += 4) {
@@ -344,14 +377,14 @@ static void band_solve(const double *A, int n, int bw, double *b) {
         b[i] -= (p0 + p1) + (p2 + p3);
     }
     for (i = n - 1; i >= 0; i--) { /* U */
-        const double *ri = A + (size_t)i * W + bw, *bb = b + i;
+        const double *ri = U + (size_t)i * (bw + 1), *bb = b + i;
         int hi = i + bw >= n ? bw - (i + bw - n + 1) : bw;
         double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
         for (k = 1; k + 3 <= hi; k += 4) {
             p0 += ri[k] * bb[k]; p1 += ri[k + 1] * bb[k + 1]; p2 += ri[k + 2] * bb[k + 2]; p3 += ri[k + 3] * bb[k + 3];
         }
         for (; k <= hi; k++) p0 += ri[k] * bb[k];
-        b[i] = (b[i] - ((p0 + p1) + (p2 + p3))) / ri[0];
+        b[i] = (b[i] - ((p0 + p1) + (p2 + p3))) * ri[0];
     }
 }
 
@@ -564,19 +597,32 @@ static void assemble(DSInstance *d, double *A, const double *x, const double *v,
 static double c_beta(const DSInstance *d) { double a = d->M.alpha; return 0.25 * (1.0 - a) * (1.0 - a); }
 static double c_gamma(const DSInstance *d) { return 0.5 - d->M.alpha; }
 
+static int factor_body(DSInstance *d, double h, const double *x1, const double *v1, double Om1, double *A, double *z,
+                       double bb, double al, double ga, int mode1);
+
 /* the bordered iteration matrix at the iterate (x1, v1, Om1) for step h: LU of S, z = S^-1 c and the
    Schur complement d - b^T z. 0: ok, 1: non-positive pivot */
 static int factor(DSInstance *d, double h, const double *x1, const double *v1, double Om1) {
+    int mode1 = (int)VAL(d, VR_DRIVE_MODE) == 1, r;
+    double al = d->M.alpha, ga = c_gamma(d), bb = c_beta(d) * h * h;
+    clock_t c0 = d->prof ? clock() : 0;
+    r = factor_body(d, h, x1, v1, Om1, d->work, d->S + d->o_z, bb, al, ga, mode1);
+    if (d->prof) d->t_fac += (double)(clock() - c0) / CLOCKS_PER_SEC;
+    return r;
+}
+
+static int factor_body(DSInstance *d, double h, const double *x1, const double *v1, double Om1, double *A, double *z,
+                       double bb, double al, double ga, int mode1) {
     FModel *M = &d->M;
-    int n = M->n, i, mode1 = (int)VAL(d, VR_DRIVE_MODE) == 1;
-    double al = M->alpha, be = c_beta(d), ga = c_gamma(d), *A = d->S + d->o_lu, *z = d->S + d->o_z, s;
-    double bb = be * h * h;
+    int n = M->n, i;
+    double s;
     assemble(d, A, x1, v1, Om1, 1.0, (1.0 + al) * ga * h, (1.0 + al) * bb, d->cO);
     d->S[d->o_aux + 8] += 1.0;
     d->S[d->o_jvalid] = 0.0;
     if (band_lu(A, n, M->bw) != 0) return 1;
+    band_pack(A, n, M->bw, d->S + d->o_lu);
     for (i = 0; i < n; i++) z[i] = (1.0 + al) * (M->r_theta[i] + 0.5 * h * d->cO[i]);
-    band_solve(A, n, M->bw, z);
+    band_solve(d->S + d->o_lu, n, M->bw, z);
     /* Schur complement of the top-drive row: d - b^T z, b = beta h^2 T_row / J_td (drive_mode 1) */
     if (mode1) s = 1.0 - bb / VAL(d, VR_J_TD) * sdot(M->Tnz, M->nT, M->T_row, z);
     else s = 1.0 + 0.5 * h / VAL(d, VR_TAU_TD);
@@ -651,21 +697,35 @@ static void residual(DSInstance *d, const double *x, const double *v, const doub
             }
             d->keyOm = Om; d->keySd = sd; d->keyValid = 1;
         }
-        for (i = 0; i < n; i++) {
+        i = 0;
+        while (i < n) { /* interior rows two at a time (six independent sums; each row's in its order) */
             size_t r = (size_t)i * W;
             const double *kk = d->Keff + r, *cc = d->Ceff + r, *m = M->Mb + r;
             const double *xx = x + i - bw, *vv = v + i - bw, *aa = a + i - bw;
-            int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
             double sk = 0.0, sc = 0.0, sm = 0.0, gi;
-            for (k = lo; k < hi; k++) {
-                sk += kk[k] * xx[k];
-                sc += cc[k] * vv[k];
-                sm += m[k] * aa[k];
+            if (i >= bw && i + 1 < n - bw) {
+                double tk = 0.0, tc = 0.0, tm = 0.0, gj;
+                for (k = 0; k < W; k++) {
+                    sk += kk[k] * xx[k]; sc += cc[k] * vv[k]; sm += m[k] * aa[k];
+                    tk += kk[W + k] * xx[k + 1]; tc += cc[W + k] * vv[k + 1]; tm += m[W + k] * aa[k + 1];
+                }
+                gj = tk + tc;
+                gj += M->r_theta[i + 1] * w - f[i + 1];
+                g[i + 1] = gj;
+                R[i + 1] = tm + ((1.0 + al) * gj - al * g0[i + 1]);
+            } else {
+                int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+                for (k = lo; k < hi; k++) {
+                    sk += kk[k] * xx[k];
+                    sc += cc[k] * vv[k];
+                    sm += m[k] * aa[k];
+                }
             }
             gi = sk + sc;
             gi += M->r_theta[i] * w - f[i];
             g[i] = gi;
             R[i] = sm + ((1.0 + al) * gi - al * g0[i]);
+            i += i >= bw && i + 1 < n - bw ? 2 : 1;
         }
         return;
     }
@@ -719,10 +779,12 @@ static int try_step(DSInstance *d, double h, double *err) {
             }
             d->S[d->o_jstale] = 0.0;
         }
-        residual(d, x1, v1, a1, Om1, w1, g0, d->tmp, R);
+        if (d->prof) { clock_t c0 = clock(); residual(d, x1, v1, a1, Om1, w1, g0, d->tmp, R); d->t_res += (double)(clock() - c0) / CLOCKS_PER_SEC; }
+        else residual(d, x1, v1, a1, Om1, w1, g0, d->tmp, R);
         R2 = w1 - phi(d, x1, Om1);
         d->S[d->o_aux + 5] += 1.0;
-        bordered_solve(d, h, R, R2, da, &dw);
+        if (d->prof) { clock_t c0 = clock(); bordered_solve(d, h, R, R2, da, &dw); d->t_solve += (double)(clock() - c0) / CLOCKS_PER_SEC; }
+        else bordered_solve(d, h, R, R2, da, &dw);
         for (i = 0; i < n; i++) {
             double t = be * h * h * da[i];
             nrm += M->mdiag[i] * t * t;
@@ -788,14 +850,15 @@ static int try_step(DSInstance *d, double h, double *err) {
 static int consistent_accel(DSInstance *d) {
     FModel *M = &d->M;
     int n = M->n, i;
-    double *x = d->S + d->o_x, *v = d->S + d->o_v, *a = d->S + d->o_a, Om = d->S[d->o_om], w, *A = d->S + d->o_lu;
+    double *x = d->S + d->o_x, *v = d->S + d->o_v, *a = d->S + d->o_a, Om = d->S[d->o_om], w, *A = d->work;
     w = phi(d, x, Om);
     g_of(d, x, v, Om, w, d->S + d->o_g);
     memcpy(A, M->Mb, sizeof(double) * (size_t)n * M->W);
     d->S[d->o_jvalid] = 0.0;
     if (band_lu(A, n, M->bw) != 0) return 1;
+    band_pack(A, n, M->bw, d->S + d->o_lu);
     for (i = 0; i < n; i++) a[i] = -d->S[d->o_g + i];
-    band_solve(A, n, M->bw, a);
+    band_solve(d->S + d->o_lu, n, M->bw, a);
     d->S[d->o_omd] = w;
     return 0;
 }
@@ -1085,7 +1148,16 @@ static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out
     return r;
 }
 
+static int exit_init_body(DSInstance *d);
+
 int ds_exit_init(DSInstance *d) {
+    clock_t c0 = clock();
+    int r = exit_init_body(d);
+    if (d->prof) d->t_init += (double)(clock() - c0) / CLOCKS_PER_SEC;
+    return r;
+}
+
+static int exit_init_body(DSInstance *d) {
     int n = d->M.n, k;
     if (check_params(d) != DS_OK) return DS_ERROR;
     d->S[1] = d->S[2];
@@ -1138,7 +1210,19 @@ static int step_discarded(DSInstance *d, double t, double at_t, double ht) {
     return DS_DISCARD;
 }
 
+static int do_step_body(DSInstance *d, double t, double H);
+
 int ds_do_step(DSInstance *d, double t, double H) {
+    clock_t c0;
+    int r;
+    if (!d->prof) return do_step_body(d, t, H);
+    c0 = clock();
+    r = do_step_body(d, t, H);
+    d->t_step += (double)(clock() - c0) / CLOCKS_PER_SEC;
+    return r;
+}
+
+static int do_step_body(DSInstance *d, double t, double H) {
     double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0, max_sub = VAL(d, VR_MAX_SUBSTEPS);
     long nsub = 0;
     if (!(H > 0.0) || !isfinite(H)) {
@@ -1212,11 +1296,13 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->tmp2 = (double *)calloc(n, sizeof(double));
     d->cO = (double *)calloc(n, sizeof(double));
     d->xp = (double *)calloc(n + 1, sizeof(double));
+    d->work = (double *)calloc((size_t)n * d->M.W, sizeof(double));
     d->Keff = (double *)malloc(sizeof(double) * (size_t)n * d->M.W); /* optional: NULL -> five-band path */
     d->Ceff = d->Keff ? (double *)malloc(sizeof(double) * (size_t)n * d->M.W) : NULL;
     if (!d->Ceff) { free(d->Keff); d->Keff = NULL; }
     d->keyValid = 0;
-    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp) {
+    d->prof = getenv("DS_DEBUG") != NULL;
+    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp || !d->work) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1231,10 +1317,12 @@ void ds_free(DSInstance *d) {
         const double *a = d->S + d->o_aux;
         fprintf(stderr, "ds(full): steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f factorisations %.0f\n",
                 d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8]);
+        fprintf(stderr, "ds(full) cpu: init %.4f s doStep %.4f s residual %.4f s solve %.4f s factor %.4f s\n",
+                d->t_init, d->t_step, d->t_res, d->t_solve, d->t_fac);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.idblk);
     free(d->S); free(d->S0); free(d->x1); free(d->v1); free(d->R); free(d->da); free(d->f); free(d->tmp);
-    free(d->tmp2); free(d->cO); free(d->xp); free(d->Keff); free(d->Ceff); free(d->name);
+    free(d->tmp2); free(d->cO); free(d->xp); free(d->Keff); free(d->Ceff); free(d->work); free(d->name);
     free(d);
 }
 
