@@ -17,6 +17,10 @@
  * bw <= 11 (6 dofs per node); they are stored by rows, B[i W + (j - i + bw)] = A(i, j), W = 2 bw + 1
  * (resources/drillstring.bin, written by fmu/full.py). No n x n matrix exists anywhere.
  *
+ * Start: the equilibrium of these equations at the initial speed (x' = x'' = 0, Omega constant), by
+ * Newton on the static tangent with a pivoted band LU and continuation in k_c (equilibrium); an
+ * Error with the residual when it is not found (init_equilibrium = 0: start at x = 0).
+ *
  * Integrator: HHT-alpha (alpha from the resources; 0 is the trapezoidal rule of the reduced core)
  *   x1 = x0 + h v0 + h^2 ((1/2 - beta) a0 + beta a1),  v1 = v0 + h ((1 - gamma) a0 + gamma a1),
  *   beta = (1 - alpha)^2/4, gamma = 1/2 - alpha, Omega1 = Omega0 + h/2 (w0 + w1),
@@ -291,40 +295,37 @@ static void band_mv(const FModel *M, const double *B, const double *y, double *o
     }
 }
 
-/* o1 = B y1, o2 = B y2, o3 = B y3 in one pass over B (each as band_mv; interior rows two at a time) */
-static void band_mv3(const FModel *M, const double *B, const double *y1, const double *y2, const double *y3,
-                     double *o1, double *o2, double *o3) {
-    int n = M->n, bw = M->bw, W = M->W, i = 0, k;
-    while (i < n) {
-        const double *b = B + (size_t)i * W, *p1 = y1 + i - bw, *p2 = y2 + i - bw, *p3 = y3 + i - bw;
-        if (i >= bw && i + 1 < n - bw) {
-            const double *c = b + W;
-            double s1 = 0.0, s2 = 0.0, s3 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
-            for (k = 0; k < W; k++) {
-                s1 += b[k] * p1[k]; s2 += b[k] * p2[k]; s3 += b[k] * p3[k];
-                t1 += c[k] * p1[k + 1]; t2 += c[k] * p2[k + 1]; t3 += c[k] * p3[k + 1];
-            }
-            o1[i] = s1; o2[i] = s2; o3[i] = s3; o1[i + 1] = t1; o2[i + 1] = t2; o3[i + 1] = t3;
-            i += 2;
-        } else {
-            int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
-            double s1 = 0.0, s2 = 0.0, s3 = 0.0;
-            for (k = lo; k < hi; k++) { s1 += b[k] * p1[k]; s2 += b[k] * p2[k]; s3 += b[k] * p3[k]; }
-            o1[i] = s1; o2[i] = s2; o3[i] = s3;
-            i++;
+/* *q1 = y1^T B y1, *q2 = y2^T B y2 for a symmetric band B (M), from its upper half only:
+   y^T B y = sum_i y_i (B_ii y_i + 2 sum_{k=1..bw} B_{i,i+k} y_{i+k}) (half the reads of band_mv;
+   partial sums over even and odd k: four independent chains per row) */
+static void band_quad2(const FModel *M, const double *B, const double *y1, const double *y2, double *q1, double *q2) {
+    int n = M->n, bw = M->bw, W = M->W, i, k;
+    double Q1 = 0.0, Q2 = 0.0;
+    for (i = 0; i < n; i++) {
+        const double *b = B + (size_t)i * W + bw, *p1 = y1 + i, *p2 = y2 + i;
+        int hi = i + bw >= n ? n - 1 - i : bw;
+        double a1 = 0.0, a2 = 0.0, c1 = 0.0, c2 = 0.0;
+        for (k = 1; k + 1 <= hi; k += 2) {
+            a1 += b[k] * p1[k]; a2 += b[k] * p2[k]; c1 += b[k + 1] * p1[k + 1]; c2 += b[k + 1] * p2[k + 1];
         }
+        for (; k <= hi; k++) { a1 += b[k] * p1[k]; a2 += b[k] * p2[k]; }
+        Q1 += p1[0] * (b[0] * p1[0] + 2.0 * (a1 + c1));
+        Q2 += p2[0] * (b[0] * p2[0] + 2.0 * (a2 + c2));
     }
+    *q1 = Q1; *q2 = Q2;
 }
 
 /* In-place LU without pivoting of the band matrix A (n x W rows, half bandwidth bw): A = L U with
  * L unit lower (below the diagonal of the band), U upper (diagonal and above). Without row
  * exchanges the factors stay inside the band (no fill-in beyond bw), so the factorisation costs
  * n bw^2 multiply-adds. Pivoting is not needed here: the iteration matrix is
- * M + (1 + alpha)(gamma h C + beta h^2 K) minus the local contact tangents, whose symmetric part is
- * positive definite (M positive definite, K_a + K_geo positive semi-definite about a stable
- * quasi-static state, C0 from Rayleigh damping, the contact normal stiffness dN/dG >= 0; G and
- * the friction tangents are the small non-symmetric part), and Gaussian elimination without
- * pivoting is stable for such matrices (Golub & Van Loan, Matrix Computations, sec. 4.4). The
+ * M + (1 + alpha)(gamma h C + beta h^2 K) minus the local contact tangents, dominated at the step
+ * sizes of the integrator by M (positive definite), with C0 from Rayleigh damping and the contact
+ * normal stiffness dN/dG >= 0; K0 + Om^2 K2 itself is indefinite where a span turns above its
+ * lateral critical speed (paper-3d: eigenvalues down to -1.2 kN/m), a term of beta h^2 |K_neg|
+ * ~ 3e-4 kg against nodal masses of kg; G and the friction tangents are the small non-symmetric
+ * part. Gaussian elimination without pivoting is stable for matrices with a positive definite
+ * symmetric part (Golub & Van Loan, Matrix Computations, sec. 4.4). The
  * pivots are checked: a pivot that is not positive and finite, or below 1e-14 of the diagonal entry
  * it came from, is reported (1) and the caller treats it as a failed step. */
 static int band_lu(double *A, int n, int bw) {
@@ -821,11 +822,11 @@ static int try_step(DSInstance *d, double h, double *err) {
     if (it >= 3 || theta > THETA_STALE) d->S[d->o_jstale] = 1.0;
     predict(d, h, a1, w1, x1, v1, &Om1);
     /* local error: |beta - 1/6| h^2 |a1 - a0|_M / (rtol (|x1|_M + x_ref)) and the Omega term */
-    /* one pass over M: M (a1 - a0), M x1 (the norms) and M a1 (g1 below) */
-    for (i = 0; i < n; i++) d->tmp[i] = a1[i] - a0[i];
-    band_mv3(M, M->Mb, d->tmp, x1, a1, d->tmp2, R, da);
+    /* the norms |a1 - a0|_M, |x1|_M from the upper half of M (symmetric) in one pass */
+    for (i = 0; i < n; i++) d->tmp2[i] = a1[i] - a0[i];
     {
-        double ea = dot(n, d->tmp, d->tmp2), ex = dot(n, x1, R);
+        double ea, ex;
+        band_quad2(M, M->Mb, d->tmp2, x1, &ea, &ex);
         double e = fabs(be - 1.0 / 6.0) * h * h * sqrt(ea > 0.0 ? ea : 0.0) / (rtol * (sqrt(ex > 0.0 ? ex : 0.0) + xref));
         double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0));
         *err = sqrt(e * e + eo * eo);
@@ -833,7 +834,10 @@ static int try_step(DSInstance *d, double h, double *err) {
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
     /* accepted: g1 from R = 0, g1 = (alpha g0 - M a1)/(1 + alpha) (to the Newton tolerance) */
-    for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - da[i]) / (1.0 + al); /* da = M a1 */
+    if (al != 0.0) { /* g1 enters the next residual only through alpha g1 */
+        band_mv(M, M->Mb, a1, da);
+        for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - da[i]) / (1.0 + al);
+    } else memcpy(d->S + d->o_g, d->tmp, sizeof(double) * n); /* g at the last iterate (unused: alpha = 0) */
     memcpy(d->S + d->o_ap, a0, sizeof(double) * n);
     d->S[d->o_ap + n] = omd0;
     d->S[d->o_hp] = h;
