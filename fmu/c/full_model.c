@@ -828,8 +828,21 @@ static int try_step(DSInstance *d, double h, double *err) {
         double ea, ex;
         band_quad2(M, M->Mb, d->tmp2, x1, &ea, &ex);
         double e = fabs(be - 1.0 / 6.0) * h * h * sqrt(ea > 0.0 ? ea : 0.0) / (rtol * (sqrt(ex > 0.0 ? ex : 0.0) + xref));
-        double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0));
+        double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0)), el = 0.0, c = fabs(be - 1.0 / 6.0) * h * h;
+        int j;
+        /* local error at every stop: the same estimate on the node's lateral (u, v) displacement
+           against rtol times its radial clearance j0. The global M-norm alone lets one node's error
+           be rtol |x|_M / sqrt(m_node): paper-3d, a few um per step at a 38 kg bit node, the
+           penetration scale itself (k_c = 1e9 N/m: kN of contact force), and a kicked run with
+           1 ms steps went into a spurious violent whirl that 50 us steps do not show */
+        for (j = 0; j < M->nc; j++) {
+            const int *q = M->cdof + 3 * j;
+            double du = q[0] >= 0 ? a1[q[0]] - a0[q[0]] : 0.0, dv = q[1] >= 0 ? a1[q[1]] - a0[q[1]] : 0.0;
+            double t = M->j0[j] > 0.0 ? c * sqrt(du * du + dv * dv) / (rtol * M->j0[j]) : 0.0;
+            if (t > el) el = t;
+        }
         *err = sqrt(e * e + eo * eo);
+        if (el > *err) *err = el;
     }
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
