@@ -35,7 +35,8 @@
  * and the set of closed contacts (and the bit contact) do not change and Newton converges fast;
  * refactored otherwise. Local error: the Zienkiewicz-Xie estimate |beta - 1/6| h^2 |a1 - a0|_M
  * against rtol (|x1|_M + x_ref) (the Python reference fmu/validation/full_order.py uses the same
- * scheme and estimate); adaptive sub-steps inside each communication step as in the reduced core.
+ * scheme and estimate) and, at every stop, the same estimate on its lateral displacement against
+ * rtol j0 (its clearance); adaptive sub-steps inside each communication step as in the reduced core.
  */
 #include "model_core.h"
 #include "ds_laws.h"
