@@ -252,3 +252,29 @@ def test_export_fmu_cli_model_full_writes_the_full_order_fmu_and_refuses_a_mesh_
                         "--out", str(tmp_path / "g.fmu")], capture_output=True, text=True)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "--element-length" in r.stderr
+
+
+def test_kicked_3d_run_with_1ms_steps_agrees_with_50us_steps_at_the_contacts(tmp_path):
+    """paper-3d on the 9.5 m mesh, 120 rpm / 20 kN from the equilibrium, a 0.1 m/s kick of the bit's
+    u dof: with the default h_max = 1 ms the local error control at every stop (|beta - 1/6| h^2
+    |da_uv| <= rtol j0) takes the steps the contacts need, so the largest contact force and
+    penetration over all stops agree with a run limited to 50 us steps (the reference; measured
+    16.62 against 16.61 kN, 1.621 against 1.622 % of the clearance). With the global M-norm
+    estimate alone the 1 ms run went into a spurious violent regime within 0.1 s (254 kN,
+    penetration 24 % of the clearance, measured). Tolerance: 3 % of the reference's peak force and
+    of its penetration (30x the measured difference: the kick also starts a torsional oscillation of
+    the bit, whose step sequences differ between the runs)."""
+    fm, ts, prof = full_case("paper-3d", element_length=9.5)
+    path = package_full_fmu(fm, tmp_path / "p.fmu", 2, profile=prof)
+    names = ("contact_force_max", "penetration_ratio_max", "n_contacts")
+    out = {}
+    for h_max in (1e-3, 5e-5):
+        s = open_slave(unzip(path, tmp_path / f"u{h_max}"))
+        s.init(omega_td_set=4 * np.pi, wob_set=2e4, kick_mode=int(fm.bit_dofs[0]) + 1, kick_qd=0.1, h_max=h_max)
+        _, out[h_max] = s.run(0.1, 1e-3, names)
+        s.free()
+    F, P = out[1e-3][:, 0].max(), out[1e-3][:, 1].max()
+    F_ref, P_ref = out[5e-5][:, 0].max(), out[5e-5][:, 1].max()
+    assert P_ref < 0.05  # the reference stays below 5 % of the clearance
+    assert abs(F - F_ref) < 0.03 * F_ref
+    assert abs(P - P_ref) < 0.03 * P_ref
