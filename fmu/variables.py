@@ -173,11 +173,11 @@ FULL_OUTPUTS: tuple[tuple[str, str, str, str], ...] = (
      "max_j G_j/j0_j (G_j = r_j - j0_j > 0 in contact; 0: no node in contact)"),
     ("penetration_ratio_max_md", "m", "discrete", "measured depth of the node of penetration_ratio_max (0: none)"),
     ("contact_force_max_md", "m", "discrete", "measured depth of the node of contact_force_max (0: none)"),
-    ("bit_u", "m", "continuous", "bit lateral displacement u (static + transient, bit node frame; bit_lateral = |(u, v)|)"),
+    ("bit_u", "m", "continuous", "bit lateral displacement u (static + transient, bit node frame; bit_lateral = sqrt(bit_u^2 + bit_v^2))"),
     ("bit_v", "m", "continuous", "bit lateral displacement v (static + transient, bit node frame)"),
     ("equilibrium_residual", "N", "discrete",
-     "residual norm |(K0 + Omega^2 K2) x - f(x, 0, Omega)| of the initial equilibrium (init_equilibrium = 1; "
-     "0 otherwise)"),
+     "Euclidean norm of the residual (K0 + Omega^2 K2) x - f(x, 0, Omega) of the initial equilibrium "
+     "(init_equilibrium = 1; 0 otherwise)"),
 )
 
 def variable_table(n_modes: int, n_out: int, defaults: dict[str, float] | None = None,
