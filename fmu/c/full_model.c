@@ -1218,12 +1218,15 @@ static int exit_init_body(DSInstance *d) {
 
 static void save_step_start(DSInstance *d) { memcpy(d->S0, d->S, sizeof(double) * d->o_cache); }
 
-static int step_discarded(DSInstance *d, double t, double at_t, double ht) {
+/* saved: the state block was copied at the step start (save_step_start); when not, no sub-step
+   was accepted and the state is that of the step start already (a rejected or failed try changes
+   only counters and the validity flags of the iteration matrix) */
+static int step_discarded(DSInstance *d, double t, double at_t, double ht, int saved) {
     ds_log(d, DS_DISCARD, "logStatusDiscard",
            "integrator failed at t = %.9g (step size %g, rtol %g, max_substeps %.0f): step from t = %.9g discarded, "
            "state rolled back to it; retry with a shorter communication step", at_t, ht, VAL(d, VR_RTOL),
            VAL(d, VR_MAX_SUBSTEPS), t);
-    memcpy(d->S, d->S0, sizeof(double) * d->o_cache);
+    if (saved) memcpy(d->S, d->S0, sizeof(double) * d->o_cache);
     d->S[d->o_jvalid] = 0.0; /* the iteration matrix is refactored by the next step */
     return DS_DISCARD;
 }
@@ -1243,6 +1246,7 @@ int ds_do_step(DSInstance *d, double t, double H) {
 static int do_step_body(DSInstance *d, double t, double H) {
     double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0, max_sub = VAL(d, VR_MAX_SUBSTEPS);
     long nsub = 0;
+    int saved = 0;
     if (!(H > 0.0) || !isfinite(H)) {
         ds_log(d, DS_ERROR, "logStatusError", "communicationStepSize: got %g; expected a finite number > 0", H);
         return DS_ERROR;
@@ -1252,9 +1256,13 @@ static int do_step_body(DSInstance *d, double t, double H) {
         return DS_ERROR;
     }
     if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; }
-    save_step_start(d);
+    /* the rollback copy (~5 n doubles) only when the step can need it: before a consistent
+       acceleration, or before a try that is not the whole communication step (a single accepted
+       try ends the step; a failed one leaves the state as it was) */
     if (d->S[d->o_dirty] != 0.0) {
-        if (consistent_accel(d) != 0) return step_discarded(d, t, t, 0.0);
+        save_step_start(d);
+        saved = 1;
+        if (consistent_accel(d) != 0) return step_discarded(d, t, t, 0.0, saved);
         d->S[d->o_hp] = 0.0; /* no extrapolation across an input jump */
     }
     d->S[d->o_dirty] = 0.0;
@@ -1265,6 +1273,7 @@ static int do_step_body(DSInstance *d, double t, double H) {
         int r;
         if (N < 1.0) N = 1.0;
         h = rem / N;
+        if (!saved && N > 1.0) { save_step_start(d); saved = 1; }
         r = try_step(d, h, &err);
         if (r == 0) {
             double fac = 0.9 * pow(err > 1e-8 ? err : 1e-8, -1.0 / 3.0);
@@ -1283,7 +1292,7 @@ static int do_step_body(DSInstance *d, double t, double H) {
             ht = 0.25 * h;
             d->S[d->o_jvalid] = 0.0;
         }
-        if (ht < 1e-13 * (1.0 + fabs(t)) || (double)++nsub > max_sub) return step_discarded(d, t, t + elapsed, ht);
+        if (ht < 1e-13 * (1.0 + fabs(t)) || (double)++nsub > max_sub) return step_discarded(d, t, t + elapsed, ht, saved);
     }
     d->S[d->o_h] = ht;
     d->S[1] = t + H;
