@@ -17,6 +17,10 @@
  * bw <= 11 (6 dofs per node); they are stored by rows, B[i W + (j - i + bw)] = A(i, j), W = 2 bw + 1
  * (resources/drillstring.bin, written by fmu/full.py). No n x n matrix exists anywhere.
  *
+ * Start: the equilibrium of these equations at the initial speed (x' = x'' = 0, Omega constant), by
+ * Newton on the static tangent with a pivoted band LU and continuation in k_c (equilibrium); an
+ * Error with the residual when it is not found (init_equilibrium = 0: start at x = 0).
+ *
  * Integrator: HHT-alpha (alpha from the resources; 0 is the trapezoidal rule of the reduced core)
  *   x1 = x0 + h v0 + h^2 ((1/2 - beta) a0 + beta a1),  v1 = v0 + h ((1 - gamma) a0 + gamma a1),
  *   beta = (1 - alpha)^2/4, gamma = 1/2 - alpha, Omega1 = Omega0 + h/2 (w0 + w1),
@@ -31,7 +35,8 @@
  * and the set of closed contacts (and the bit contact) do not change and Newton converges fast;
  * refactored otherwise. Local error: the Zienkiewicz-Xie estimate |beta - 1/6| h^2 |a1 - a0|_M
  * against rtol (|x1|_M + x_ref) (the Python reference fmu/validation/full_order.py uses the same
- * scheme and estimate); adaptive sub-steps inside each communication step as in the reduced core.
+ * scheme and estimate) and, at every stop, the same estimate on its lateral displacement against
+ * rtol j0 (its clearance); adaptive sub-steps inside each communication step as in the reduced core.
  */
 #include "model_core.h"
 #include "ds_laws.h"
@@ -43,14 +48,16 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define DF_MAGIC "DSFULBIN"
-#define DF_FORMAT_VERSION 1u
+#define DF_FORMAT_VERSION 2u
 #define DF_N_SCALARS 16
 #define DF_N_INT_FIXED 8
 #define DS_NB 100                  /* bins of the stick-slip window */
 #define DF_STATE_MAGIC 0x44534646u /* "DSFF" */
 #define N_AUX 12
+#define N_FOUT 6 /* full-order-only outputs after contact_force_k (fmu/variables.py FULL_OUTPUTS) */
 
 typedef struct {
     int n, nc, nout, bw, W;
@@ -60,7 +67,7 @@ typedef struct {
     double Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit0, c_bit0, c_ax, q_ref, alpha;
     double *Mb, *C0b, *Gb, *K0b, *K2b; /* n x W row bands */
     double *r_theta, *f_bias, *T_row, *H_row, *bit_s, *c_s;
-    double *j0, *Re, *kc, *lk, *cc, *lc, *mus, *mud, *vr;
+    double *j0, *Re, *kc, *lk, *cc, *lc, *mus, *mud, *vr, *md;
     double *xi, *mdiag; /* derived: sqrt(1 - mu_d/mu_s), diagonal of M */
     int *Tnz, nT, *Hnz, nH; /* nonzeros of T_row, H_row */
     double *blob, *dblk;
@@ -78,7 +85,15 @@ struct DSInstance {
     double *S0; /* its part [0, o_cache) at the start of the current doStep (rollback) */
     size_t L;
     size_t o_val, o_x, o_v, o_a, o_g, o_ap, o_om, o_omd, o_h, o_nsteps, o_hp, o_jvalid, o_jstale, o_dirty,
-        o_cstale, o_ssi, o_dyn, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
+        o_cstale, o_estale, o_ssi, o_dyn, o_fout, o_aux, o_cache, o_lu, o_z, o_sig, o_hJ, o_OmJ, o_sdJ, o_schur, o_gen;
+    /* K(Om) = K0 + Om^2 K2 and C(Om) = sd C0 + Om G as two bands for the (Om, sd) of keyOm, keySd
+       (keyValid): a pure function of them, outside the state block (see residual) */
+    double *Keff, *Ceff, keyOm, keySd, *work; /* work: n x W, the band being factored */
+    int keyValid;
+    /* DS_DEBUG profile: processor time [s] in doStep, the residuals, the solves, the factorisations,
+       the initialisation (clock(), only when DS_DEBUG is set at instantiation) */
+    int prof;
+    double t_step, t_res, t_solve, t_fac, t_init;
     /* workspace */
     double *x1, *v1, *R, *da, *f, *tmp, *tmp2, *cO, *xp;
 };
@@ -123,7 +138,7 @@ static int derive_model(DSInstance *d);
  *   char[8] "DSFULBIN", uint32 version, uint32 n_int, uint64 n_dbl,
  *   int32 ints = n, nc, n_out, bw, 0 x 4, out_idx[n_out], cdof[3 nc], bdof[4]
  *   float64 dbls = scalars[16], M, C0, G, K0, K2 (n W each, row bands), r_theta, f_bias, T_row,
- *     H_row (n each), bit_static (4), c_static (3 nc), j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r
+ *     H_row (n each), bit_static (4), c_static (3 nc), j0, R_e, k_c, lam_k, c_c, lam_c, mu_s, mu_d, v_r, md
  *   uint64 fnv1a_words of all preceding bytes
  * scalars = Omega0, T_s, H_s, WOB_s, TOB_s, R_b, k_bit, c_bit, c_ax, q_ref, alpha, 0 x 5 */
 static int load_model(DSInstance *d, const char *loc) {
@@ -145,7 +160,7 @@ static int load_model(DSInstance *d, const char *loc) {
         free(path); return DS_ERROR;
     }
     W = 2 * bw + 1;
-    expect = DF_N_SCALARS + 5ull * n * W + 4ull * n + 4 + 3ull * nc + 9ull * nc;
+    expect = DF_N_SCALARS + 5ull * n * W + 4ull * n + 4 + 3ull * nc + 10ull * nc;
     if (n_dbl != expect) {
         ds_log(d, DS_ERROR, "logStatusError", "resource file %s: %lu doubles, expected %lu for n=%d nc=%d bw=%d", path,
                (unsigned long)n_dbl, (unsigned long)expect, n, nc, bw);
@@ -185,7 +200,7 @@ static int load_model(DSInstance *d, const char *loc) {
     M->r_theta = p; p += n; M->f_bias = p; p += n; M->T_row = p; p += n; M->H_row = p; p += n;
     M->bit_s = p; p += 4; M->c_s = p; p += 3 * nc;
     M->j0 = p; p += nc; M->Re = p; p += nc; M->kc = p; p += nc; M->lk = p; p += nc; M->cc = p; p += nc;
-    M->lc = p; p += nc; M->mus = p; p += nc; M->mud = p; p += nc; M->vr = p; p += nc;
+    M->lc = p; p += nc; M->mus = p; p += nc; M->mud = p; p += nc; M->vr = p; p += nc; M->md = p; p += nc;
     for (i = 0; i < (int)n_dbl; i++)
         if (!isfinite(M->blob[i])) {
             ds_log(d, DS_ERROR, "logStatusError", "resources: non-finite value at double %d", i);
@@ -252,27 +267,66 @@ static void band_linear(const FModel *M, const double *x, const double *v, const
     }
 }
 
+/* The band products are latency-bound sums (the compiler keeps the order of a floating-point
+   sum: no vectorised reduction without -ffast-math): interior rows are taken four at a time, each
+   with its own sum in the same order as row by row, so that four independent chains are in
+   flight and the results are those of the row-by-row loop. */
+#define INTERIOR4(i, bw, n) ((i) >= (bw) && (i) + 3 < (n) - (bw))
+
 /* out = B y for one band B */
 static void band_mv(const FModel *M, const double *B, const double *y, double *out) {
-    int n = M->n, bw = M->bw, W = M->W, i, k;
-    for (i = 0; i < n; i++) {
-        const double *b = B + (size_t)i * W, *yy = y + i - bw;
-        int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
-        double s = 0.0;
-        for (k = lo; k < hi; k++) s += b[k] * yy[k];
-        out[i] = s;
+    int n = M->n, bw = M->bw, W = M->W, i = 0, k;
+    while (i < n) {
+        if (INTERIOR4(i, bw, n)) {
+            const double *b0 = B + (size_t)i * W, *b1 = b0 + W, *b2 = b1 + W, *b3 = b2 + W, *yy = y + i - bw;
+            double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+            for (k = 0; k < W; k++) {
+                s0 += b0[k] * yy[k]; s1 += b1[k] * yy[k + 1]; s2 += b2[k] * yy[k + 2]; s3 += b3[k] * yy[k + 3];
+            }
+            out[i] = s0; out[i + 1] = s1; out[i + 2] = s2; out[i + 3] = s3;
+            i += 4;
+        } else {
+            const double *b = B + (size_t)i * W, *yy = y + i - bw;
+            int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+            double s = 0.0;
+            for (k = lo; k < hi; k++) s += b[k] * yy[k];
+            out[i] = s;
+            i++;
+        }
     }
+}
+
+/* *q1 = y1^T B y1, *q2 = y2^T B y2 for a symmetric band B (M), from its upper half only:
+   y^T B y = sum_i y_i (B_ii y_i + 2 sum_{k=1..bw} B_{i,i+k} y_{i+k}) (half the reads of band_mv;
+   partial sums over even and odd k: four independent chains per row) */
+static void band_quad2(const FModel *M, const double *B, const double *y1, const double *y2, double *q1, double *q2) {
+    int n = M->n, bw = M->bw, W = M->W, i, k;
+    double Q1 = 0.0, Q2 = 0.0;
+    for (i = 0; i < n; i++) {
+        const double *b = B + (size_t)i * W + bw, *p1 = y1 + i, *p2 = y2 + i;
+        int hi = i + bw >= n ? n - 1 - i : bw;
+        double a1 = 0.0, a2 = 0.0, c1 = 0.0, c2 = 0.0;
+        for (k = 1; k + 1 <= hi; k += 2) {
+            a1 += b[k] * p1[k]; a2 += b[k] * p2[k]; c1 += b[k + 1] * p1[k + 1]; c2 += b[k + 1] * p2[k + 1];
+        }
+        for (; k <= hi; k++) { a1 += b[k] * p1[k]; a2 += b[k] * p2[k]; }
+        Q1 += p1[0] * (b[0] * p1[0] + 2.0 * (a1 + c1));
+        Q2 += p2[0] * (b[0] * p2[0] + 2.0 * (a2 + c2));
+    }
+    *q1 = Q1; *q2 = Q2;
 }
 
 /* In-place LU without pivoting of the band matrix A (n x W rows, half bandwidth bw): A = L U with
  * L unit lower (below the diagonal of the band), U upper (diagonal and above). Without row
  * exchanges the factors stay inside the band (no fill-in beyond bw), so the factorisation costs
  * n bw^2 multiply-adds. Pivoting is not needed here: the iteration matrix is
- * M + (1 + alpha)(gamma h C + beta h^2 K) minus the local contact tangents, whose symmetric part is
- * positive definite (M positive definite, K_a + K_geo positive semi-definite about a stable
- * quasi-static state, C0 from Rayleigh damping, the contact normal stiffness dN/dG >= 0; G and
- * the friction tangents are the small non-symmetric part), and Gaussian elimination without
- * pivoting is stable for such matrices (Golub & Van Loan, Matrix Computations, sec. 4.4). The
+ * M + (1 + alpha)(gamma h C + beta h^2 K) minus the local contact tangents, dominated at the step
+ * sizes of the integrator by M (positive definite), with C0 from Rayleigh damping and the contact
+ * normal stiffness dN/dG >= 0; K0 + Om^2 K2 itself is indefinite where a span turns above its
+ * lateral critical speed (paper-3d: eigenvalues down to -1.2 kN/m), a term of beta h^2 |K_neg|
+ * ~ 3e-4 kg against nodal masses of kg; G and the friction tangents are the small non-symmetric
+ * part. Gaussian elimination without pivoting is stable for matrices with a positive definite
+ * symmetric part (Golub & Van Loan, Matrix Computations, sec. 4.4). The
  * pivots are checked: a pivot that is not positive and finite, or below 1e-14 of the diagonal entry
  * it came from, is reported (1) and the caller treats it as a failed step. */
 static int band_lu(double *A, int n, int bw) {
@@ -294,23 +348,95 @@ static int band_lu(double *A, int n, int bw) {
     return 0;
 }
 
-/* solve (L U) y = b in place */
-static void band_solve(const double *A, int n, int bw, double *b) {
+/* The factors in the layout of the solves (P, n W doubles): L row by row (n x bw: L(i, i-bw..i-1)),
+   then per row 1/U(i, i) and U(i, i+1..i+bw) (n x (bw + 1)). Each sweep of band_solve reads only
+   its own triangle, contiguously, and multiplies by the stored reciprocal of the pivot. */
+static void band_pack(const double *A, int n, int bw, double *P) {
     int W = 2 * bw + 1, i, k;
-    for (i = 0; i < n; i++) { /* L: unit lower */
+    double *L = P, *U = P + (size_t)n * bw;
+    for (i = 0; i < n; i++) {
         const double *ri = A + (size_t)i * W;
+        for (k = 0; k < bw; k++) L[(size_t)i * bw + k] = ri[k];
+        U[(size_t)i * (bw + 1)] = 1.0 / ri[bw];
+        for (k = 1; k <= bw; k++) U[(size_t)i * (bw + 1) + k] = ri[bw + k];
+    }
+}
+
+/* solve (L U) y = b in place with the packed factors P (band_pack). Each row's sum over its (up
+   to bw) band entries in four partial sums (k mod 4): four independent chains instead of one (the
+   rows themselves are sequential). */
+static void band_solve(const double *P, int n, int bw, double *b) {
+    int i, k;
+    const double *L = P, *U = P + (size_t)n * bw;
+    for (i = 0; i < n; i++) { /* L: unit lower */
+        const double *ri = L + (size_t)i * bw, *bb = b + i - bw;
         int lo = i < bw ? bw - i : 0;
-        double s = b[i];
-        for (k = lo; k < bw; k++) s -= ri[k] * b[i - bw + k];
-        b[i] = s;
+        double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
+        for (k = lo; k + 3 < bw; k += 4) {
+            p0 += ri[k] * bb[k]; p1 += ri[k + 1] * bb[k + 1]; p2 += ri[k + 2] * bb[k + 2]; p3 += ri[k + 3] * bb[k + 3];
+        }
+        for (; k < bw; k++) p0 += ri[k] * bb[k];
+        b[i] -= (p0 + p1) + (p2 + p3);
     }
     for (i = n - 1; i >= 0; i--) { /* U */
-        const double *ri = A + (size_t)i * W;
+        const double *ri = U + (size_t)i * (bw + 1), *bb = b + i;
         int hi = i + bw >= n ? bw - (i + bw - n + 1) : bw;
-        double s = b[i];
-        for (k = 1; k <= hi; k++) s -= ri[bw + k] * b[i + k];
-        b[i] = s / ri[bw];
+        double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
+        for (k = 1; k + 3 <= hi; k += 4) {
+            p0 += ri[k] * bb[k]; p1 += ri[k + 1] * bb[k + 1]; p2 += ri[k + 2] * bb[k + 2]; p3 += ri[k + 3] * bb[k + 3];
+        }
+        for (; k <= hi; k++) p0 += ri[k] * bb[k];
+        b[i] = (b[i] - ((p0 + p1) + (p2 + p3))) * ri[0];
     }
+}
+
+/* Banded LU WITH partial pivoting (LAPACK dgbtf2, unblocked), for the equilibrium only: about the
+ * quasi-static state the static tangent K0 + Om^2 K2 - J_x is indefinite where a span turns above
+ * its own lateral critical speed (the centrifugal -Om^2 M of the turning frame exceeds its bending
+ * stiffness; gyroscopic coupling keeps the motion stable, not the static tangent), so the
+ * pivot-free band_lu does not apply. Column storage AB[(kv + i - j) + j ldab], kv = 2 bw,
+ * ldab = 3 bw + 1 (row exchanges widen U to 2 bw). B is the row band of the matrix (n x W).
+ * 0: ok, 1: a zero pivot. */
+static int band_lu_piv(const double *B, int n, int bw, double *AB, int *ipiv) {
+    int W = 2 * bw + 1, kv = 2 * bw, ldab = 3 * bw + 1, i, j, c, ju = 0;
+#define AB_(r, cc) AB[(size_t)(kv + (r) - (cc)) + (size_t)(cc) * ldab]
+    memset(AB, 0, sizeof(double) * (size_t)n * ldab);
+    for (i = 0; i < n; i++)
+        for (c = 0; c < W; c++) { j = i + c - bw; if (j >= 0 && j < n) AB_(i, j) = B[(size_t)i * W + c]; }
+    for (j = 0; j < n; j++) {
+        int km = bw < n - 1 - j ? bw : n - 1 - j, p = 0, jp;
+        double amax = fabs(AB_(j, j)), piv;
+        for (i = 1; i <= km; i++) if (fabs(AB_(j + i, j)) > amax) { amax = fabs(AB_(j + i, j)); p = i; }
+        jp = j + p;
+        ipiv[j] = jp;
+        if (!(amax > 0.0) || !isfinite(amax)) return 1;
+        if (j + bw + p > ju) ju = j + bw + p < n - 1 ? j + bw + p : n - 1;
+        if (jp != j) for (c = j; c <= ju; c++) { double t = AB_(j, c); AB_(j, c) = AB_(jp, c); AB_(jp, c) = t; }
+        piv = 1.0 / AB_(j, j);
+        for (i = 1; i <= km; i++) AB_(j + i, j) *= piv;
+        for (c = j + 1; c <= ju; c++) {
+            double u = AB_(j, c);
+            if (u != 0.0) for (i = 1; i <= km; i++) AB_(j + i, c) -= AB_(j + i, j) * u;
+        }
+    }
+    return 0;
+}
+
+static void band_solve_piv(const double *AB, const int *ipiv, int n, int bw, double *b) {
+    int kv = 2 * bw, ldab = 3 * bw + 1, i, j;
+    for (j = 0; j < n - 1; j++) {
+        int km = bw < n - 1 - j ? bw : n - 1 - j, l = ipiv[j];
+        double t;
+        if (l != j) { t = b[l]; b[l] = b[j]; b[j] = t; }
+        t = b[j];
+        for (i = 1; i <= km; i++) b[j + i] -= AB_(j + i, j) * t;
+    }
+    for (j = n - 1; j >= 0; j--) {
+        int lo = j - kv > 0 ? j - kv : 0;
+        double t = (b[j] /= AB_(j, j));
+        for (i = lo; i < j; i++) b[i] -= AB_(i, j) * t;
+    }
+#undef AB_
 }
 
 static double dot(int n, const double *x, const double *y) {
@@ -382,7 +508,8 @@ static void bit_tangent(const DSInstance *d, const double *x, const double *v, d
 static void forces(DSInstance *d, const double *x, const double *v, double Om, double *f) {
     const FModel *M = &d->M;
     int j, nc = M->nc;
-    double Nmax = 0.0, ncont = 0.0, WOB, TOB;
+    double Nmax = 0.0, ncont = 0.0, WOB, TOB, pmax = 0.0;
+    int jN = -1, jP = -1;
     memcpy(f, M->f_bias, sizeof(double) * M->n);
     for (j = 0; j < nc; j++) {
         const int *q = M->cdof + 3 * j;
@@ -391,13 +518,14 @@ static void forces(DSInstance *d, const double *x, const double *v, double Om, d
         if (q[0] >= 0) f[q[0]] += F[0];
         if (q[1] >= 0) f[q[1]] += F[1];
         if (q[2] >= 0) f[q[2]] += F[2];
-        if (N > Nmax) Nmax = N;
-        if (G > 0.0) ncont += 1.0;
+        if (N > Nmax) { Nmax = N; jN = j; }
+        if (G > 0.0) { ncont += 1.0; if (G > pmax * M->j0[j]) { pmax = G / M->j0[j]; jP = j; } }
     }
     bit_local(d, M->bit_s[2] + at(x, M->bdof[2]), at(v, M->bdof[2]), Om + at(v, M->bdof[3]), &WOB, &TOB);
     if (M->bdof[2] >= 0) f[M->bdof[2]] -= WOB;
     if (M->bdof[3] >= 0) f[M->bdof[3]] -= TOB;
     d->S[d->o_aux + 0] = WOB; d->S[d->o_aux + 1] = TOB; d->S[d->o_aux + 2] = Nmax; d->S[d->o_aux + 3] = ncont;
+    d->S[d->o_aux + 9] = jN; d->S[d->o_aux + 10] = pmax; d->S[d->o_aux + 11] = jP;
     d->S[d->o_aux + 4] += 1.0;
 }
 
@@ -471,19 +599,32 @@ static void assemble(DSInstance *d, double *A, const double *x, const double *v,
 static double c_beta(const DSInstance *d) { double a = d->M.alpha; return 0.25 * (1.0 - a) * (1.0 - a); }
 static double c_gamma(const DSInstance *d) { return 0.5 - d->M.alpha; }
 
+static int factor_body(DSInstance *d, double h, const double *x1, const double *v1, double Om1, double *A, double *z,
+                       double bb, double al, double ga, int mode1);
+
 /* the bordered iteration matrix at the iterate (x1, v1, Om1) for step h: LU of S, z = S^-1 c and the
    Schur complement d - b^T z. 0: ok, 1: non-positive pivot */
 static int factor(DSInstance *d, double h, const double *x1, const double *v1, double Om1) {
+    int mode1 = (int)VAL(d, VR_DRIVE_MODE) == 1, r;
+    double al = d->M.alpha, ga = c_gamma(d), bb = c_beta(d) * h * h;
+    clock_t c0 = d->prof ? clock() : 0;
+    r = factor_body(d, h, x1, v1, Om1, d->work, d->S + d->o_z, bb, al, ga, mode1);
+    if (d->prof) d->t_fac += (double)(clock() - c0) / CLOCKS_PER_SEC;
+    return r;
+}
+
+static int factor_body(DSInstance *d, double h, const double *x1, const double *v1, double Om1, double *A, double *z,
+                       double bb, double al, double ga, int mode1) {
     FModel *M = &d->M;
-    int n = M->n, i, mode1 = (int)VAL(d, VR_DRIVE_MODE) == 1;
-    double al = M->alpha, be = c_beta(d), ga = c_gamma(d), *A = d->S + d->o_lu, *z = d->S + d->o_z, s;
-    double bb = be * h * h;
+    int n = M->n, i;
+    double s;
     assemble(d, A, x1, v1, Om1, 1.0, (1.0 + al) * ga * h, (1.0 + al) * bb, d->cO);
     d->S[d->o_aux + 8] += 1.0;
     d->S[d->o_jvalid] = 0.0;
     if (band_lu(A, n, M->bw) != 0) return 1;
+    band_pack(A, n, M->bw, d->S + d->o_lu);
     for (i = 0; i < n; i++) z[i] = (1.0 + al) * (M->r_theta[i] + 0.5 * h * d->cO[i]);
-    band_solve(A, n, M->bw, z);
+    band_solve(d->S + d->o_lu, n, M->bw, z);
     /* Schur complement of the top-drive row: d - b^T z, b = beta h^2 T_row / J_td (drive_mode 1) */
     if (mode1) s = 1.0 - bb / VAL(d, VR_J_TD) * sdot(M->Tnz, M->nT, M->T_row, z);
     else s = 1.0 + 0.5 * h / VAL(d, VR_TAU_TD);
@@ -538,10 +679,78 @@ static void g_of(DSInstance *d, const double *x, const double *v, double Om, dou
     for (i = 0; i < n; i++) g[i] += M->r_theta[i] * w - d->f[i];
 }
 
-static double mnorm(const DSInstance *d, const double *y) { /* |y|_M with the band M */
-    band_mv(&d->M, d->M.Mb, y, d->tmp2);
-    { double s = dot(d->M.n, y, d->tmp2); return sqrt(s > 0.0 ? s : 0.0); }
+/* the HHT residual R = M a1 + (1 + alpha) g1 - alpha g0, g1 = g(x1, v1, Om1, w1) into g (as g_of),
+   in one pass over the five bands (the values of g_of and band_mv, operation for operation) */
+static void residual(DSInstance *d, const double *x, const double *v, const double *a, double Om, double w,
+                     const double *g0, double *g, double *R) {
+    const FModel *M = &d->M;
+    int n = M->n, bw = M->bw, W = M->W, i, k;
+    double O2 = Om * Om, sd = VAL(d, VR_DAMPING_SCALE), al = M->alpha, *f = d->f;
+    forces(d, x, v, Om, f);
+    if ((int)VAL(d, VR_DRIVE_MODE) == 0 && Om == VAL(d, VR_OMEGA_TD_SET) && d->Keff) {
+        /* at the set speed (drive_mode 0: Omega stays there exactly): three bands instead of five,
+           K(Om) and C(Om) combined once per (Om, sd); the path depends only on the state and the
+           inputs, so a replay gives the same numbers */
+        if (!d->keyValid || d->keyOm != Om || d->keySd != sd) {
+            size_t e, nW = (size_t)n * W;
+            for (e = 0; e < nW; e++) {
+                d->Keff[e] = M->K0b[e] + O2 * M->K2b[e];
+                d->Ceff[e] = sd * M->C0b[e] + Om * M->Gb[e];
+            }
+            d->keyOm = Om; d->keySd = sd; d->keyValid = 1;
+        }
+        i = 0;
+        while (i < n) { /* interior rows two at a time (six independent sums; each row's in its order) */
+            size_t r = (size_t)i * W;
+            const double *kk = d->Keff + r, *cc = d->Ceff + r, *m = M->Mb + r;
+            const double *xx = x + i - bw, *vv = v + i - bw, *aa = a + i - bw;
+            double sk = 0.0, sc = 0.0, sm = 0.0, gi;
+            if (i >= bw && i + 1 < n - bw) {
+                double tk = 0.0, tc = 0.0, tm = 0.0, gj;
+                for (k = 0; k < W; k++) {
+                    sk += kk[k] * xx[k]; sc += cc[k] * vv[k]; sm += m[k] * aa[k];
+                    tk += kk[W + k] * xx[k + 1]; tc += cc[W + k] * vv[k + 1]; tm += m[W + k] * aa[k + 1];
+                }
+                gj = tk + tc;
+                gj += M->r_theta[i + 1] * w - f[i + 1];
+                g[i + 1] = gj;
+                R[i + 1] = tm + ((1.0 + al) * gj - al * g0[i + 1]);
+            } else {
+                int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+                for (k = lo; k < hi; k++) {
+                    sk += kk[k] * xx[k];
+                    sc += cc[k] * vv[k];
+                    sm += m[k] * aa[k];
+                }
+            }
+            gi = sk + sc;
+            gi += M->r_theta[i] * w - f[i];
+            g[i] = gi;
+            R[i] = sm + ((1.0 + al) * gi - al * g0[i]);
+            i += i >= bw && i + 1 < n - bw ? 2 : 1;
+        }
+        return;
+    }
+    for (i = 0; i < n; i++) {
+        size_t r = (size_t)i * W;
+        const double *k0 = M->K0b + r, *k2 = M->K2b + r, *c0 = M->C0b + r, *gb = M->Gb + r, *m = M->Mb + r;
+        const double *xx = x + i - bw, *vv = v + i - bw, *aa = a + i - bw;
+        int lo = band_lo(i, bw), hi = band_hi(i, bw, n, W);
+        double s0 = 0.0, s2 = 0.0, sc = 0.0, sg = 0.0, sm = 0.0, gi;
+        for (k = lo; k < hi; k++) {
+            s0 += k0[k] * xx[k];
+            s2 += k2[k] * xx[k];
+            sc += c0[k] * vv[k];
+            sg += gb[k] * vv[k];
+            sm += m[k] * aa[k];
+        }
+        gi = (s0 + O2 * s2) + (sd * sc + Om * sg) + 0.0;
+        gi += M->r_theta[i] * w - f[i];
+        g[i] = gi;
+        R[i] = sm + ((1.0 + al) * gi - al * g0[i]);
+    }
 }
+
 
 /* one HHT-alpha step of size h. 0: accepted (state advanced); 1: error too large (*err);
    2: Newton failed (or a non-positive pivot) with a fresh iteration matrix.
@@ -572,12 +781,12 @@ static int try_step(DSInstance *d, double h, double *err) {
             }
             d->S[d->o_jstale] = 0.0;
         }
-        g_of(d, x1, v1, Om1, w1, d->tmp);
-        band_mv(M, M->Mb, a1, R);
-        for (i = 0; i < n; i++) R[i] += (1.0 + al) * d->tmp[i] - al * g0[i];
+        if (d->prof) { clock_t c0 = clock(); residual(d, x1, v1, a1, Om1, w1, g0, d->tmp, R); d->t_res += (double)(clock() - c0) / CLOCKS_PER_SEC; }
+        else residual(d, x1, v1, a1, Om1, w1, g0, d->tmp, R);
         R2 = w1 - phi(d, x1, Om1);
         d->S[d->o_aux + 5] += 1.0;
-        bordered_solve(d, h, R, R2, da, &dw);
+        if (d->prof) { clock_t c0 = clock(); bordered_solve(d, h, R, R2, da, &dw); d->t_solve += (double)(clock() - c0) / CLOCKS_PER_SEC; }
+        else bordered_solve(d, h, R, R2, da, &dw);
         for (i = 0; i < n; i++) {
             double t = be * h * h * da[i];
             nrm += M->mdiag[i] * t * t;
@@ -614,17 +823,35 @@ static int try_step(DSInstance *d, double h, double *err) {
     if (it >= 3 || theta > THETA_STALE) d->S[d->o_jstale] = 1.0;
     predict(d, h, a1, w1, x1, v1, &Om1);
     /* local error: |beta - 1/6| h^2 |a1 - a0|_M / (rtol (|x1|_M + x_ref)) and the Omega term */
-    for (i = 0; i < n; i++) d->tmp[i] = a1[i] - a0[i];
+    /* the norms |a1 - a0|_M, |x1|_M from the upper half of M (symmetric) in one pass */
+    for (i = 0; i < n; i++) d->tmp2[i] = a1[i] - a0[i];
     {
-        double e = fabs(be - 1.0 / 6.0) * h * h * mnorm(d, d->tmp) / (rtol * (mnorm(d, x1) + xref));
-        double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0));
+        double ea, ex;
+        band_quad2(M, M->Mb, d->tmp2, x1, &ea, &ex);
+        double e = fabs(be - 1.0 / 6.0) * h * h * sqrt(ea > 0.0 ? ea : 0.0) / (rtol * (sqrt(ex > 0.0 ? ex : 0.0) + xref));
+        double eo = h / 12.0 * (w1 - omd0) / (rtol * (fabs(Om1) + 1.0)), el = 0.0, c = fabs(be - 1.0 / 6.0) * h * h;
+        int j;
+        /* local error at every stop: the same estimate on the node's lateral (u, v) displacement
+           against rtol times its radial clearance j0. The global M-norm alone lets one node's error
+           be rtol |x|_M / sqrt(m_node): paper-3d, a few um per step at a 38 kg bit node, the
+           penetration scale itself (k_c = 1e9 N/m: kN of contact force), and a kicked run with
+           1 ms steps went into a spurious violent whirl that 50 us steps do not show */
+        for (j = 0; j < M->nc; j++) {
+            const int *q = M->cdof + 3 * j;
+            double du = q[0] >= 0 ? a1[q[0]] - a0[q[0]] : 0.0, dv = q[1] >= 0 ? a1[q[1]] - a0[q[1]] : 0.0;
+            double t = M->j0[j] > 0.0 ? c * sqrt(du * du + dv * dv) / (rtol * M->j0[j]) : 0.0;
+            if (t > el) el = t;
+        }
         *err = sqrt(e * e + eo * eo);
+        if (el > *err) *err = el;
     }
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
     /* accepted: g1 from R = 0, g1 = (alpha g0 - M a1)/(1 + alpha) (to the Newton tolerance) */
-    band_mv(M, M->Mb, a1, d->tmp);
-    for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - d->tmp[i]) / (1.0 + al);
+    if (al != 0.0) { /* g1 enters the next residual only through alpha g1 */
+        band_mv(M, M->Mb, a1, da);
+        for (i = 0; i < n; i++) d->S[d->o_g + i] = (al * g0[i] - da[i]) / (1.0 + al);
+    } else memcpy(d->S + d->o_g, d->tmp, sizeof(double) * n); /* g at the last iterate (unused: alpha = 0) */
     memcpy(d->S + d->o_ap, a0, sizeof(double) * n);
     d->S[d->o_ap + n] = omd0;
     d->S[d->o_hp] = h;
@@ -641,14 +868,15 @@ static int try_step(DSInstance *d, double h, double *err) {
 static int consistent_accel(DSInstance *d) {
     FModel *M = &d->M;
     int n = M->n, i;
-    double *x = d->S + d->o_x, *v = d->S + d->o_v, *a = d->S + d->o_a, Om = d->S[d->o_om], w, *A = d->S + d->o_lu;
+    double *x = d->S + d->o_x, *v = d->S + d->o_v, *a = d->S + d->o_a, Om = d->S[d->o_om], w, *A = d->work;
     w = phi(d, x, Om);
     g_of(d, x, v, Om, w, d->S + d->o_g);
     memcpy(A, M->Mb, sizeof(double) * (size_t)n * M->W);
     d->S[d->o_jvalid] = 0.0;
     if (band_lu(A, n, M->bw) != 0) return 1;
+    band_pack(A, n, M->bw, d->S + d->o_lu);
     for (i = 0; i < n; i++) a[i] = -d->S[d->o_g + i];
-    band_solve(A, n, M->bw, a);
+    band_solve(d->S + d->o_lu, n, M->bw, a);
     d->S[d->o_omd] = w;
     return 0;
 }
@@ -661,8 +889,8 @@ static double omega_bit(const DSInstance *d) { return d->S[d->o_om] + at(d->S + 
 
 /* ------------------------------------------------------------------ outputs */
 static int is_contact_output(const DSInstance *d, unsigned vr) {
-    return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS || vr == VR_ENERGY ||
-           (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout));
+    return vr == VR_CONTACT_FORCE_MAX || vr == VR_N_CONTACTS ||
+           (vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + N_FOUT - 1)); /* not the residual */
 }
 
 static void update_outputs(DSInstance *d) {
@@ -683,17 +911,45 @@ static void update_outputs(DSInstance *d) {
     VAL(d, VR_SSI) = ssi_value(d);
     VAL(d, VR_SUBSTEPS) = d->S[d->o_nsteps];
     d->S[d->o_cstale] = 1.0;
+    d->S[d->o_estale] = 1.0;
 }
 
 /* the contact group and the energy, evaluated at the current state when read */
 static void contact_outputs(DSInstance *d) {
     FModel *M = &d->M;
-    int n = M->n, i, j, k;
+    int k;
     const double *x = d->S + d->o_x, *v = d->S + d->o_v;
-    double Om = d->S[d->o_om], E = 0.0, kb = VAL(d, VR_K_BIT), *kx = d->tmp, *mv = d->tmp2;
+    double Om = d->S[d->o_om];
     forces(d, x, v, Om, d->f);
     VAL(d, VR_CONTACT_FORCE_MAX) = d->S[d->o_aux + 2] > 0.0 ? d->S[d->o_aux + 2] : 0.0;
     VAL(d, VR_N_CONTACTS) = d->S[d->o_aux + 3];
+    {
+        int jN = (int)d->S[d->o_aux + 9], jP = (int)d->S[d->o_aux + 11];
+        double *fo = d->S + d->o_fout;
+        fo[0] = d->S[d->o_aux + 10];
+        fo[1] = jP >= 0 ? M->md[jP] : 0.0;
+        fo[2] = jN >= 0 && d->S[d->o_aux + 2] > 0.0 ? M->md[jN] : 0.0;
+        fo[3] = M->bit_s[0] + at(x, M->bdof[0]);
+        fo[4] = M->bit_s[1] + at(x, M->bdof[1]);
+    }
+    for (k = 0; k < M->nout; k++) {
+        int jj = M->out_idx[k];
+        const int *q = M->cdof + 3 * jj;
+        double u = M->c_s[3 * jj] + at(x, q[0]), w = M->c_s[3 * jj + 1] + at(x, q[1]), F[3], N, G;
+        wall(d, jj, x, v, Om, F, &N, &G, NULL);
+        d->S[d->o_dyn + k] = sqrt(u * u + w * w);
+        d->S[d->o_dyn + M->nout + k] = N > 0.0 ? N : 0.0;
+    }
+    d->S[d->o_cstale] = 0.0;
+}
+
+/* the energy output, evaluated at the current state when read (three band products: not at every
+   communication point where only the contact outputs are read) */
+static void energy_output(DSInstance *d) {
+    FModel *M = &d->M;
+    int n = M->n, i, j;
+    const double *x = d->S + d->o_x, *v = d->S + d->o_v;
+    double Om = d->S[d->o_om], E = 0.0, kb = VAL(d, VR_K_BIT), *kx = d->tmp, *mv = d->tmp2;
     /* energy in the frame turning at Omega: 1/2 v^T M v + 1/2 x^T (K0 + Om^2 K2) x - f_bias^T x + U
        (the reduced core's definition in physical coordinates) */
     band_mv(M, M->K2b, x, kx);
@@ -711,15 +967,7 @@ static void contact_outputs(DSInstance *d) {
         E += bit_potential(kb, M->bit_s[2] + at(x, M->bdof[2]) - w_rock);
     }
     VAL(d, VR_ENERGY) = E;
-    for (k = 0; k < M->nout; k++) {
-        int jj = M->out_idx[k];
-        const int *q = M->cdof + 3 * jj;
-        double u = M->c_s[3 * jj] + at(x, q[0]), w = M->c_s[3 * jj + 1] + at(x, q[1]), F[3], N, G;
-        wall(d, jj, x, v, Om, F, &N, &G, NULL);
-        d->S[d->o_dyn + k] = sqrt(u * u + w * w);
-        d->S[d->o_dyn + M->nout + k] = N > 0.0 ? N : 0.0;
-    }
-    d->S[d->o_cstale] = 0.0;
+    d->S[d->o_estale] = 0.0;
 }
 
 /* ------------------------------------------------------------------ parameters */
@@ -752,7 +1000,7 @@ static int check_params(DSInstance *d) {
 int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
     if (vr >= 1 && vr <= VR_N_FIXED) return DS_IS_INT[vr - 1] == (want_integer ? 1 : 0);
     if (want_integer) return 0;
-    return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout);
+    return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + N_FOUT);
 }
 
 static const DSVarTable VARS = {VR_N_FIXED, DS_MIN, DS_MAX, DS_IS_INT, DS_CAUSALITY, DS_VARIABILITY, DS_NAME};
@@ -768,6 +1016,7 @@ int ds_set(DSInstance *d, unsigned vr, double value) {
             d->S[d->o_dirty] = 2.0;    /* consistent acceleration redone at the next step */
             d->S[d->o_jstale] = 1.0;   /* and the iteration matrix */
             d->S[d->o_cstale] = 1.0;
+            d->S[d->o_estale] = 1.0;
         }
     }
     VAL(d, vr) = value;
@@ -777,8 +1026,13 @@ int ds_set(DSInstance *d, unsigned vr, double value) {
 int ds_get(DSInstance *d, unsigned vr, double *value) {
     int no = d->M.nout;
     if (d->S[d->o_cstale] != 0.0 && is_contact_output(d, vr)) contact_outputs(d);
+    if (d->S[d->o_estale] != 0.0 && vr == VR_ENERGY) energy_output(d);
     if (vr >= 1 && vr <= VR_N_FIXED) { *value = VAL(d, vr); return DS_OK; }
     if (vr >= VR_DYN_BASE && vr - VR_DYN_BASE < (unsigned)(2 * no)) { *value = d->S[d->o_dyn + vr - VR_DYN_BASE]; return DS_OK; }
+    if (vr >= VR_DYN_BASE + 2 * no && vr - VR_DYN_BASE - 2 * no < (unsigned)N_FOUT) {
+        *value = d->S[d->o_fout + vr - VR_DYN_BASE - 2 * no];
+        return DS_OK;
+    }
     ds_log(d, DS_ERROR, "logStatusError", "value reference %u does not exist", vr);
     return DS_ERROR;
 }
@@ -791,9 +1045,10 @@ static void layout(DSInstance *d) {
     d->o_x = o; o += n; d->o_v = o; o += n; d->o_a = o; o += n; d->o_g = o; o += n;
     d->o_ap = o; o += n + 1;
     d->o_om = o++; d->o_omd = o++; d->o_h = o++; d->o_nsteps = o++; d->o_hp = o++;
-    d->o_jvalid = o++; d->o_jstale = o++; d->o_dirty = o++; d->o_cstale = o++;
+    d->o_jvalid = o++; d->o_jstale = o++; d->o_dirty = o++; d->o_cstale = o++; d->o_estale = o++;
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
+    d->o_fout = o; o += N_FOUT;
     /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
        rejected steps, failed Newton solves, factorisations */
     d->o_aux = o; o += N_AUX;
@@ -826,26 +1081,30 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
     if (tolerance_defined && tolerance > 0.0 && tolerance < 1.0) VAL(d, VR_RTOL) = tolerance;
 }
 
-/* Equilibrium (K0 + Om^2 K2) x = f(x, 0, Om) at the initial speed, from x = 0 (the quasi-static
-   state, where only the friction law differs: mu(v_g) instead of the static mu_s), by Newton on
-   the banded tangent K - J_x (in the LU area) with backtracking on the residual norm. 0: converged
-   (full Newton step below 1e-10 of |x|_Md + x_ref, or residual below 1e-9 |f_bias| + 1e-6 N) */
-static int equilibrium(DSInstance *d) {
+/* Newton on the equilibrium g(x) = (K0 + Om^2 K2) x - f(x, 0, Om) = 0 at the speed Om (the
+   transient laws at rest in the turning frame: wall law with mu(v_g = Om R_e), bit law), from the
+   current x, on the banded tangent K - J_x (in the LU area) with backtracking on the residual
+   norm. *res: the residual norm |g| [N] at the returned x, *iters += the iterations.
+   0: converged: full Newton step below 1e-10 of |x|_Md + x_ref, or residual below tol;
+   1: not converged. */
+static int equilibrium_at(DSInstance *d, double Om, int maxit, double tol, double *res, int *iters, double *AB,
+                          int *ipiv) {
     FModel *M = &d->M;
     int n = M->n, i, it;
-    double *x = d->S + d->o_x, *zero = d->v1, Om = d->S[d->o_om], *A = d->S + d->o_lu, *R = d->R, *dx = d->da;
-    double fb = sqrt(dot(n, M->f_bias, M->f_bias)), nr, nt;
+    double *x = d->S + d->o_x, *zero = d->v1, *A = d->S + d->o_lu, *R = d->R, *dx = d->da, nr, nt = 0.0;
     memset(zero, 0, sizeof(double) * n);
     d->S[d->o_jvalid] = 0.0;
     g_of(d, x, zero, Om, 0.0, R); /* r_theta w with w = 0: the equilibrium at constant speed */
     nr = sqrt(dot(n, R, R));
-    for (it = 0; it < 60; it++) {
+    *res = nr;
+    for (it = 0; it < maxit; it++) {
         double lam = 1.0, sx = 0.0, sn = 0.0;
-        if (nr <= 1e-9 * fb + 1e-6) return 0;
+        if (nr <= tol) return 0;
+        ++*iters;
         assemble(d, A, x, zero, Om, 0.0, 0.0, 1.0, NULL);
-        if (band_lu(A, n, M->bw) != 0) return 1;
+        if (band_lu_piv(A, n, M->bw, AB, ipiv) != 0) return 1;
         for (i = 0; i < n; i++) dx[i] = -R[i];
-        band_solve(A, n, M->bw, dx);
+        band_solve_piv(AB, ipiv, n, M->bw, dx);
         memcpy(d->x1, x, sizeof(double) * n);
         for (;;) {
             for (i = 0; i < n; i++) x[i] = d->x1[i] + lam * dx[i];
@@ -855,21 +1114,88 @@ static int equilibrium(DSInstance *d) {
             lam *= 0.5;
         }
         nr = nt;
+        *res = nr;
         for (i = 0; i < n; i++) { sx += M->mdiag[i] * dx[i] * dx[i]; sn += M->mdiag[i] * x[i] * x[i]; }
-        if (sqrt(sx) < 1e-10 * (sqrt(sn) + M->q_ref)) return 0;
+        if (lam == 1.0 && sqrt(sx) < 1e-10 * (sqrt(sn) + M->q_ref)) return 0;
     }
-    return nr <= 1e-6 * fb ? 0 : 1;
+    return nr <= tol ? 0 : 1;
 }
 
+/* The equilibrium at the initial speed, from x = 0 (the quasi-static state, where the static
+   friction mu_s of the quasi-static solver acts instead of the transient mu(v_g)). Newton first;
+   when it fails (hundreds of stops whose stiffness switches from 0 to k_c over 1/(pi lam_k) ~ 5e-11 m:
+   the line search stalls when a step moves nodes across the wall), by continuation in the stop
+   stiffness as the reduced core and the quasi-static solver: k_c scaled by s = 1e-4, 30 s, ... 1,
+   each stage from the equilibrium of the softer one (a failed stage retried with the square root
+   of the factor; a failed first stage with s = 1e-3, 1e-2, 0.1); k_c restored exactly afterwards.
+   Converged when the residual |g| is below 1e-9 |f_bias| + 1e-6 N (or the full Newton step is
+   negligible). *res the final residual [N], *iters the Newton iterations, *start the first
+   continuation factor (0: plain Newton). 0: converged, 1: not. */
+static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out) {
+    FModel *M = &d->M;
+    int n = M->n, nc = M->nc, j, r = 1;
+    double *x = d->S + d->o_x, Om = d->S[d->o_om], start, *kc0, *xs;
+    double tol = 1e-9 * sqrt(dot(n, M->f_bias, M->f_bias)) + 1e-6, *AB;
+    int *ipiv;
+    *iters = 0; *start_out = 0.0;
+    kc0 = (double *)malloc(sizeof(double) * ((size_t)nc + n + 1 + (size_t)n * (3 * M->bw + 1)));
+    ipiv = (int *)malloc(sizeof(int) * (size_t)n);
+    if (!kc0 || !ipiv) { free(kc0); free(ipiv); *res = -1.0; return 1; }
+    xs = kc0 + nc;
+    AB = xs + n;
+    if (equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv) == 0) { free(kc0); free(ipiv); return 0; }
+    memcpy(kc0, M->kc, sizeof(double) * nc);
+    for (start = 1e-4; r != 0 && start < 0.5; start *= 10.0) {
+        double scale = start, fac = 30.0;
+        *start_out = start;
+        memset(x, 0, sizeof(double) * n);
+        for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * scale;
+        r = equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv);
+        while (r == 0 && scale < 1.0) {
+            double next = scale * fac > 1.0 ? 1.0 : scale * fac;
+            memcpy(xs, x, sizeof(double) * n);
+            for (j = 0; j < nc; j++) M->kc[j] = kc0[j] * next;
+            if (equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv) == 0) scale = next;
+            else if ((fac = sqrt(fac)) < 1.1) r = 1;
+            else memcpy(x, xs, sizeof(double) * n);
+        }
+    }
+    memcpy(M->kc, kc0, sizeof(double) * nc);
+    free(kc0);
+    free(ipiv);
+    return r;
+}
+
+static int exit_init_body(DSInstance *d);
+
 int ds_exit_init(DSInstance *d) {
+    clock_t c0 = clock();
+    int r = exit_init_body(d);
+    if (d->prof) d->t_init += (double)(clock() - c0) / CLOCKS_PER_SEC;
+    return r;
+}
+
+static int exit_init_body(DSInstance *d) {
     int n = d->M.n, k;
     if (check_params(d) != DS_OK) return DS_ERROR;
     d->S[1] = d->S[2];
     memset(d->S + d->o_x, 0, sizeof(double) * 4 * n);
+    d->S[d->o_fout + 5] = 0.0;
     d->S[d->o_om] = VAL(d, VR_OMEGA_TD_SET);
-    if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1 && equilibrium(d) != 0) {
-        memset(d->S + d->o_x, 0, sizeof(double) * n);
-        ds_log(d, DS_WARNING, "logStatusWarning", "initial equilibrium not found; starting from the quasi-static state x = 0");
+    if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1) {
+        double res, start, fb = sqrt(dot(n, d->M.f_bias, d->M.f_bias));
+        int iters;
+        if (equilibrium(d, &res, &iters, &start) != 0) {
+            ds_log(d, DS_ERROR, "logStatusError",
+                   "initial equilibrium at omega = %g rad/s not found: residual %.3g N (%.3g of the static loads "
+                   "%.3g N) after %d Newton iterations with k_c continuation; set init_equilibrium = 0 to start "
+                   "from the quasi-static state", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), fb, iters);
+            return DS_ERROR;
+        }
+        d->S[d->o_fout + 5] = res;
+        ds_log(d, DS_OK, "logEvents", "initial equilibrium at omega = %g rad/s: residual %.3g N (%.3g of the static "
+               "loads), %d Newton iterations%s", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), iters,
+               start > 0.0 ? " with k_c continuation" : "");
     }
     k = (int)VAL(d, VR_KICK_MODE);
     if (k >= 1) d->S[d->o_v + k - 1] = VAL(d, VR_KICK_QD);
@@ -886,24 +1212,41 @@ int ds_exit_init(DSInstance *d) {
     ssi_sample(d, d->S[1]);
     update_outputs(d);
     contact_outputs(d);
+    energy_output(d);
     return DS_OK;
 }
 
 static void save_step_start(DSInstance *d) { memcpy(d->S0, d->S, sizeof(double) * d->o_cache); }
 
-static int step_discarded(DSInstance *d, double t, double at_t, double ht) {
+/* saved: the state block was copied at the step start (save_step_start); when not, no sub-step
+   was accepted and the state is that of the step start already (a rejected or failed try changes
+   only counters and the validity flags of the iteration matrix) */
+static int step_discarded(DSInstance *d, double t, double at_t, double ht, int saved) {
     ds_log(d, DS_DISCARD, "logStatusDiscard",
            "integrator failed at t = %.9g (step size %g, rtol %g, max_substeps %.0f): step from t = %.9g discarded, "
            "state rolled back to it; retry with a shorter communication step", at_t, ht, VAL(d, VR_RTOL),
            VAL(d, VR_MAX_SUBSTEPS), t);
-    memcpy(d->S, d->S0, sizeof(double) * d->o_cache);
+    if (saved) memcpy(d->S, d->S0, sizeof(double) * d->o_cache);
     d->S[d->o_jvalid] = 0.0; /* the iteration matrix is refactored by the next step */
     return DS_DISCARD;
 }
 
+static int do_step_body(DSInstance *d, double t, double H);
+
 int ds_do_step(DSInstance *d, double t, double H) {
+    clock_t c0;
+    int r;
+    if (!d->prof) return do_step_body(d, t, H);
+    c0 = clock();
+    r = do_step_body(d, t, H);
+    d->t_step += (double)(clock() - c0) / CLOCKS_PER_SEC;
+    return r;
+}
+
+static int do_step_body(DSInstance *d, double t, double H) {
     double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0, max_sub = VAL(d, VR_MAX_SUBSTEPS);
     long nsub = 0;
+    int saved = 0;
     if (!(H > 0.0) || !isfinite(H)) {
         ds_log(d, DS_ERROR, "logStatusError", "communicationStepSize: got %g; expected a finite number > 0", H);
         return DS_ERROR;
@@ -913,9 +1256,13 @@ int ds_do_step(DSInstance *d, double t, double H) {
         return DS_ERROR;
     }
     if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; }
-    save_step_start(d);
+    /* the rollback copy (~5 n doubles) only when the step can need it: before a consistent
+       acceleration, or before a try that is not the whole communication step (a single accepted
+       try ends the step; a failed one leaves the state as it was) */
     if (d->S[d->o_dirty] != 0.0) {
-        if (consistent_accel(d) != 0) return step_discarded(d, t, t, 0.0);
+        save_step_start(d);
+        saved = 1;
+        if (consistent_accel(d) != 0) return step_discarded(d, t, t, 0.0, saved);
         d->S[d->o_hp] = 0.0; /* no extrapolation across an input jump */
     }
     d->S[d->o_dirty] = 0.0;
@@ -926,6 +1273,7 @@ int ds_do_step(DSInstance *d, double t, double H) {
         int r;
         if (N < 1.0) N = 1.0;
         h = rem / N;
+        if (!saved && N > 1.0) { save_step_start(d); saved = 1; }
         r = try_step(d, h, &err);
         if (r == 0) {
             double fac = 0.9 * pow(err > 1e-8 ? err : 1e-8, -1.0 / 3.0);
@@ -944,7 +1292,7 @@ int ds_do_step(DSInstance *d, double t, double H) {
             ht = 0.25 * h;
             d->S[d->o_jvalid] = 0.0;
         }
-        if (ht < 1e-13 * (1.0 + fabs(t)) || (double)++nsub > max_sub) return step_discarded(d, t, t + elapsed, ht);
+        if (ht < 1e-13 * (1.0 + fabs(t)) || (double)++nsub > max_sub) return step_discarded(d, t, t + elapsed, ht, saved);
     }
     d->S[d->o_h] = ht;
     d->S[1] = t + H;
@@ -975,7 +1323,13 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->tmp2 = (double *)calloc(n, sizeof(double));
     d->cO = (double *)calloc(n, sizeof(double));
     d->xp = (double *)calloc(n + 1, sizeof(double));
-    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp) {
+    d->work = (double *)calloc((size_t)n * d->M.W, sizeof(double));
+    d->Keff = (double *)malloc(sizeof(double) * (size_t)n * d->M.W); /* optional: NULL -> five-band path */
+    d->Ceff = d->Keff ? (double *)malloc(sizeof(double) * (size_t)n * d->M.W) : NULL;
+    if (!d->Ceff) { free(d->Keff); d->Keff = NULL; }
+    d->keyValid = 0;
+    d->prof = getenv("DS_DEBUG") != NULL;
+    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp || !d->work) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -990,10 +1344,12 @@ void ds_free(DSInstance *d) {
         const double *a = d->S + d->o_aux;
         fprintf(stderr, "ds(full): steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f factorisations %.0f\n",
                 d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8]);
+        fprintf(stderr, "ds(full) cpu: init %.4f s doStep %.4f s residual %.4f s solve %.4f s factor %.4f s\n",
+                d->t_init, d->t_step, d->t_res, d->t_solve, d->t_fac);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.idblk);
     free(d->S); free(d->S0); free(d->x1); free(d->v1); free(d->R); free(d->da); free(d->f); free(d->tmp);
-    free(d->tmp2); free(d->cO); free(d->xp); free(d->name);
+    free(d->tmp2); free(d->cO); free(d->xp); free(d->Keff); free(d->Ceff); free(d->work); free(d->name);
     free(d);
 }
 
