@@ -23,6 +23,10 @@ def add_parser(sub) -> None:
     p.add_argument("--warm-iter", type=int, default=0,
                    help="FE: Newton iterations tried from the neighbouring state before the cold solve (default 0: none)")
     p.add_argument("--jobs", type=int, default=1, help="FE: processes solving the depths in parallel (default 1)")
+    p.add_argument("--no-equilibrium", default="stop", choices=("stop", "record"),
+                   help="FE: a state with no equilibrium by the buckling diagnosis (the string locks up): "
+                   "stop with that diagnosis (exit 1, default) or record it (NaN hook load and torque, null in "
+                   "tnd.json, the reason in its no_equilibrium list) and go on")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=run)
 
@@ -57,13 +61,26 @@ def run(args) -> int:
 
     data = run_tnd(args.case, args.out, depths=args.depths, friction=args.friction, operations=args.operations,
                    model=args.model, measured=args.measured, plots=not args.no_plots, warm_iter=args.warm_iter,
-                   jobs=args.jobs, progress=progress if sys.stderr.isatty() else None, **over)
+                   jobs=args.jobs, progress=progress if sys.stderr.isatty() else None,
+                   no_equilibrium=args.no_equilibrium, **over)
     d = data["depths_md"]
     parts = []
     for name in data["models"]:
         hl = data["hook_load"][name]
         op = data["operations"][0]
-        parts.append(f"{name}: {op} hook load at {d[-1]:.6g} m {hl[op][0][-1] / 1e3:.6g} kN")
+        v = hl[op][0][-1]
+        parts.append(f"{name}: {op} hook load at {d[-1]:.6g} m "
+                     + ("no equilibrium" if v is None else f"{v / 1e3:.6g} kN"))
     print(f"{data['case']}: {len(d)} depths x {len(data['operations'])} operations x {len(data['friction'])} "
           f"friction factors; {'; '.join(parts)}; {data['seconds']:.3g} s -> {Path(args.out) / 'tnd.json'}")
+    for name, fails in data["no_equilibrium"].items():
+        if fails:
+            print(f"{name}: {len(fails)} states with no equilibrium (NaN, null in tnd.json):")
+        groups: dict = {}
+        for f in fails:
+            groups.setdefault((f["operation"], f["friction"]), []).append(f)
+        for (op, mu), fs in groups.items():
+            ds = sorted(f["depth_md"] for f in fs)
+            mu_txt = "case mu_s" if mu is None else f"friction {mu:g}"
+            print(f"  {op}, {mu_txt}: {len(ds)} depths {ds[0]:.6g}-{ds[-1]:.6g} m; e.g. {fs[0]['reason']}")
     return 0

@@ -130,14 +130,22 @@ def contact_forces(p: StaticProblem, delta: np.ndarray):
     return F, J, c
 
 
-def _contact_vector(p: StaticProblem, delta: np.ndarray):
-    """Global contact force vector ``F_cs(delta)`` [N, N m] and the nodal contact (with its Jacobian)."""
+def _stop_data(p: StaticProblem):
+    """What :func:`_contact_vector` needs of the stop nodes, fixed within one Newton solve:
+    ``(ix, clearance, contact radius, mu_s, c_t, c_a)``, ``ix`` the (n_stops, 4) global indices of
+    their u, v, w, theta_z."""
     n = p.nodes
     m = p.mesh
     c_t, c_a = friction_direction(p.sense, p.Omega, p.trip_speed, m.contact_radius[n])
-    ix = dofs(n, ("u", "v", "w", "theta_z"))  # (n_contact, 4) global indices
-    c = static_contact(delta[ix[:, 0]], delta[ix[:, 1]], m.clearance[n], m.contact_radius[n], m.mu_s[n], p.law, c_t,
-                       c_a)
+    return dofs(n, ("u", "v", "w", "theta_z")), m.clearance[n], m.contact_radius[n], m.mu_s[n], c_t, c_a
+
+
+def _contact_vector(p: StaticProblem, delta: np.ndarray, stops=None):
+    """Global contact force vector ``F_cs(delta)`` [N, N m] and the nodal contact (with its Jacobian);
+    ``stops``: :func:`_stop_data` of ``p`` (made here when not given)."""
+    ix, j0, r_c, mu, c_t, c_a = _stop_data(p) if stops is None else stops
+    m = p.mesh
+    c = static_contact(delta[ix[:, 0]], delta[ix[:, 1]], j0, r_c, mu, p.law, c_t, c_a)
     F = np.zeros(m.n_dofs)
     F[ix[:, 0]], F[ix[:, 1]], F[ix[:, 2]], F[ix[:, 3]] = c.F[:, 0], c.F[:, 1], c.F_z, c.T
     return F, c
@@ -155,7 +163,8 @@ def _jacobian_values(c) -> np.ndarray:
 
 
 def solve_static(
-    problem: StaticProblem, settings: StaticSettings = StaticSettings(), delta0: np.ndarray | None = None
+    problem: StaticProblem, settings: StaticSettings = StaticSettings(), delta0: np.ndarray | None = None,
+    stalled=None, stiffening=None,
 ) -> StaticState:
     """Newton-Raphson on ``R(delta) = K delta - F_s - F_cs(delta) = 0`` (free dofs).
 
@@ -170,6 +179,16 @@ def solve_static(
     with a smaller factor. Converged when ``|d delta|/|delta| < eps0`` and ``|R| < rtol * scale``
     (scale = ``|F_s|`` + sum of contact force magnitudes) at the nominal ``k_c``.
 
+    ``stalled(problem, delta, residuals)`` (optional): asked after each Newton iteration of a stage
+    that has not converged yet, with the stage's problem, its iterate and the relative residuals of
+    its iterations so far; True ends the stage as not converged before its iteration cap, and the
+    continuation goes on as after any failed stage (a smaller stiffness increment from the last
+    converged stage, or the ConvergenceError). A failed stage's iterate is discarded, so a
+    ``stalled`` that only ends stages that would fail anyway leaves the path and the result of the
+    solve as they are and only saves the iterations (``model.tnd.lockup_stalled``).
+    ``stiffening`` (optional): the :func:`axial_stiffening` of the problem's mesh and reading,
+    made once for many problems on one mesh (it depends on the mesh and the reading only).
+
     Raises
     ------
     ConvergenceError
@@ -177,16 +196,17 @@ def solve_static(
         stage misses the tolerances in ``max_iter`` iterations.
     """
     with threadpool_limits(limits=1):  # small banded solves: BLAS threads only cost time on 2 cores
-        return _solve_static(problem, settings, delta0)
+        return _solve_static(problem, settings, delta0, stalled, stiffening)
 
 
-def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
+def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0, stalled=None, stiffening=None):
     p0 = problem
     F_a = None
     if p0.stiffening:  # K_GF of the start's own axial force (a warm start), else of the loads alone
         F_a = (axial_force_estimate(p0) if delta0 is None
                else element_axial_torque(p0.mesh, np.asarray(delta0).reshape(-1, 6), p0.reading)[0])
-    with_axial = _AxialStiffening(p0) if p0.stiffening else None
+    with_axial = ((stiffening.bind(p0) if stiffening is not None else _AxialStiffening(p0))
+                  if p0.stiffening else None)
     p = with_axial(F_a) if with_axial else p0
     free = p.free
     delta = np.zeros(p.mesh.n_dofs)
@@ -207,7 +227,7 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
         law = replace(p.law, k_c=k_nom * 10.0**log_target)
         ok, d_new, c, R, _ = _newton(
             replace(p, law=law), delta, settings.rtol if final else settings.stage_rtol, settings.eps0 if final else np.inf,
-            settings.max_iter if final else settings.stage_iter, history, 10.0**log_target,
+            settings.max_iter if final else settings.stage_iter, history, 10.0**log_target, stalled,
         )
         if ok:
             delta, log_k = d_new, log_target
@@ -243,7 +263,7 @@ def _solve_static(problem: StaticProblem, settings: StaticSettings, delta0):
 ROUNDOFF = 2.0
 
 
-def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
+def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage, stalled=None):
     """Newton iterations at one stop stiffness. Returns (converged, delta, contact, R, iterations).
 
     Converged when the relative step is below ``eps0`` and the residual below ``rtol`` times the
@@ -255,16 +275,25 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
     """
     free = p.free
     K = p.K
-    K_ff = K[free][:, free].tocsc()
-    abs_K = abs(K)
     eps = np.finfo(float).eps
-    solve = _BandSystem(K_ff, p, free)
+    solve = _BandSystem(K, p, free)
+    abs_K = None
+    stops = _stop_data(p)
 
     def residual(d):
-        F, c = _contact_vector(p, d)
+        F, c = _contact_vector(p, d, stops)
         return K @ d - p.F_s - F, c
 
+    K_fro = float(np.linalg.norm(K.data))  # |K|_F bounds |(|K| |d|)| and |K d| by |K|_F |d|
+    F_norm = float(np.linalg.norm(p.F_s))
+
     def floor(d, R):  # round-off level of R = K d - F_s - F_cs (F_cs = K d - F_s - R)
+        nonlocal abs_K
+        r = np.linalg.norm(R[free])
+        if r > 1.01 * ROUNDOFF * eps * (2.0 * K_fro * np.linalg.norm(d) + 2.0 * F_norm + r):
+            return 0.0  # above a bound of the floor (triangle inequality): r <= floor is False either way
+        if abs_K is None:
+            abs_K = abs(K)
         Kd = K @ d
         return ROUNDOFF * eps * np.linalg.norm((abs_K @ np.abs(d) + np.abs(p.F_s) + np.abs(Kd - p.F_s - R))[free])
 
@@ -289,47 +318,91 @@ def _newton(p: StaticProblem, delta, rtol, eps0, max_iter, history, stage):
             return True, delta, c, R, it
         if not np.isfinite(res):
             break
+        if stalled is not None and stalled(p, delta, [h[0] for h in history[len(history) - it:]]):
+            break
     return False, delta, c, R, max_iter
 
 
 class _BandSystem:
     """Newton matrix ``A = K_ff - dF_cs/d delta`` in LAPACK band storage, solved by banded LU.
 
-    The band of ``K_ff`` (fixed within one Newton solve) is laid out once; each solve copies it
-    and subtracts the contact Jacobian's entries in place (the same ``K_ij - J_ij`` as the
-    sparse difference, without building a sparse matrix), then :func:`_band_lu_solve`.
+    The band of ``K_ff`` (``K`` on the free dofs, fixed within one Newton solve) is laid out once
+    from ``K``'s CSR entries by :class:`_BandLayout` (no sparse slicing; the layout is kept for
+    every matrix of the same pattern, free dofs and stop nodes); each solve copies it and
+    subtracts the contact Jacobian's entries in place (the same ``K_ij - J_ij`` as the sparse
+    difference, without building a sparse matrix), then :func:`_band_lu_solve`.
     """
 
-    def __init__(self, K_ff: sp.csc_matrix, p: StaticProblem, free: np.ndarray):
-        self.K_ff, self.free, self.n_dofs = K_ff, free, p.mesh.n_dofs
-        nf = K_ff.shape[0]
-        pos = np.full(p.mesh.n_dofs, -1)
+    def __init__(self, K: sp.csr_matrix, p: StaticProblem, free: np.ndarray):
+        self.K, self.free, self.n_dofs = K, free, p.mesh.n_dofs
+        lay = _BandLayout.of(K, free, p.nodes, p.mesh.n_dofs)
+        self.lay = lay
+        self.kl, self.ku = lay.kl, lay.ku
+        ab0 = np.zeros(lay.n_rows * lay.nf)
+        ab0[lay.k_flat] = K.data[lay.k_keep]  # canonical: one entry per (row, col)
+        self.ab0 = ab0.reshape((lay.n_rows, lay.nf), order="F")  # LAPACK's order: factorised in place
+        self.ab = np.empty_like(self.ab0, order="F")
+        self.ab_flat = self.ab.reshape(-1, order="F")  # a view (both Fortran-ordered)
+
+    def __call__(self, c, b: np.ndarray) -> np.ndarray:
+        lay = self.lay
+        vals = _jacobian_values(c).ravel()[lay.keep]
+        ab = self.ab
+        np.copyto(ab, self.ab0)
+        self.ab_flat[lay.b_flat] -= vals  # one entry per (row, col): each node's own dofs
+        x = _band_lu_solve(ab, self.kl, self.ku, b)
+        if x is not None:
+            return x
+        J = sp.csr_matrix((vals, (lay.rows[lay.keep], lay.cols[lay.keep])), shape=(self.n_dofs,) * 2)
+        A = (self.K[self.free][:, self.free] - J[self.free][:, self.free]).tocsc()
+        return spla.splu(A, permc_spec="NATURAL").solve(b)
+
+
+class _BandLayout:
+    """Where the entries of a canonical CSR ``K`` on the free dofs and of the contact Jacobian
+    go in LAPACK band storage ``ab`` (``n_rows = 2 kl + ku + 1`` by ``nf``, Fortran order, as flat
+    indices): ``ab[k_flat] = K.data[k_keep]`` and ``ab[b_flat] -= J`` (``keep`` of the
+    Jacobian's entries on free dofs); ``kl``, ``ku`` the band widths of both patterns. One layout per (pattern, free dofs, stop nodes), cached on the last ones used."""
+
+    _last: list = []
+
+    def __init__(self, K: sp.csr_matrix, free: np.ndarray, nodes: np.ndarray, n_dofs: int):
+        if not K.has_canonical_format:
+            K.sum_duplicates()  # in place: a no-op on an assembled or summed matrix
+        self.indptr, self.indices, self.free, self.nodes = K.indptr, K.indices, free, nodes
+        nf = free.size
+        pos = np.full(n_dofs, -1)
         pos[free] = np.arange(nf)
-        rows, cols = _jacobian_pattern(p.nodes)
+        rows, cols = _jacobian_pattern(nodes)
         self.rows, self.cols = rows.ravel(), cols.ravel()
         rf, cf = pos[self.rows], pos[self.cols]
         self.keep = (rf >= 0) & (cf >= 0)
         rf, cf = rf[self.keep], cf[self.keep]
-        K_ff.sum_duplicates()  # a no-op on the canonical matrix of a slice
-        C = K_ff.tocoo()
-        off = C.row - C.col
+        kr = pos[np.repeat(np.arange(K.shape[0]), np.diff(K.indptr))]
+        kc = pos[K.indices]
+        self.k_keep = np.flatnonzero((kr >= 0) & (kc >= 0))
+        kr, kc = kr[self.k_keep], kc[self.k_keep]
+        off = kr - kc
         j_off = rf - cf
+        self.nf = nf
         self.kl = int(max(off.max(initial=0), j_off.max(initial=0), 0))
         self.ku = int(max(-off.min(initial=0), -j_off.min(initial=0), 0))
-        self.ab0 = np.zeros((2 * self.kl + self.ku + 1, nf))
-        self.ab0[self.kl + self.ku + off, C.col] = C.data  # canonical: one entry per (row, col)
-        self.brow, self.bcol = self.kl + self.ku + j_off, cf
+        self.n_rows = 2 * self.kl + self.ku + 1
+        self.k_flat = (self.kl + self.ku + off) + self.n_rows * kc  # Fortran order of (n_rows, nf)
+        self.b_flat = (self.kl + self.ku + j_off) + self.n_rows * cf
 
-    def __call__(self, c, b: np.ndarray) -> np.ndarray:
-        vals = _jacobian_values(c).ravel()[self.keep]
-        ab = self.ab0.copy()
-        ab[self.brow, self.bcol] -= vals  # one entry per (row, col): each node's own dofs
-        x = _band_lu_solve(ab, self.kl, self.ku, b)
-        if x is not None:
-            return x
-        J = sp.csr_matrix((vals, (self.rows[self.keep], self.cols[self.keep])), shape=(self.n_dofs,) * 2)
-        A = (self.K_ff - J[self.free][:, self.free]).tocsc()
-        return spla.splu(A, permc_spec="NATURAL").solve(b)
+    @classmethod
+    def of(cls, K: sp.csr_matrix, free: np.ndarray, nodes: np.ndarray, n_dofs: int) -> "_BandLayout":
+        def same(a, b):
+            return a is b or (a.shape == b.shape and np.array_equal(a, b))
+
+        for lay in cls._last:  # e.g. the pattern shared by K_a + K_GF(F_a) for every F_a
+            if (same(lay.indptr, K.indptr) and same(lay.indices, K.indices) and same(lay.free, free)
+                    and same(lay.nodes, nodes)):
+                return lay
+        lay = cls(K, free, nodes, n_dofs)
+        cls._last[:] = [lay] + cls._last[:1]
+        return lay
 
 
 def _band_system_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
@@ -378,6 +451,13 @@ def axial_force_estimate(p: StaticProblem) -> np.ndarray:
     return np.einsum("ei,ei->e", m.frames[:, 2, :], below)
 
 
+def axial_stiffening(p: StaticProblem) -> "_AxialStiffening":
+    """The map ``F_a -> `` the problem with stiffness ``K_a + K_GF(F_a)`` of ``p`` (its mesh and
+    reading), to be given to :func:`solve_static` for other problems on the same mesh and reading
+    (``_AxialStiffening.bind``): e.g. the operations and friction factors of one bit depth."""
+    return _AxialStiffening(p)
+
+
 class _AxialStiffening:
     """The problem whose stiffness is ``K_a + K_GF(F_a)``, for many ``F_a`` on one problem
     (``p.K`` is ``K_a``): ``K_GF`` is linear in ``F_a``, and each
@@ -385,7 +465,9 @@ class _AxialStiffening:
     element (block ``(i, i)`` from elements ``i - 1`` and ``i``, ``(i, i +- 1)`` from one). Two
     assemblies with ``F_a`` = 1 on the even and on the odd elements give the entries per unit force,
     ``K_GF(F_a).data = d_even F_a[e_even] + d_odd F_a[e_odd]`` (``e_*`` the element of that parity
-    at each entry), without assembling again."""
+    at each entry), without assembling again. When ``K_a`` has that same CSR pattern (as
+    ``model.assembly`` builds it), ``K_a + K_GF`` is the entrywise sum on it (the values of the
+    sparse sum; entries that cancel stay as explicit zeros)."""
 
     def __init__(self, p: StaticProblem):
         m = p.mesh
@@ -405,12 +487,32 @@ class _AxialStiffening:
         e_odd = np.where(row == col, np.where(row % 2 == 1, row, row - 1), low)
         self.e_even, self.e_odd = np.clip(e_even, 0, n_el - 1), np.clip(e_odd, 0, n_el - 1)
         self.d_even, self.d_odd = K_e.data, K_o.data
+        self._bind_K(p.K)
+
+    def _bind_K(self, K) -> None:
+        K = sp.csr_matrix(K)
+        self.K_data = None
+        if K.has_canonical_format and np.array_equal(K.indptr, self.indptr) and np.array_equal(K.indices, self.indices):
+            self.K_data = K.data
+
+    def bind(self, p: StaticProblem) -> "_AxialStiffening":
+        """This map for another problem on the same mesh and reading (its ``K`` is ``K_a``)."""
+        out = object.__new__(_AxialStiffening)
+        out.__dict__.update(self.__dict__)
+        out.p = p
+        out._bind_K(p.K)
+        return out
 
     def __call__(self, F_a) -> StaticProblem:
         F_a = np.asarray(F_a, dtype=float)
         data = self.d_even * F_a[self.e_even] + self.d_odd * F_a[self.e_odd]
-        K_gf = sp.csr_matrix((data, self.indices, self.indptr), shape=self.p.K.shape)
-        return replace(self.p, K=(self.p.K + K_gf).tocsr(), stiffening=False)
+        if self.K_data is not None:
+            K = sp.csr_matrix((self.K_data + data, self.indices, self.indptr), shape=self.p.K.shape)
+            K.has_canonical_format = True
+        else:
+            K_gf = sp.csr_matrix((data, self.indices, self.indptr), shape=self.p.K.shape)
+            K = (self.p.K + K_gf).tocsr()
+        return replace(self.p, K=K, stiffening=False)
 
 
 def _state(p: StaticProblem, delta, R, c, iterations, history) -> StaticState:
@@ -480,18 +582,21 @@ def element_axial_torque(m: Mesh, u: np.ndarray, reading: str = "paper") -> tupl
 
 def static_problem(mesh: Mesh, K_a: sp.spmatrix | None, free, fixed, law: ContactLaw, g: float, wob: float,
                    tob: float, Omega: float, friction: bool = True, reading: str = "paper",
-                   stiffening: bool = False, trip_speed: float = 0.0) -> StaticProblem:
+                   stiffening: bool = False, trip_speed: float = 0.0, K: sp.spmatrix | None = None) -> StaticProblem:
     """Build the static problem: buoyed weight, WOB/TOB at the bit, stops at ``mesh.can_contact``;
     friction against the sliding velocity (``Omega`` [rad/s], ``trip_speed`` [m/s], + downhole).
 
     ``reading``: how nodal rotations enter the elements and the loads (``"paper"`` or
     ``"bend"``, ``model.assembly.rotation_triads``); ``K_a`` is the elastic stiffness in the
     paper reading (``Matrices.K_a``), or None to assemble it; in the ``"bend"`` reading it is
-    always assembled. ``stiffening``: add ``K_GF`` of the state's axial force (module docstring).
+    assembled unless ``K`` gives it (the elastic stiffness in the ``reading``, e.g. made once for
+    many problems on one mesh). ``stiffening``: add ``K_GF`` of the state's axial force (module
+    docstring).
     """
     sense = (float(np.sign(Omega)) or float(trip_speed != 0.0)) if friction else 0.0
     F_s = gravity_load(mesh, g, reading) + bit_loads(mesh, wob, tob, float(np.sign(Omega)))
-    K = elastic_stiffness(mesh, reading) if (K_a is None or reading != "paper") else sp.csr_matrix(K_a)
+    if K is None:
+        K = elastic_stiffness(mesh, reading) if (K_a is None or reading != "paper") else sp.csr_matrix(K_a)
     return StaticProblem(
         mesh=mesh, K=K, F_s=F_s, free=np.asarray(free), fixed=np.asarray(fixed), law=law,
         nodes=np.flatnonzero(mesh.can_contact), sense=sense, Omega=float(Omega), reading=reading,

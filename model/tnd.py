@@ -29,15 +29,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from drillstring.model import elements as el
-from drillstring.model.assembly import assemble, dofs_from_held
+from drillstring.model.assembly import assemble, dofs_from_held, elastic_stiffness
 from drillstring.model.buckling import BucklingError, diagnose_failure
+from drillstring.model.buckling import buckling_loads as closed_form_buckling
 from drillstring.model.case import Case
 from drillstring.model.contact import contact_law
 from drillstring.model.errors import CaseError, ConvergenceError
 from drillstring.model.loads import buoyed_weight_per_length
 from drillstring.model.mesh import Mesh, build_mesh
 from drillstring.model.softstring import SoftString, buckling_loads, soft_string
-from drillstring.model.static import StaticSettings, StaticState, solve_static, static_problem
+from drillstring.model.static import (StaticSettings, StaticState, axial_stiffening, element_axial_torque,
+                                      solve_static, static_problem)
 from drillstring.model.survey import Trajectory, build_trajectory
 from drillstring.model.units import Text
 
@@ -317,22 +319,33 @@ def component_buckling(case: Case, full: Mesh, comp: np.ndarray, r_hole: np.ndar
 # --------------------------------------------------------------------------- FE
 @dataclass(frozen=True, eq=False)
 class DepthModel:
-    """The FE model at one bit depth: shortened case, mesh, elastic stiffness, held dofs."""
+    """The FE model at one bit depth: shortened case, mesh, elastic stiffness ``K_a`` (paper
+    reading) and ``K`` (the case's ``static.torque`` reading), held dofs, and the map
+    ``F_a -> K + K_GF(F_a)`` of the stress stiffening (``static.axial_stiffening``; None
+    without stiffening), shared by every operation and friction factor of the depth."""
 
     case: Case
     mesh: Mesh
     K_a: object
     free: np.ndarray
     fixed: np.ndarray
+    K: object = None
+    stiffening: object = None
 
 
 def depth_model(case: Case, bit_md: float, trajectory: Trajectory) -> DepthModel:
-    """Mesh and elastic stiffness ``K_a`` of the string shortened to ``bit_md`` [m]."""
+    """Mesh and elastic stiffness of the string shortened to ``bit_md`` [m]."""
     sub = string_at_depth(case, bit_md)
     mesh = build_mesh(sub, trajectory)
     K_a = assemble(mesh, el.stiffness(mesh.length, mesh.r_out, mesh.r_in, mesh.E, mesh.nu))
     dofs = dofs_from_held(mesh.n_nodes, case.boundary.top, case.boundary.bottom)
-    return DepthModel(case=sub, mesh=mesh, K_a=K_a, free=dofs.free, fixed=dofs.fixed)
+    reading = sub.static.torque
+    K = K_a if reading == "paper" else elastic_stiffness(mesh, reading)
+    stiff = None
+    if sub.static.stiffening:
+        stiff = axial_stiffening(static_problem(mesh, K_a, dofs.free, dofs.fixed, contact_law(sub), g=case.loads.gravity,
+                                                wob=0.0, tob=0.0, Omega=0.0, reading=reading, stiffening=True, K=K))
+    return DepthModel(case=sub, mesh=mesh, K_a=K_a, free=dofs.free, fixed=dofs.fixed, K=K, stiffening=stiff)
 
 
 def with_friction(mesh: Mesh, mu: float | None) -> Mesh:
@@ -362,19 +375,52 @@ def fe_state(dm: DepthModel, op: str, inputs: TndInputs, mu: float | None = None
     mesh = with_friction(dm.mesh, mu)
     p = static_problem(mesh, dm.K_a, dm.free, dm.fixed, contact_law(dm.case), g=inputs.gravity, wob=m.wob,
                        tob=m.tob, Omega=m.Omega, friction=True, trip_speed=m.axial,
-                       reading=dm.case.static.torque, stiffening=dm.case.static.stiffening)
+                       reading=dm.case.static.torque, stiffening=dm.case.static.stiffening, K=dm.K)
     if delta0 is not None and warm_iter > 0:
         try:
-            return solve_static(p, replace(settings, max_iter=warm_iter), delta0)
+            return solve_static(p, replace(settings, max_iter=warm_iter), delta0, stiffening=dm.stiffening)
         except ConvergenceError:
             pass
     try:
-        return solve_static(p, settings)
+        return solve_static(p, settings, stalled=lockup_stalled(inputs.gravity), stiffening=dm.stiffening)
     except ConvergenceError as err:
         msg = None if err.axial_force is None else diagnose_failure(p, err.axial_force, inputs.gravity, str(err))
         if msg is None:
             raise
         raise BucklingError(msg) from None
+
+
+def helically_buckled(mesh: Mesh, axial_force: np.ndarray, g: float) -> bool:
+    """Whether any element's compression exceeds its closed-form helical buckling load
+    (``model.buckling.buckling_loads``: ``C > F_hel``)."""
+    b = closed_form_buckling(mesh, g, axial_force)
+    return bool(np.any(b.compression > b.helical))
+
+
+#: Stall test of :func:`lockup_stalled`: from iteration ``STALL_AFTER`` of a stage on, the stage
+#: ends as failed when its residual is above ``STALL_DROP`` times its value ``STALL_WINDOW``
+#: iterations earlier and the iterate is helically buckled.
+STALL_AFTER, STALL_WINDOW, STALL_DROP = 22, 6, 0.5
+
+
+def lockup_stalled(g: float):
+    """The ``stalled`` test given to ``solve_static`` by :func:`fe_state`: a continuation stage
+    whose residual has not halved over the last ``STALL_WINDOW`` iterations (from iteration
+    ``STALL_AFTER`` on) while its iterate is in compression above the closed-form helical
+    buckling load (:func:`helically_buckled`) ends there as failed instead of running to its cap
+    of ``StaticSettings.stage_iter`` (30) iterations. Such a stage does not converge (measured on
+    every stage of the paper-3d bench, docs/tnd.md), and a failed stage's iterate is discarded:
+    the solve goes on as it would have (retries from the last converged stage, then the buckling
+    diagnosis of a state with no equilibrium), with fewer iterations.
+    """
+    def stalled(p, delta, res) -> bool:
+        n = len(res)
+        if n < STALL_AFTER or res[-1] < STALL_DROP * res[-1 - STALL_WINDOW]:
+            return False
+        F_a = element_axial_torque(p.mesh, delta.reshape(-1, 6), p.reading)[0]
+        return helically_buckled(p.mesh, F_a, g)
+
+    return stalled
 
 
 def map_state(md_from: np.ndarray, delta_from: np.ndarray, md_to: np.ndarray, fixed: np.ndarray) -> np.ndarray:
@@ -408,10 +454,10 @@ def fe_sweep(case: Case, depths, operations=OPERATIONS, friction=(None,), inputs
     Each solve first tries a warm start (``warm_iter`` iterations, 0: none, see :func:`fe_state`):
     the previous depth's state of the same operation and friction carried over by MD
     (:func:`map_state`); at the deepest depth the first operation's state for the others.
-    ``progress(i, n)`` is called after each depth; ``info`` counts solves, Newton iterations
-    and warm starts that converged. Warm starts are off by default: at the nominal stop stiffness
-    they did not converge on paper-3d (docs/tnd.md). ``jobs > 1`` solves interleaved subsets of
-    the depths in that many processes (each depth is independent when no warm start is used).
+    ``progress(i, n)`` is called after each depth (in one process); ``info`` counts solves,
+    Newton iterations and warm starts that converged. Warm starts are off by default: at the nominal stop stiffness
+    they did not converge on paper-3d (docs/tnd.md). ``jobs > 1`` solves the depths in that many
+    processes (:func:`_fe_parallel`; each depth is independent when no warm start is used).
     ``buckled = "record"``: a state with no equilibrium by the buckling diagnosis of
     :func:`fe_state` gets NaN hook load and torque and its one-line reason in
     ``info["no_equilibrium"]`` (``(depth [m], operation, friction, reason)``), and the sweep goes
@@ -482,12 +528,19 @@ def _fe_chunk(case, depths, operations, friction, inputs, settings, warm_iter, b
 
 def _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter, jobs, t0,
                  buckled="raise") -> TndResult:
-    """:func:`fe_sweep` over interleaved subsets of the depths in ``jobs`` processes, merged."""
+    """:func:`fe_sweep` over the depths in ``jobs`` processes, merged. Without warm starts each
+    depth is a task of its own, handed out deepest (longest string, most work) first to whichever
+    process is free, so that both cores stay busy to the end; with warm starts (``warm_iter`` >
+    0), whose chains run from one depth to the next, each process takes an interleaved subset."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    chunks = [np.arange(depths.size)[::-1][k::jobs] for k in range(min(jobs, depths.size))]
-    with ProcessPoolExecutor(len(chunks), mp_context=multiprocessing.get_context("spawn")) as pool:
+    order = np.arange(depths.size)[::-1]  # deepest first
+    if warm_iter > 0:
+        chunks = [order[k::jobs] for k in range(min(jobs, depths.size))]
+    else:
+        chunks = [order[k:k + 1] for k in range(depths.size)]
+    with ProcessPoolExecutor(min(jobs, len(chunks)), mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(_fe_chunk, case, depths[c], operations, friction, inputs, settings, warm_iter,
                                buckled) for c in chunks]
         parts = [f.result() for f in futures]
@@ -495,11 +548,12 @@ def _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter
     hook, torque = np.zeros(shape), np.zeros(shape)
     info = {"solves": 0, "newton_iterations": 0, "warm_starts_converged": 0, "no_equilibrium": []}
     for c, r in zip(chunks, parts):
-        order = np.argsort(depths[c])
-        hook[:, :, c[order]] = r.hook_load
-        torque[:, :, c[order]] = r.surface_torque
+        idx = np.sort(c)  # each part's depths are sorted
+        hook[:, :, idx] = r.hook_load
+        torque[:, :, idx] = r.surface_torque
         for k in info:
             info[k] += r.info[k]
-    info.update(seconds=time.perf_counter() - t0, jobs=len(chunks))
+    info["no_equilibrium"].sort(key=lambda f: (f[0], f[1], -1.0 if f[2] is None else f[2]))
+    info.update(seconds=time.perf_counter() - t0, jobs=min(jobs, len(chunks)))
     return TndResult(model="fe", depths=depths, operations=tuple(operations), friction=tuple(friction),
                      hook_load=hook, surface_torque=torque, profiles=parts[0].profiles, info=info)

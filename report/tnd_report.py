@@ -146,15 +146,26 @@ def tnd_to_dict(case: Case, inputs: TndInputs, results: dict[str, TndResult]) ->
                    "rop": inputs.rop, "wob": inputs.wob, "tob": inputs.tob, "gravity": inputs.gravity},
         "hook_load": {}, "surface_torque": {}, "profiles": {}, "solver": {},
     }
+    out["no_equilibrium"] = {}
     for name, r in results.items():
-        out["hook_load"][name] = {op: r.hook_load[i].tolist() for i, op in enumerate(r.operations)}
-        out["surface_torque"][name] = {op: r.surface_torque[i].tolist() for i, op in enumerate(r.operations)}
+        out["hook_load"][name] = {op: _json_list(r.hook_load[i]) for i, op in enumerate(r.operations)}
+        out["surface_torque"][name] = {op: _json_list(r.surface_torque[i]) for i, op in enumerate(r.operations)}
         out["profiles"][name] = {
-            op: [{k: np.asarray(getattr(r.profiles[(op, j)], k)).tolist() for k in PROFILE_KEYS}
+            op: [None if (op, j) not in r.profiles else
+                 {k: np.asarray(getattr(r.profiles[(op, j)], k)).tolist() for k in PROFILE_KEYS}
                  for j in range(len(r.friction))] for op in r.operations}
-        out["solver"][name] = r.info
+        fails = r.info.get("no_equilibrium", [])
+        out["no_equilibrium"][name] = [
+            {"depth_md": float(d), "operation": op, "friction": None if mu is None else float(mu), "reason": why}
+            for d, op, mu, why in fails]
+        out["solver"][name] = {k: v for k, v in r.info.items() if k != "no_equilibrium"}
     out["profiles_depth_md"] = float(first.depths[-1])
     return out
+
+
+def _json_list(a: np.ndarray) -> list:
+    """Nested lists of ``a`` with NaN (a state with no equilibrium) as None (JSON ``null``)."""
+    return np.where(np.isnan(a), None, a).tolist()
 
 
 def write_csv(path: Path, results: dict[str, TndResult]) -> None:
@@ -188,7 +199,10 @@ def _legend(ax, results: dict[str, TndResult], ops, extra=()):
     ax.legend(handles=h, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
 
 
-def _curves(ax, results, key, ops, scale):
+def _curves(ax, results, key, ops, scale) -> bool:
+    """The curves of ``key``; states with no equilibrium (NaN) as crosses on the zero line in the
+    operation's colour. Returns whether there were any."""
+    gaps = False
     for name, r in results.items():
         data = getattr(r, key)
         every = max(1, r.depths.size // 25)
@@ -198,6 +212,18 @@ def _curves(ax, results, key, ops, scale):
             for j in range(len(r.friction)):
                 ax.plot(data[i, j] / scale, r.depths, color=COLOURS[op], ls=STYLES[j % 4],
                         lw=0.8 if name == "fe" else 1.4, marker=MARKERS[name], ms=3, markevery=every)
+                nan = np.isnan(data[i, j])
+                if nan.any():
+                    gaps = True
+                    ax.plot(np.zeros(nan.sum()), r.depths[nan], ls="none", marker="X", ms=6, color=COLOURS[op],
+                            mec="k", mew=0.5)
+    return gaps
+
+
+def _gap_handle():
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], color="0.5", marker="X", mec="k", mew=0.5, lw=0, label="no equilibrium (lock-up)")
 
 
 def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None) -> list[Path]:
@@ -215,8 +241,7 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
     files = []
 
     fig, ax = plt.subplots(figsize=(9, 6))
-    _curves(ax, results, "hook_load", first.operations, fs)
-    extra = []
+    extra = [_gap_handle()] if _curves(ax, results, "hook_load", first.operations, fs) else []
     if measured is not None:
         ax.plot(measured[1] / fs, measured[0], "kx", ms=6, mew=1.5)
         extra.append(Line2D([], [], color="k", marker="x", lw=0, label="measured"))
@@ -230,13 +255,13 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
 
     rotating = [op for op in first.operations if op in ("rotate-off", "drill")] or list(first.operations)
     fig, ax = plt.subplots(figsize=(9, 6))
-    _curves(ax, results, "surface_torque", rotating, ts)
+    gaps = _curves(ax, results, "surface_torque", rotating, ts)
     ax.set(xlabel=f"surface torque [{tu_txt}]", ylabel="bit depth MD [m]",
            title=f"{case.name}: surface torque (rotating operations){one}")
     ax.set_xlim(left=0)
     ax.invert_yaxis()
     ax.grid(alpha=0.3)
-    _legend(ax, results, rotating)
+    _legend(ax, results, rotating, [_gap_handle()] if gaps else [])
     if "fe" in results:
         fig.text(0.01, 0.005, "FE: the geometrically linear model's torque does not follow the bend; in a curved "
                  "well it is below TOB + the wall friction torques (docs/tnd.md)", fontsize=7, color="0.3")
@@ -244,8 +269,11 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
 
     for name, r in results.items():
         for j, f in enumerate(r.friction):
+            ops = [op for op in r.operations if (op, j) in r.profiles]  # no equilibrium: no profile
+            if not ops:
+                continue
             fig, axs = plt.subplots(1, 4, figsize=(13, 6), sharey=True)
-            for op in r.operations:
+            for op in ops:
                 p = r.profiles[(op, j)]
                 c = COLOURS[op]
                 axs[0].plot(p.tension / fs, p.md, color=c)
@@ -254,7 +282,7 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
                 axs[2].step(sf / fs, sm, color=c, lw=0.9, where="mid")
                 axs[3].plot(p.buckling_margin / fs, p.md, color=c)
             axs[3].axvline(0, color="k", lw=0.8)
-            margins = np.concatenate([r.profiles[(op, j)].buckling_margin for op in r.operations])
+            margins = np.concatenate([r.profiles[(op, j)].buckling_margin for op in ops])
             lo, hi = min(margins.min(), 0.0), np.percentile(margins, 90)  # BHA in gauge: loads off scale
             axs[3].set_xlim((lo - 0.05 * (hi - lo)) / fs, (hi + 0.1 * (hi - lo)) / fs)
             axs[0].axvline(0, color="0.6", lw=0.8)
@@ -265,7 +293,9 @@ def plot_tnd(case: Case, results: dict[str, TndResult], out: Path, measured=None
             for a in axs:
                 a.grid(alpha=0.3)
             axs[0].invert_yaxis()
-            h = [Line2D([], [], color=COLOURS[op], label=op) for op in r.operations]
+            h = [Line2D([], [], color=COLOURS[op], label=op) for op in ops]
+            h += [Line2D([], [], color=COLOURS[op], ls=":", label=f"{op}: no equilibrium")
+                  for op in r.operations if op not in ops]
             axs[3].legend(handles=h, loc="upper left", bbox_to_anchor=(1.04, 1.0), fontsize=8, frameon=False)
             fig.suptitle(f"{case.name}: {LABELS[name]}, {_friction_label(f)}, bit at {r.depths[-1]:.6g} m MD")
             tag = "case" if f is None else f"mu{f:g}"
@@ -284,16 +314,21 @@ def _save(fig, path: Path) -> Path:
 
 def run_tnd(case_name: str, out_dir: str | Path, depths: str | None = None, friction: str | None = None,
             operations: str | None = None, model: str = "both", measured: str | None = None,
-            plots: bool = True, warm_iter: int = 0, jobs: int = 1, progress=None, **overrides) -> dict:
+            plots: bool = True, warm_iter: int = 0, jobs: int = 1, progress=None, no_equilibrium: str = "stop",
+            **overrides) -> dict:
     """Load ``case_name``, sweep the depths with the chosen models, write ``tnd.json``,
     ``tnd.csv`` and the PNGs into ``out_dir``. ``overrides``: trip_speed [m/s], rpm, trip_rpm
-    [rev/min], rop [m/s], wob [N], tob [N m] replacing the case's ``[loads]``."""
+    [rev/min], rop [m/s], wob [N], tob [N m] replacing the case's ``[loads]``.
+    ``no_equilibrium``: ``"stop"`` raises the FE's BucklingError of a state with no equilibrium
+    (nothing written); ``"record"`` keeps it as NaN with its reason (``fe_sweep(buckled="record")``)."""
     from drillstring.model.tnd import check_depths
 
     t0 = time.perf_counter()
     case = load_case(case_name)
     if model not in ("fe", "soft", "both"):
         raise CaseError("model", model, "fe, soft or both")
+    if no_equilibrium not in ("stop", "record"):
+        raise CaseError("no_equilibrium", no_equilibrium, "stop or record")
     models = MODELS if model == "both" else (model,)
     inputs = TndInputs.from_case(case, **overrides)
     d = check_depths(case, parse_depths(depths, case))
@@ -309,7 +344,8 @@ def run_tnd(case_name: str, out_dir: str | Path, depths: str | None = None, fric
             results[name] = soft_sweep(case, d, ops, mus, inputs, trajectory=traj)
         else:
             results[name] = fe_sweep(case, d, ops, mus, inputs, trajectory=traj, progress=progress,
-                                     warm_iter=warm_iter, jobs=jobs)
+                                     warm_iter=warm_iter, jobs=jobs,
+                                     buckled="record" if no_equilibrium == "record" else "raise")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = tnd_to_dict(case, inputs, results)

@@ -341,3 +341,111 @@ def test_fe_state_that_locks_up_in_compression_stops_with_the_buckling_diagnosis
     assert (depth, op, mu) == (2000.0, "slide", 0.3)
     assert re.search(r"buckling: compression [\d.]+ kN > (helical|Dawson-Paslay|vertical heavy-string) critical "
                      r"[\d.]+ kN at MD [\d.]+-[\d.]+ m", reason), reason
+
+
+LOCKUP = r"buckling: compression [\d.]+ kN > (helical|Dawson-Paslay|vertical heavy-string) critical [\d.]+ kN at MD"
+
+
+def test_tnd_stops_at_a_state_without_equilibrium_by_default_with_the_diagnosis_and_exit_1(tmp_path):
+    """paper-3d sliding at 2000 m with friction 0.3 locks up (the soft string needs a negative
+    hook load there, test above): the command names the state and the buckling cause in one line,
+    exit code 1, and writes no result."""
+    out = cli("paper-3d", "--out", str(tmp_path), "--model", "fe", "--depths", "2000", "--operations", "slide",
+              "--friction", "0.3", "--no-plots")
+    assert out.returncode == 1, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert "bit depth 2000 m, slide, friction 0.3" in lines[0] and re.search(LOCKUP, lines[0]), lines[0]
+    assert not (tmp_path / "tnd.json").exists()
+
+
+def test_tnd_no_equilibrium_record_writes_null_with_the_reason_and_keeps_the_other_states(tmp_path):
+    """``--no-equilibrium record``: the lock-up state of the test above is null in ``tnd.json``
+    (NaN in ``tnd.csv``) with its depth, operation, friction factor and buckling reason in
+    ``no_equilibrium``, and the console says so; the pick-up of the same depth still solves and
+    is the FE's own state (positive, within 1.5 % of the independent soft string, the agreement
+    that docs/tnd.md reports for pick-up at this depth); the plots are drawn with the gap marked."""
+    import json
+
+    out = cli("paper-3d", "--out", str(tmp_path), "--model", "both", "--depths", "2000", "--operations",
+              "trip-out,slide", "--friction", "0.3", "--no-equilibrium", "record")
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / "tnd.json").read_text())  # strict JSON: no NaN tokens
+    fe, soft = data["hook_load"]["fe"], data["hook_load"]["soft"]
+    assert fe["slide"] == [[None]] and data["surface_torque"]["fe"]["slide"] == [[None]]
+    assert soft["slide"][0][0] < 0.0  # the soft string's lock-up: the top would have to push
+    assert fe["trip-out"][0][0] == pytest.approx(soft["trip-out"][0][0], rel=0.015)
+    (rec,) = data["no_equilibrium"]["fe"]
+    assert (rec["depth_md"], rec["operation"], rec["friction"]) == (2000.0, "slide", 0.3)
+    assert re.search(LOCKUP, rec["reason"]), rec["reason"]
+    assert data["no_equilibrium"]["soft"] == []
+    assert data["profiles"]["fe"]["slide"] == [None] and data["profiles"]["fe"]["trip-out"][0]["md"]
+    rows = [r.split(",") for r in (tmp_path / "tnd.csv").read_text().splitlines()[1:]]
+    assert [r[4] for r in rows if r[0] == "fe" and r[1] == "slide"] == ["nan"]
+    assert "1 states with no equilibrium" in out.stdout and "slide, friction 0.3" in out.stdout, out.stdout
+    for name in ("broomstick.png", "surface_torque.png", "profiles_fe_mu0.3.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+def _plain_state(dm, op, inputs, mu):
+    """The state solved as ``model.static`` does for any case: the problem built afresh (its
+    stiffness assembled, its own axial-stiffening map), no stall test."""
+    m = tnd.operation_motion(op, inputs)
+    p = static_problem(tnd.with_friction(dm.mesh, mu), None, dm.free, dm.fixed, tnd.contact_law(dm.case),
+                       g=inputs.gravity, wob=m.wob, tob=m.tob, Omega=m.Omega, trip_speed=m.axial,
+                       reading=dm.case.static.torque, stiffening=dm.case.static.stiffening)
+    return p, solve_static(p)
+
+
+def _stage_runs(history):
+    """The continuation stages of a solve in order: ``[(stop-stiffness fraction, iterations)]``."""
+    runs = []
+    for h in history:
+        if runs and runs[-1][0] == h[4]:
+            runs[-1][1] += 1
+        else:
+            runs.append([h[4], 1])
+    return runs
+
+
+def test_fe_state_with_shared_depth_matrices_and_stall_test_is_the_plain_static_state(monkeypatch):
+    """``fe_state`` solves with the depth's shared stiffness and axial-stiffening map and the
+    lock-up stall test (``tnd.lockup_stalled``); the plain solve builds everything afresh. A stage
+    the stall test ends is one that fails anyway, and a failed stage's iterate is discarded, so
+    the continuation is the same (the same stages in the same order, a stalled stage shorter) and
+    so is the state, to the solver's tolerance (relative step 1e-9: held to 1e-8 of the largest
+    displacement; residual 1e-8 of the load scale: hook load to 1e-8 of |F_s|). paper-3d sliding
+    at friction 0.4 with the bit at 1302 m has two failed stages on its way (the stall test ends
+    them) and converges, with the top pushing (a negative hook load); pick-up and drilling at
+    2000 m converge without a failed stage."""
+    case = load_case("paper-3d")
+    inputs = tnd.TndInputs.from_case(case)
+    traj = tnd.build_trajectory(case)
+    depths = np.linspace(tnd.bha_length(case), case.string_length, 50)
+    calls = []
+    real = tnd.lockup_stalled
+
+    def counting(g):
+        test = real(g)
+
+        def wrapped(p, delta, res):
+            calls.append(test(p, delta, res))
+            return calls[-1]
+        return wrapped
+
+    monkeypatch.setattr(tnd, "lockup_stalled", counting)
+    for depth, op, mu in ((depths[31], "slide", 0.4), (2000.0, "trip-out", 0.3), (2000.0, "drill", 0.3)):
+        dm = tnd.depth_model(case, depth, traj)
+        n0 = len(calls)
+        st = tnd.fe_state(dm, op, inputs, mu)
+        p, plain = _plain_state(dm, op, inputs, mu)
+        runs, plain_runs = _stage_runs(st.history), _stage_runs(plain.history)
+        assert [r[0] for r in runs] == [r[0] for r in plain_runs], (depth, op)
+        assert all(a[1] <= b[1] for a, b in zip(runs, plain_runs)), (depth, op)
+        if op == "slide":
+            assert any(calls[n0:]) and plain.hook_load < 0.0 and st.iterations < plain.iterations
+        else:
+            assert st.iterations == plain.iterations
+        assert np.abs(st.delta - plain.delta).max() <= 1e-8 * np.abs(plain.delta).max(), (depth, op)
+        assert abs(st.hook_load - plain.hook_load) <= 1e-8 * float(np.linalg.norm(p.F_s)), (depth, op)
+        assert abs(st.surface_torque - plain.surface_torque) <= 1e-8 * max(abs(plain.surface_torque), 1.0), (depth, op)
