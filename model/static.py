@@ -466,8 +466,9 @@ class _AxialStiffening:
     assemblies with ``F_a`` = 1 on the even and on the odd elements give the entries per unit force,
     ``K_GF(F_a).data = d_even F_a[e_even] + d_odd F_a[e_odd]`` (``e_*`` the element of that parity
     at each entry), without assembling again. When ``K_a`` has that same CSR pattern (as
-    ``model.assembly`` builds it), ``K_a + K_GF`` is the entrywise sum on it (the values of the
-    sparse sum; entries that cancel stay as explicit zeros)."""
+    ``model.assembly`` builds it), ``K_a + K_GF`` is the entrywise sum on it with the entries
+    that cancel to 0 removed: the same matrix (values, pattern, order) as the sparse sum, without
+    its pattern merge."""
 
     def __init__(self, p: StaticProblem):
         m = p.mesh
@@ -507,7 +508,12 @@ class _AxialStiffening:
         F_a = np.asarray(F_a, dtype=float)
         data = self.d_even * F_a[self.e_even] + self.d_odd * F_a[self.e_odd]
         if self.K_data is not None:
-            K = sp.csr_matrix((self.K_data + data, self.indices, self.indptr), shape=self.p.K.shape)
+            total = self.K_data + data
+            if total.all():
+                K = sp.csr_matrix((total, self.indices, self.indptr), shape=self.p.K.shape)
+            else:  # as the sparse sum: the entries that cancel dropped (and with them band width)
+                K = sp.csr_matrix((total, self.indices.copy(), self.indptr.copy()), shape=self.p.K.shape)
+                K.eliminate_zeros()
             K.has_canonical_format = True
         else:
             K_gf = sp.csr_matrix((data, self.indices, self.indptr), shape=self.p.K.shape)
