@@ -408,10 +408,14 @@ def lockup_stalled(g: float):
     whose residual has not halved over the last ``STALL_WINDOW`` iterations (from iteration
     ``STALL_AFTER`` on) while its iterate is in compression above the closed-form helical
     buckling load (:func:`helically_buckled`) ends there as failed instead of running to its cap
-    of ``StaticSettings.stage_iter`` (30) iterations. Such a stage does not converge (measured on
-    every stage of the paper-3d bench, docs/tnd.md), and a failed stage's iterate is discarded:
-    the solve goes on as it would have (retries from the last converged stage, then the buckling
-    diagnosis of a state with no equilibrium), with fewer iterations.
+    of ``StaticSettings.stage_iter`` (30) iterations. On the paper-3d bench no stage that
+    converges takes more than 21 iterations (4 108 stages, docs/tnd.md), so the stages it ends
+    are ones that fail anyway, and a failed stage's iterate is discarded: the solve goes on as it
+    would have (retries from the last converged stage, then the buckling diagnosis of a state with
+    no equilibrium), with fewer iterations. Elsewhere a stage it ends might have converged later;
+    the continuation then retries it with a smaller stiffness step, so a state that is found is
+    still converged to the solver's tolerances, and the worst case is a helically buckled state
+    reported without equilibrium that a longer stage would have found.
     """
     def stalled(p, delta, res) -> bool:
         n = len(res)
