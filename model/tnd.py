@@ -547,7 +547,12 @@ def _fe_parallel(case, depths, operations, friction, inputs, settings, warm_iter
     with ProcessPoolExecutor(min(jobs, len(chunks)), mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(_fe_chunk, case, depths[c], operations, friction, inputs, settings, warm_iter,
                                buckled) for c in chunks]
-        parts = [f.result() for f in futures]
+        try:
+            parts = [f.result() for f in futures]
+        except BaseException:  # e.g. a state without equilibrium (buckled = "raise"): the depths
+            for f in futures:  # not started yet are not solved
+                f.cancel()
+            raise
     shape = (len(operations), len(friction), depths.size)
     hook, torque = np.zeros(shape), np.zeros(shape)
     info = {"solves": 0, "newton_iterations": 0, "warm_starts_converged": 0, "no_equilibrium": []}
