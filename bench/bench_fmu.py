@@ -24,11 +24,21 @@ opening and closing and impacts up to ~2 MN develops.
 4. accuracy of the FMU's integrator against a tight scipy reference (DOP853, rtol 1e-10) of the
    same equations over the same window, from the same state.
 
-Usage: ``python bench/bench_fmu.py [CASE] [SIM_SECONDS]``.
+5. the operating points of issue 11 (60 rpm / 40 kN, 120 rpm / 20 kN, 200 rpm / 10 kN; each SIM_SECONDS
+   from the reduced equilibrium at its own speed): C host cost per doStep (whole run and, at 60 rpm /
+   40 kN, where the string stays in steady contact, the real-time factor against the 100x target;
+   at the others, stick-slip and whirl, against 30x) and, from an fmpy run reading the outputs every
+   step, the statistics over the second half of the run (10-20 s for 20 s): bit speed mean and
+   standard deviation, stick fraction (bit below 5 % of its mean), SSI (max - min)/(2 mean), surface
+   torque, WOB, contact_force_max mean / 99th percentile / max, n_contacts, largest bit_lateral,
+   and whether the run diverged (a doStep failed or the bit left the hole by more than its clearance).
+
+Usage: ``python bench/bench_fmu.py [CASE] [SIM_SECONDS] [--points]`` (``--points``: item 5 only).
 """
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -56,12 +66,16 @@ REPEAT = 5     # C host runs of the steady phase (median)
 def c_host(exe: Path, d: Path, sim: float, *args: str) -> tuple[float, dict, list[str]]:
     """Run the C host; returns (seconds per doStep, core counters, last output row)."""
     env = dict(os.environ, DS_DEBUG="1")
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = subprocess.run([str(exe), str(d), str(sim), str(H), *args], capture_output=True, text=True, check=True,
                        env=env)
     words = [ln for ln in r.stderr.splitlines() if ln.startswith("steps ")][-1].split()
     per_step = float(words[words.index("per_step") + 1])
     w = [ln for ln in r.stderr.splitlines() if ln.startswith("ds: steps ")][-1].split()[1:]
     counters = {w[i]: float(w[i + 1]) for i in range(0, len(w) - 1, 2)}
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # CPU seconds of the host process per doStep (robust to a loaded machine; wall time in per_step)
+    counters["cpu_per_step"] = (cpu1.ru_utime + cpu1.ru_stime - cpu0.ru_utime - cpu0.ru_stime) / round(sim / H)
     return per_step, counters, r.stdout.strip().splitlines()[-1].split()
 
 
@@ -78,10 +92,74 @@ def fmpy_step(d: Path, n: int) -> float:
     return (tb - ta) / max(n, 1)
 
 
+POINTS = ((60.0, 40e3), (120.0, 20e3), (200.0, 10e3))  # rpm, WOB [N] (issue 11)
+
+
+def build_host(tmp: Path) -> Path:
+    exe = tmp / "host"
+    subprocess.run(["gcc", "-O2", "-std=c99", "-I", str(ROOT / "fmu/c/fmi2"), str(ROOT / "fmu/c/host/host.c"),
+                    "-o", str(exe), "-ldl", "-lm"], check=True)
+    return exe
+
+
+def point_statistics(d: Path, rpm: float, wob: float, sim: float, clearance: float) -> dict:
+    """fmpy run at (rpm, wob) from the reduced equilibrium at that speed, outputs read every step;
+    statistics over the second half of the run."""
+    names = ("omega_bit", "contact_force_max", "n_contacts", "bit_lateral", "torque_surface", "wob")
+    s = open_slave(d)
+    s.init(omega_td_set=rpm * 2 * np.pi / 60, wob_set=wob)
+    ys, fail = [], None
+    for k in range(round(sim / H)):
+        try:
+            s.step(k * H, H)
+        except Exception as e:  # noqa: BLE001 (a failed doStep is a result here: the run diverged)
+            fail = f"doStep failed at t = {k * H:.3f} s ({str(e)[:80]})"
+            break
+        ys.append(s.get(*names))
+    s.free()
+    y = np.array(ys)
+    t = (np.arange(len(y)) + 1) * H
+    late = y[t > 0.5 * sim] if t.size and t[-1] > 0.5 * sim else y[len(y) // 2:]
+    w, F = late[:, 0], late[:, 1]
+    if fail is None and np.max(y[:, 3]) > clearance:
+        fail = f"bit lateral {np.max(y[:, 3]):.3g} m beyond the bit clearance {clearance:.3g} m"
+    return {"w_mean": w.mean(), "w_std": w.std(), "stick": float(np.mean(w < 0.05 * abs(w.mean()))),
+            "ssi": (w.max() - w.min()) / (2 * abs(w.mean())), "T_mean": late[:, 4].mean(), "T_std": late[:, 4].std(),
+            "wob_mean": late[:, 5].mean(), "wob_std": late[:, 5].std(), "F_mean": F.mean(),
+            "F_p99": np.percentile(F, 99), "F_max": F.max(), "nc_min": late[:, 2].min(), "nc_mean": late[:, 2].mean(),
+            "lat_max": late[:, 3].max(), "diverged": fail, "t_end": float(t[-1]) if t.size else 0.0}
+
+
+def operating_points(d: Path, exe: Path, sim: float, clearance: float) -> None:
+    """Item 5 of the module docstring: C host cost and fmpy statistics at the issue's points."""
+    print(f"operating points ({sim:g} s each, statistics over {0.5 * sim:g}-{sim:g} s; C host 1 ms steps, one core):")
+    for rpm, wob in POINTS:
+        try:
+            per_step, cnt, _ = c_host(exe, d, sim, f"omega_td_set={rpm * 2 * np.pi / 60!r}", f"wob_set={wob!r}")
+            target = 100 if rpm == POINTS[0][0] else 30
+            cpu = cnt["cpu_per_step"]
+            cost = (f"{per_step * 1e6:.0f} us per doStep (wall), real-time factor {H / per_step:.1f}; CPU time "
+                    f"{cpu * 1e6:.0f} us per doStep, {H / cpu:.1f}x [target >= {target}x: "
+                    f"{'met' if H / cpu >= target else 'NOT met'}]")
+            cost += f" ({cnt['steps'] / (sim / H):.2f} steps, {cnt['force_evals'] / (sim / H):.2f} force evaluations, " \
+                    f"{cnt['lu'] / (sim / H):.3f} LU per ms)"
+        except subprocess.CalledProcessError as e:
+            cost = f"C host failed (exit {e.returncode})"
+        st = point_statistics(d, rpm, wob, sim, clearance)
+        print(f"  {rpm:5.0f} rpm / {wob / 1e3:4.0f} kN: {cost}; uptime {os.getloadavg()[0]:.2f}")
+        print(f"      bit speed {st['w_mean']:.3f} +- {st['w_std']:.3f} rad/s, stick fraction {st['stick']:.3f}, SSI "
+              f"{st['ssi']:.2f}; torque {st['T_mean']:.0f} +- {st['T_std']:.0f} N m; WOB {st['wob_mean'] / 1e3:.1f} +- "
+              f"{st['wob_std'] / 1e3:.1f} kN; contact force mean {st['F_mean'] / 1e3:.1f} kN, p99 {st['F_p99'] / 1e3:.1f} "
+              f"kN, max {st['F_max'] / 1e3:.1f} kN; contacts {st['nc_min']:.0f}..{st['nc_mean']:.0f} (min..mean); bit "
+              f"lateral max {st['lat_max'] * 1e3:.2f} mm; diverged: {st['diverged'] or 'no'}")
+
+
 def main() -> None:
-    case = sys.argv[1] if len(sys.argv) > 1 else "paper-3d"
-    sim = float(sys.argv[2]) if len(sys.argv) > 2 else 20.0
-    print(f"cores: {os.cpu_count()}")
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    case = args[0] if args else "paper-3d"
+    sim = float(args[1]) if len(args) > 1 else 20.0
+    print(f"cores: {os.cpu_count()}; BLAS threads {os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}; "
+          f"load {os.getloadavg()}")
     tmp = Path(tempfile.mkdtemp())
     t0 = time.perf_counter()
     rm, profile = reduce_case(case, n_modes=DEFAULT_MODES)
@@ -92,6 +170,9 @@ def main() -> None:
     contact_nodes = int(np.sum(np.hypot(rm.c_static[:, 0], rm.c_static[:, 1]) >= rm.j0 * (1 - 1e-6)))
     print(f"case {case}: n = {rm.n} reduced coordinates ({DEFAULT_MODES} modes), {rm.nc} contact candidates "
           f"({contact_nodes} on the wall at the static state); reduce {t1 - t0:.2f} s, build+zip {t2 - t1:.2f} s")
+    if "--points" in sys.argv:
+        operating_points(d, build_host(tmp), sim, float(profile["hole_radius"][-1] - profile["contact_radius"][-1]))
+        return
 
     # 1. fmpy over the whole run (timed, 3 outputs read per step); a second, untimed run records
     #    the contact outputs, from which the end of the steady phase is found
@@ -188,6 +269,7 @@ def main() -> None:
         print(f"accuracy: FMU (rtol {rtol:g}) against DOP853 (rtol 1e-10) on the same reduced equations over "
               f"{WINDOW:g} s of whirl: max |q - q_ref| / max |q_ref| = {eq:.1e}, "
               f"max |omega_bit - ref| = {ew:.2e} rad/s (bit speed range {np.ptp(w_ref):.2f} rad/s)")
+    operating_points(d, exe, sim, float(profile["hole_radius"][-1] - profile["contact_radius"][-1]))
 
 
 if __name__ == "__main__":

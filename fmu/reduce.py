@@ -3,30 +3,32 @@
 The transient is written in ``delta = delta_s + T q`` about the quasi-static state. The basis
 ``T (n_free, n)`` is built from
 
-1. the ``n_modes`` lowest modes of ``(K_a + K_geo + K_b, M)`` (contacts closed, as in Campbell),
+1. the ``n_modes`` lowest modes of ``(K_a + K_geo + K_b, M)`` (contacts closed, as in Campbell;
+   as shapes only: ``K_b`` is not in the transient),
 2. the ``n_torsion`` lowest torsional modes (theta_z dofs only) and ``n_axial`` axial modes
    (w dofs only), so that the top drive, stick-slip and bit bounce are represented whatever the
    lateral mode count,
 3. static correction (attachment) modes ``(K_a + K_geo)^-1 e`` for unit loads on the bit u, v, w,
    theta_z and the inertial spin-up load ``M 1_theta``,
 4. the ``n_static`` lowest-frequency vectors of the attachment space of the contact candidates
-   (u and v unit loads at every candidate, M-orthogonalised against 1-3): they let contact
-   nodes leave and re-join the wall, which the permanent-contact modes alone cannot do,
+   (u and v unit loads at every candidate, M-orthogonalised against 1-3): lift-off shapes, with
+   which contact nodes leave and re-join the wall,
+5. two contact-zone vectors per zone (:func:`contact_zones`, ``zone_length``):
+   ``(K_a + K_geo + K_b + omega_z^2 M)^-1 w_z`` for the unit distributed load ``w_z`` over the zone
+   along the static normals and perpendicular to them (:func:`zone_loads`), ``omega_z = 2 pi
+   zone_frequency``: they move each zone with about its physical effective mass
+   (docs/fmu-validation.md §6),
 
 then M-orthonormalised and diagonalised on ``K_a + K_geo`` (so ``m = I`` and ``k0`` is diagonal
-when ``K_geo`` is symmetric). The transient stiffness is ``K(Omega) = K_a + K_geo + Omega^2 K_fe``
-(no ``K_b`` at the candidates, whose contacts are explicit; see below), the damping ``C(Omega) = C_ad + Omega G`` plus the modal
-fluid damping ``c_eta`` of §3.2 (computed with the basis frequencies).
+when ``K_geo`` is symmetric). The transient stiffness is ``K(Omega) = K_a + K_geo + Omega^2 K_fe``:
+no node is held by a linear (bilateral) spring. The damping is ``C(Omega) = C_ad + Omega G`` plus
+the modal fluid damping ``c_eta`` of §3.2 (computed with the basis frequencies).
 
-Contact candidates: nodes with a wall stop whose static gap ``G_s = r_s - j0 > -margin j0``. When
-there are more than ``max_candidates`` of them they are split in runs of consecutive nodes and
-each run is represented by its node closest to the wall. Hybrid contact: the candidates carry the
-nonlinear law (they can open, close, rub), the other nodes in contact at the static state keep the
-permanent-contact stiffness ``K_b`` (linearised, as in the Campbell model), so the transient
-stiffness is ``K_a + K_geo + K_b(non-candidates) + Omega^2 K_fe``. ``f_bias = -T^T (F_cs(candidates)
-+ F_bit,s)`` removes the static contact forces of the candidates and the static bit loads, which
-the FMU's own laws carry in the transient; the static contact forces (normal and friction) of the
-non-candidate nodes stay as constant loads.
+Contact candidates: every node with a wall stop whose static gap ``G_s = r_s - j0 > -margin j0``
+(``MARGIN``), plus the output nodes; each carries the nonlinear law of eqs. 2-4. ``f_bias =
+-T^T (F_cs(candidates) + F_bit,s)`` removes the static contact forces of the candidates (without
+the static law's off-contact offset, so that the transient law reproduces them at q = 0) and the
+static bit loads, which the FMU's own laws carry in the transient.
 """
 from __future__ import annotations
 
@@ -36,6 +38,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from drillstring.model.assembly import dof_selector, free_index
+from drillstring.model.contact import contact_law, off_contact_offset
 from drillstring.model.loads import bit_loads
 from drillstring.model.mesh import by_node, dof, dofs
 from drillstring.model.modes import ModalBasis, modal_basis, modal_fluid_damping
@@ -45,25 +48,65 @@ from drillstring.model.static import contact_forces, element_axial_torque
 from .reduced import ReducedModel
 from .transient import TransientSystem
 
-__all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "transient_system",
-           "transient_basis", "project"]
+__all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "contact_zones",
+           "zone_loads", "transient_system", "transient_basis", "project", "MARGIN", "ZONE_LENGTH"]
+
+#: Candidate margin: a node with a stop is a contact candidate when its static gap
+#: ``G_s > -MARGIN j0`` (docs/fmu.md, "Contact candidates and zones").
+MARGIN = 0.3
+#: Largest MD extent of a contact zone [m] (two basis vectors per zone; docs/fmu.md).
+ZONE_LENGTH = 30.0
+#: Frequency shift of the zone vectors [Hz]: ``(K_a + K_geo + K_b + (2 pi f_z)^2 M)^-1 w_z`` (docs/fmu.md:
+#: the unshifted static response swings the soft pipe spans between tool joints, 1e2-1e4 times the
+#: zone's effective mass; the shift confines it to the zone).
+ZONE_FREQUENCY = 100.0
 
 
-def select_candidates(mesh, static, margin: float, max_candidates: int):
-    """Candidate nodes and their group sizes.
+def select_candidates(mesh, static, margin: float, max_candidates: int | None = None):
+    """Candidate nodes: every node with a wall stop whose static gap ``G_s = r_s - j0 > -margin j0``.
+
+    ``max_candidates`` (None: no limit, the default) is the older grouped selection, kept for
+    callers that want it: beyond that many, the candidates are split in runs of consecutive nodes
+    and each run is represented by its node closest to the wall.
 
     Returns
     -------
-    nodes : (nc,) int, representatives (mesh node indices, increasing MD)
-    weight : (nc,) float, number of mesh nodes each representative stands for
+    nodes : (nc,) int, candidate nodes (mesh node indices, increasing MD)
+    weight : (nc,) float, number of mesh nodes each candidate stands for (1 without grouping)
     """
     G = static.radial_displacement - mesh.clearance
     near = np.flatnonzero(mesh.can_contact & (G > -margin * mesh.clearance))
-    if near.size <= max_candidates:
+    if max_candidates is None or near.size <= max_candidates:
         return near, np.ones(near.size)
     groups = np.array_split(near, max_candidates)
     reps = np.array([g[np.argmax(G[g])] for g in groups])
     return reps, np.array([float(g.size) for g in groups])
+
+
+def contact_zones(md: np.ndarray, cand: np.ndarray, zone_length: float) -> list[np.ndarray]:
+    """Contact zones: runs of consecutive candidate nodes, each run split into the fewest pieces
+    of at most ``zone_length`` [m] of MD (equal node counts).
+
+    Parameters
+    ----------
+    md : (n_nodes,) measured depth of the nodes [m]; cand : (nc,) increasing candidate nodes;
+    n_static : int, lowest vectors of the candidates' static attachment space (lift-off shapes)
+    zone_length : float, largest MD extent of a zone [m] (> 0)
+
+    Returns
+    -------
+    list of (n_z,) int arrays of node indices (mesh nodes), in MD order, covering ``cand``.
+    """
+    cand = np.asarray(cand, int)
+    if cand.size == 0:
+        return []
+    runs = np.split(cand, np.flatnonzero(np.diff(md[cand]) > zone_length) + 1)
+    zones = []
+    for r in runs:
+        ext = float(md[r[-1]] - md[r[0]])
+        k = max(1, int(np.ceil(ext / zone_length - 1e-9)))
+        zones.extend(z for z in np.array_split(r, min(k, r.size)) if z.size)
+    return zones
 
 
 def _subspace_modes(K, M, dofs, k):
@@ -142,13 +185,13 @@ def _orient(T: np.ndarray, w2: np.ndarray, tangential=None, rtol: float = 1e-9) 
     return T
 
 
-def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: float = 0.1,
-                     max_candidates: int = 48, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5):
+def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: float = MARGIN,
+                     max_candidates: int | None = None, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5):
     """The unreduced transient equations on the free dofs (sparse), before any basis is chosen.
 
     ``M xdd + (C_ad + Omega G) xd + (K_t + Omega^2 K_fe) x + M 1_theta dOmega/dt
-    = f_bias + sum_j P_j^T F_j + P_bit^T F_bit`` with ``K_t = K_a + K_geo + K_b`` (non-candidates),
-    ``f_bias = -(F_cs(candidates) + F_bit,s)``; the contact candidates, output nodes and laws are
+    = f_bias + sum_j P_j^T F_j + P_bit^T F_bit`` with ``K_t = K_a + K_geo`` (no ``K_b``: the
+    candidates carry the wall law), ``f_bias = -(F_cs(candidates) + F_bit,s)``; the contact candidates, output nodes and laws are
     those of :func:`reduce_for_transient` (same parameters). :func:`reduce_for_transient`
     projects exactly this system on its basis ``T``; ``fmu.full_order`` integrates it unreduced.
 
@@ -178,13 +221,9 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
     order = np.argsort(cand)
     cand, weight = cand[order], weight[order]
     out_idx = np.searchsorted(cand, out_nodes)
-    # hybrid contact: permanent (linearised) contact K_b at the static contact nodes that are not
-    # candidates, explicit nonlinear contact at the candidates
-    keep = np.ones(nf)
-    p = pos[dofs(cand, ("u", "v"))].ravel()
-    keep[p[p >= 0]] = 0.0
-    D = sp.diags(keep)
-    Kt = (lm.K_a + lm.K_geo + D @ lm.K_b @ D).tocsr()
+    # no permanent-contact stiffness K_b anywhere: every node that can touch the wall in the run is
+    # a candidate and carries the nonlinear law; the others are off the wall by more than the margin
+    Kt = (lm.K_a + lm.K_geo).tocsr()
 
     def selector(nodes, names):
         return dof_selector(mesh.n_dofs, free, nodes, names)
@@ -209,6 +248,16 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
         F_cand = np.zeros(mesh.n_dofs)
         idx = dofs(cand, ("u", "v", "theta_z"))
         F_cand[idx] = F_cs[idx]
+        # the static law is eq. 2 shifted by its off-contact offset k_c/(pi^2 lam_k) (model/contact.py),
+        # the transient law is eq. 2: remove the offset from the candidates' static normal forces so that
+        # at q = 0 the transient law reproduces them exactly (q = 0 an equilibrium without friction)
+        uv = d[cand][:, :2]
+        r = np.linalg.norm(uv, axis=1)
+        nrm = np.where(r[:, None] > 0, uv / np.maximum(r, 1e-300)[:, None], 0.0)
+        iu, iv = dofs(cand, ("u", "v")).T
+        off = off_contact_offset(contact_law(case))
+        F_cand[iu] += off * nrm[:, 0]
+        F_cand[iv] += off * nrm[:, 1]
         f_bias = -(F_cand + F_bit)[free]
         K_a_full = sp.csr_matrix(K_a_full)
         top_tz, top_w = dof(0, "theta_z"), dof(0, "w")
@@ -233,8 +282,10 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
 
 
 def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_a_full=None,
-                         n_static: int = 16, n_torsion: int = 3, n_axial: int = 2, margin: float = 0.1,
-                         max_candidates: int = 48, n_out: int = 5, k_bit: float = 1e8, c_bit: float = 1e5,
+                         zone_length: float = ZONE_LENGTH, zone_frequency: float = ZONE_FREQUENCY,
+                         n_static: int = 16, n_torsion: int = 3, n_axial: int = 2,
+                         margin: float = MARGIN, max_candidates: int | None = None, n_out: int = 5,
+                         k_bit: float = 1e8, c_bit: float = 1e5,
                          full_order: bool = False):
     """Reduce a LinearModel to a :class:`ReducedModel` and the profile data.
 
@@ -249,9 +300,13 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     n_modes : int, permanent-contact modes in the basis
     static_problem : StaticProblem giving ``F_s`` (gravity, buoyancy, WOB, TOB) [N]
     K_a_full : (n_dofs, n_dofs) elastic stiffness on all dofs (support reactions)
-    n_static, n_torsion, n_axial : int, basis enrichment (module docstring)
+    n_static : int, lowest vectors of the candidates' static attachment space (lift-off shapes)
+    zone_length : float, largest MD extent of a contact zone [m] (two basis vectors per zone)
+    zone_frequency : float, shift of the zone vectors ``(K_a + K_geo + K_b + (2 pi f_z)^2 M)^-1 w_z`` [Hz]
+    n_torsion, n_axial : int, basis enrichment (module docstring)
     margin : float, candidate gap margin as a fraction of the clearance
-    max_candidates : int, largest number of contact candidates (grouping beyond)
+    max_candidates : int or None, largest number of contact candidates (grouping beyond; None:
+        every node within the margin, the default)
     n_out : int, output nodes equally spaced along MD (added to the candidates)
     k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
     full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
@@ -264,7 +319,8 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     """
     ts = transient_system(case, lm, static_problem=static_problem, K_a_full=K_a_full, margin=margin,
                           max_candidates=max_candidates, n_out=n_out, k_bit=k_bit, c_bit=c_bit)
-    T, w2, c_ax = transient_basis(lm, ts, n_modes, n_static=n_static, n_torsion=n_torsion, n_axial=n_axial)
+    T, w2, c_ax = transient_basis(lm, ts, n_modes, zone_length=zone_length, zone_frequency=zone_frequency,
+                                  n_static=n_static, n_torsion=n_torsion, n_axial=n_axial, margin=margin)
     if full_order:  # identity basis on the free dofs: the same equations unreduced (validation)
         T = np.eye(ts.n)
         w2 = np.zeros(ts.n)
@@ -302,13 +358,16 @@ def profile_data(mesh, static, shapes: np.ndarray, ts, rm: ReducedModel, w2: np.
             "out_nodes": ts.out_nodes, "omega2": w2}
 
 
-def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int = 3, n_axial: int = 2):
+def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
+                    zone_frequency: float = ZONE_FREQUENCY, n_static: int = 16, n_torsion: int = 3,
+                    n_axial: int = 2, margin: float = MARGIN):
     """The basis ``T (n_free, n)`` of the module docstring for the system ``ts``.
 
     Returns
     -------
     T : (n_free, n) M-orthonormal, diagonalising ``K_t``; w2 : (n,) its ``omega^2`` [rad^2/s^2];
-    c_ax : axial static compliance ``K_t^-1`` at the bit w [m/N] (0 when the bit w is held).
+    c_ax : axial static compliance ``(K_a + K_geo + K_b)^-1`` at the bit w [m/N] (contacts closed;
+    0 when the bit w is held).
     """
 
     mesh = lm.mesh
@@ -318,7 +377,6 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     M = ts.M
     Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
     Kt = ts.K0
-    cand = ts.cand_nodes
     basis = modal_basis(lm, min(n_modes, nf - 1))
 
     def free_pos(nodes, name):  # positions in the free dofs of dof ``name`` at the nodes not held
@@ -329,15 +387,7 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     parts = [basis.Phi,
              _subspace_modes(Kb, M, free_pos(all_nodes, "theta_z"), n_torsion),
              _subspace_modes(Kb, M, free_pos(all_nodes, "w"), n_axial)]
-    try:
-        lu = spla.splu(Kt.tocsc())
-        solve = lu.solve
-        probe = solve(np.ones(nf))
-        if not np.all(np.isfinite(probe)):
-            raise RuntimeError
-    except Exception:  # singular without the contacts: regularise with K_b
-        lu = spla.splu(Kb.tocsc())
-        solve = lu.solve
+    solve = _factor(Kt, Kb)
     bit = mesh.n_nodes - 1
     loads = []
     for name in ("u", "v", "w", "theta_z"):
@@ -349,23 +399,76 @@ def transient_basis(lm, ts, n_modes: int, *, n_static: int = 16, n_torsion: int 
     parts.append(np.column_stack([solve(e) for e in loads]))
     V = np.column_stack(parts)
     V, _ = _m_orthonormal(V, M, Kb)
-    if n_static > 0 and cand.size:
+    cand = ts.cand_nodes
+    if n_static > 0 and cand.size:  # lift-off shapes: lowest vectors of the candidates' static attachment space
         E = np.zeros((nf, 2 * cand.size))
         p = pos[dofs(cand, ("u", "v"))]  # (nc, 2)
         j, a = np.nonzero(p >= 0)
         E[p[j, a], 2 * j + a] = 1.0
-        X = np.column_stack([solve(E[:, c]) for c in range(E.shape[1]) if E[:, c].any()])
+        X = solve(E[:, np.any(E != 0, axis=0)])
         X = X - V @ (V.T @ (M @ X))
-        R, w2 = _m_orthonormal(X, M, Kt)
+        R, _ = _m_orthonormal(X, M, Kt)
         V = np.column_stack([V, R[:, :n_static]])
+    G = lm.static.radial_displacement - mesh.clearance
+    near = np.asarray(cand)[G[cand] > -margin * mesh.clearance[cand]]  # not the output nodes off the wall
+    W = zone_loads(ts, mesh, pos, zone_length, near)
+    if W.shape[1]:
+        solve_b = spla.splu((Kb + (2.0 * np.pi * zone_frequency) ** 2 * M).tocsc()).solve
+        X = solve_b(W)
+        X = X - V @ (V.T @ (M @ X))
+        X = X / np.sqrt(np.maximum(np.einsum("ij,ij->j", X, M @ X), 1e-300))  # M-norm 1 (scale-free rank test)
+        V = np.column_stack([V, X])
     T, w2 = _m_orthonormal(V, M, Kt, tangential=_tangential_rows(ts))
+    # the quasi-static axial compliance at the bit with the contacts closed (K_b): the wall holds
+    # the string laterally while the hook moves it (K_a + K_geo alone lets a curved string
+    # straighten freely, a compliance many times larger that would put the bit off bottom)
     c_ax = 0.0
     bit_w = pos[dof(bit, "w")]
     if bit_w >= 0:
         e_w = np.zeros(nf)
         e_w[bit_w] = 1.0
-        c_ax = float(solve(e_w)[bit_w])
+        c_ax = float(spla.splu(Kb.tocsc()).solve(e_w)[bit_w])
     return T, w2, c_ax
+
+
+def _factor(Kt, Kb):
+    """``solve`` of ``K_t`` (sparse LU), or of ``K_b``-regularised ``K_a + K_geo + K_b`` when
+    ``K_t`` is singular (a string held laterally by its contacts only)."""
+    try:
+        solve = spla.splu(Kt.tocsc()).solve
+        if not np.all(np.isfinite(solve(np.ones(Kt.shape[0])))):
+            raise RuntimeError
+        return solve
+    except Exception:  # singular without the contacts: regularise with K_b
+        return spla.splu(Kb.tocsc()).solve
+
+
+def zone_loads(ts, mesh, pos, zone_length: float, nodes=None) -> np.ndarray:
+    """Unit distributed lateral loads over the contact zones, on the free dofs: ``(n_free, 2 n_z)``.
+
+    Zone ``z`` (:func:`contact_zones` of the candidates ``nodes``, default all of ``ts``,
+    ``zone_length`` [m]): column ``2z`` loads
+    each zone node ``i`` along its static normal ``n_i = (u_s, v_s)/r_s`` (nodal frame), column
+    ``2z + 1`` along ``t_i = (-n_y, n_x)``, each with ``1/n_z`` of a unit total load [N] (a
+    candidate at the centre, ``r_s = 0``, gets the zone's mean normal).
+    """
+    cand = np.asarray(ts.cand_nodes, int)
+    zones = contact_zones(mesh.md, cand if nodes is None else np.asarray(nodes, int), zone_length)
+    W = np.zeros((ts.n, 2 * len(zones)))
+    uv = np.asarray(ts.c_static)[:, :2]
+    for z, nodes in enumerate(zones):
+        j = np.searchsorted(cand, nodes)
+        nrm = uv[j] / np.maximum(np.linalg.norm(uv[j], axis=1), 1e-300)[:, None]
+        mean = nrm.sum(axis=0)
+        mean = mean / np.linalg.norm(mean) if np.linalg.norm(mean) > 0 else np.array([1.0, 0.0])
+        nrm[np.linalg.norm(uv[j], axis=1) == 0] = mean
+        tan = np.column_stack([-nrm[:, 1], nrm[:, 0]])
+        for k, d in enumerate(("u", "v")):
+            p = pos[dof(nodes, d)]
+            ok = p >= 0
+            W[p[ok], 2 * z] = nrm[ok, k] / nodes.size
+            W[p[ok], 2 * z + 1] = tan[ok, k] / nodes.size
+    return W[:, np.any(W != 0, axis=0)] if W.size else W
 
 
 def _tangential_rows(ts):

@@ -10,7 +10,7 @@ import scipy.sparse as sp
 
 from drillstring.fmu.export import export_fmu, package_fmu
 from drillstring.fmu.validation.full_order import equilibrium, full_order_system, integrate, node_selector, reduced_system
-from drillstring.fmu.reduce import reduce_for_transient
+from drillstring.fmu.reduce import MARGIN, reduce_for_transient
 from drillstring.fmu.validation.reference import default_params
 from drillstring.fmu.validation.slave import open_slave, unzip
 from drillstring.model.campbell import campbell
@@ -282,10 +282,10 @@ def test_initial_equilibrium_far_from_the_export_speed_by_continuation(paper3d_f
 
 def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(paper3d_fmu):
     """paper-3d at its case point (100 rpm, WOB 40 kN) for 12 s, through the onset of stick-slip
-    and whirl: the nodes that are not contact candidates (no nonlinear law; linear K_b where in
-    static contact, nothing elsewhere) must not enter the wall by more than the candidate margin
-    0.1 j0 (a node that does has left the set the hybrid model assumed: raise max_candidates or
-    margin). Reconstructed along MD from q (profile.npz)."""
+    and whirl: the nodes that are not contact candidates (no contact law: their static gap is
+    wider than the margin, fmu.reduce.MARGIN j0; no node carries a linear spring) must not enter
+    the wall by more than that margin (a node that does has left the set the model assumed: raise
+    the margin). Reconstructed along MD from q (profile.npz)."""
     u = paper3d_fmu
     prof = np.load(u / "resources" / "profile.npz")
     n = prof["shapes"].shape[2]
@@ -301,4 +301,120 @@ def test_penetration_at_non_candidate_nodes_stays_below_the_candidate_margin(pap
     worst = (gap[:, non] / prof["clearance"][non]).max()
     print(f"largest non-candidate penetration {gap[:, non].max():.3g} m = {worst:.3g} j0; "
           f"candidates {gap[:, prof['cand_nodes']].max():.3g} m")
-    assert worst < 0.1
+    assert worst < MARGIN
+
+
+# ---------------------------------------------------------------- q = 0 is an equilibrium (issue 11 item 2)
+CURVED_CASE = """
+name = "curved-300"
+description = "300 m well building from 0 to 40 deg: collars and pipe on the low side of the bend"
+
+[well]
+survey = { md = [0.0, 100.0, 300.0], inc = [0.0, 0.0, 40.0], azi = [0.0, 0.0, 30.0], angle_unit = "deg" }
+
+[[well.sections]]
+kind = "open_hole"
+name = "open hole"
+bottom_md = 300.0
+inner_diameter = 0.216
+mu_s = 0.3
+
+[[string]]
+kind = "bit"
+name = "bit"
+length = 0.5
+outer_diameter = 0.159
+inner_diameter = 0.071
+blade_diameter = 0.214
+
+[[string]]
+kind = "collar"
+name = "drill collars"
+length = 10.0
+outer_diameter = 0.159
+inner_diameter = 0.071
+count = 5
+
+[[string]]
+kind = "pipe"
+name = "drill pipe"
+length = 9.5
+outer_diameter = 0.127
+inner_diameter = 0.108
+count = 26
+
+[[string]]
+kind = "pipe"
+name = "pup joint"
+length = 2.5
+outer_diameter = 0.127
+inner_diameter = 0.108
+
+[material]
+rho = 7860.0
+E = 2.1e11
+nu = 0.3
+
+[contact]
+k_c = 1.0e9
+lambda_k = 7.0e9
+stops = "all"
+
+[damping]
+c_M = 0.03
+c_K = 0.0
+
+[loads]
+gravity = 9.81
+wob = "20 kN"
+tob = "0 kN*m"
+rpm = "60 rpm"
+
+[boundary]
+top = ["u", "v", "w", "theta_x", "theta_y", "theta_z"]
+bottom = []
+
+[mesh]
+max_element_length = 5.0
+"""
+
+
+@pytest.fixture(scope="module")
+def curved_case(tmp_path_factory):
+    d = tmp_path_factory.mktemp("curved")
+    (d / "curved-300.toml").write_text(CURVED_CASE)
+    return str(d / "curved-300.toml")
+
+
+@pytest.mark.parametrize("which", ["academic-1", "curved"])
+def test_the_static_state_is_an_equilibrium_of_the_reduced_model_without_any_contact_spring(which, curved_case,
+                                                                                             tmp_path):
+    """No node is held by a linear spring (K_t = K_a + K_geo) and every node within the margin of
+    the wall carries the nonlinear law, whose normal force at the static gap is the static one
+    (eq. 2; f_bias takes out the off-contact offset k_c/(pi^2 lambda_k) = 14.5 mN by which the
+    static law is shifted, fmu.reduce.transient_system), so with the frictionless static state,
+    the wall and bit friction off (no TOB in the case) and constant speed, q = 0 is an equilibrium
+    of the FMU: started at q = 0 with no kick, the string stays at rest. What is left is the static
+    solver's residual (its convergence tolerance), which drives the softest basis modes (0.03 Hz on
+    the curved well): measured 1.4e-10 m over 1 s (4e-13 m with another basis); bound 1e-8 m (1e-6
+    of the clearance). Without the offset correction the 14.5 mN per candidate moved the string by
+    3.9e-6 m in 1 s."""
+    case = "academic-1" if which == "academic-1" else curved_case
+    chain = case_linear_model(case, friction=False)
+    model, lm = chain.model, chain.linear
+    rm, profile = reduce_for_transient(model.case, lm, 16, static_problem=chain.problem,
+                                       K_a_full=sp.csr_matrix(model.matrices.K_a))
+    G = lm.static.radial_displacement - lm.mesh.clearance
+    in_contact = np.flatnonzero(lm.mesh.can_contact & (G > 0))
+    assert in_contact.size >= 1 and set(in_contact) <= set(rm.cand_nodes.tolist())
+    fmu_dir = unzip(package_fmu(rm, tmp_path / "c.fmu", 2, profile=profile), tmp_path / "u")
+    s = open_slave(fmu_dir)
+    s.init(init_equilibrium=0, mu_scale=0.0, mu_bs=0.0, mu_bd=0.0, rtol=1e-8)
+    names = tuple(f"lateral_{k + 1}" for k in range(rm.n_out))
+    y0 = s.get(*names)
+    _, y = s.run(1.0, 1e-3, names + ("omega_bit",))
+    s.free()
+    print(f"{which}: n = {rm.n}, {rm.nc} candidates ({in_contact.size} in static contact); largest lateral "
+          f"motion {np.abs(y[:, :-1] - y0).max():.3g} m")
+    assert np.abs(y[:, :-1] - y0).max() < 1e-8
+    assert np.allclose(y[:, -1], rm.Omega0, rtol=1e-9)
