@@ -31,7 +31,9 @@ opening and closing and impacts up to ~2 MN develops.
    step, the statistics over the second half of the run (10-20 s for 20 s): bit speed mean and
    standard deviation, stick fraction (bit below 5 % of its mean), SSI (max - min)/(2 mean), surface
    torque, WOB, contact_force_max mean / 99th percentile / max, n_contacts, largest bit_lateral,
-   and whether the run diverged (a doStep failed or the bit left the hole by more than its clearance).
+   the bit's largest penetration into its wall, and whether the run diverged (a doStep failed, or
+   the bit speed exceeded 10x the set-point: the master's guard). The CPU time of the C host
+   includes the initial equilibrium (a few hundred ms on paper-3d).
 
 Usage: ``python bench/bench_fmu.py [CASE] [SIM_SECONDS] [--points]`` (``--points``: item 5 only).
 """
@@ -121,13 +123,15 @@ def point_statistics(d: Path, rpm: float, wob: float, sim: float, clearance: flo
     t = (np.arange(len(y)) + 1) * H
     late = y[t > 0.5 * sim] if t.size and t[-1] > 0.5 * sim else y[len(y) // 2:]
     w, F = late[:, 0], late[:, 1]
-    if fail is None and np.max(y[:, 3]) > clearance:
-        fail = f"bit lateral {np.max(y[:, 3]):.3g} m beyond the bit clearance {clearance:.3g} m"
+    set_point = rpm * 2 * np.pi / 60
+    if fail is None and len(y) and np.max(np.abs(y[:, 0])) > 10 * set_point:  # the master's guard (docs/cosim.md)
+        fail = f"|omega_bit| {np.max(np.abs(y[:, 0])):.3g} rad/s beyond 10x the set-point"
     return {"w_mean": w.mean(), "w_std": w.std(), "stick": float(np.mean(w < 0.05 * abs(w.mean()))),
             "ssi": (w.max() - w.min()) / (2 * abs(w.mean())), "T_mean": late[:, 4].mean(), "T_std": late[:, 4].std(),
             "wob_mean": late[:, 5].mean(), "wob_std": late[:, 5].std(), "F_mean": F.mean(),
             "F_p99": np.percentile(F, 99), "F_max": F.max(), "nc_min": late[:, 2].min(), "nc_mean": late[:, 2].mean(),
-            "lat_max": late[:, 3].max(), "diverged": fail, "t_end": float(t[-1]) if t.size else 0.0}
+            "lat_max": late[:, 3].max(), "pen_bit": max(0.0, float(np.max(y[:, 3])) - clearance), "diverged": fail,
+            "t_end": float(t[-1]) if t.size else 0.0}
 
 
 def operating_points(d: Path, exe: Path, sim: float, clearance: float) -> None:
@@ -151,7 +155,8 @@ def operating_points(d: Path, exe: Path, sim: float, clearance: float) -> None:
               f"{st['ssi']:.2f}; torque {st['T_mean']:.0f} +- {st['T_std']:.0f} N m; WOB {st['wob_mean'] / 1e3:.1f} +- "
               f"{st['wob_std'] / 1e3:.1f} kN; contact force mean {st['F_mean'] / 1e3:.1f} kN, p99 {st['F_p99'] / 1e3:.1f} "
               f"kN, max {st['F_max'] / 1e3:.1f} kN; contacts {st['nc_min']:.0f}..{st['nc_mean']:.0f} (min..mean); bit "
-              f"lateral max {st['lat_max'] * 1e3:.2f} mm; diverged: {st['diverged'] or 'no'}")
+              f"lateral max {st['lat_max'] * 1e3:.2f} mm (into its wall by up to {st['pen_bit'] * 1e3:.3f} mm); "
+              f"diverged: {st['diverged'] or 'no'}")
 
 
 def main() -> None:
