@@ -84,13 +84,14 @@ def select_candidates(mesh, static, margin: float, max_candidates: int | None = 
 
 
 def contact_zones(md: np.ndarray, cand: np.ndarray, zone_length: float) -> list[np.ndarray]:
-    """Contact zones: runs of consecutive candidate nodes, each run split into the fewest pieces
-    of at most ``zone_length`` [m] of MD (equal node counts).
+    """Contact zones: clusters of candidate nodes (split where two successive candidates are more
+    than ``zone_length`` apart in MD), each cluster split into the fewest pieces of at most
+    ``zone_length`` [m] of MD (equal node counts). The candidates need not be consecutive mesh
+    nodes (tool joints on the wall, pipe bodies between them off it).
 
     Parameters
     ----------
     md : (n_nodes,) measured depth of the nodes [m]; cand : (nc,) increasing candidate nodes;
-    n_static : int, lowest vectors of the candidates' static attachment space (lift-off shapes)
     zone_length : float, largest MD extent of a zone [m] (> 0)
 
     Returns
@@ -191,8 +192,8 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
 
     ``M xdd + (C_ad + Omega G) xd + (K_t + Omega^2 K_fe) x + M 1_theta dOmega/dt
     = f_bias + sum_j P_j^T F_j + P_bit^T F_bit`` with ``K_t = K_a + K_geo`` (no ``K_b``: the
-    candidates carry the wall law), ``f_bias = -(F_cs(candidates) + F_bit,s)``; the contact candidates, output nodes and laws are
-    those of :func:`reduce_for_transient` (same parameters). :func:`reduce_for_transient`
+    candidates carry the wall law), ``f_bias = -(F_cs(candidates) + F_bit,s)`` (``F_cs`` without the
+    static law's off-contact offset); the contact candidates, output nodes and laws are those of :func:`reduce_for_transient` (same parameters). :func:`reduce_for_transient`
     projects exactly this system on its basis ``T``; ``fmu.full_order`` integrates it unreduced.
 
     Returns
