@@ -2,18 +2,18 @@
 
 Every command takes data files in and writes data files out; bad input ends with a one-line
 message naming the field, the value and what was expected, and exit code 2; a solver that did not
-converge ends with its one-line reason and exit code 1.
+converge, or a figure that could not be drawn, ends with its one-line reason and exit code 1.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 import warnings
-from importlib.metadata import PackageNotFoundError, version
 
 from drillstring.cli import (campbell, campbell_sweep, compare, examples, export_fmu, run, scenarios, static, sweep,
                              tnd, view)
 from drillstring.model.errors import CaseError, ConvergenceError, SurveyCheckWarning
+from drillstring.report.plotting import PlotError
 
 COMMANDS = (examples, scenarios, static, tnd, campbell, export_fmu, run, view, compare, sweep, campbell_sweep)
 
@@ -68,7 +68,7 @@ def _run(args) -> int:
     except (CaseError, ValueError, FileNotFoundError) as exc:
         print(f"drillstring: error: {exc}", file=sys.stderr)
         return 2
-    except ConvergenceError as exc:
+    except (ConvergenceError, PlotError) as exc:
         print(f"drillstring: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

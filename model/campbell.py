@@ -26,12 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .linearize import CLASSES, LinearModel
 from .mesh import by_node
 from .modes import ModalBasis, Reduced, full_order_eigs, modal_basis, qep_modes, reduce_model, single_blas
-from .tracking import ModeSet, Tracking, TrackSettings, _subspace_nco, degenerate_groups, nco, track
+from .tracking import (ModeSet, Tracking, TrackSettings, _subspace_nco, degenerate_groups, linear_assignment, nco,
+                       track)
 from .units import RAD_PER_S_PER_RPM
 
 @dataclass(frozen=True)
@@ -274,7 +274,7 @@ def full_order_check(lm: LinearModel, basis: ModalBasis, red: Reduced, rpm: floa
     Xr = basis.Phi @ Qr
     A = nco(X, Xr, lm.M)
     dist = np.abs(lam_f[:, None] - lam_r[None, :]) / np.abs(lam_f)[:, None]
-    rows, j = linear_sum_assignment(dist + 1.0 - A)
+    rows, j = linear_assignment(dist + 1.0 - A)
     j = j[np.argsort(rows)]
     groups = degenerate_groups(lam_r, degenerate_tol)
     mac = np.array([_subspace_nco(X[:, [i]], Xr[:, groups == groups[j[i]]], lm.M)[0] for i in range(len(j))])

@@ -6,7 +6,7 @@ define. This module uses a normalised complex cross-orthogonality weighted by th
 
 .. math::  \\mathrm{NCO}(a, b) = \\frac{|a^H W b|^2}{(a^H W a)(b^H W b)} \\in [0, 1],
 
-a one-to-one assignment between consecutive speeds (``scipy.optimize.linear_sum_assignment``) that
+a one-to-one assignment between consecutive speeds (:func:`linear_assignment`) that
 maximises the sum of NCO plus a small predictor term (linear extrapolation of each branch's
 eigenvalue from its two previous points), and a recursive halving of the speed step wherever a
 match is ambiguous (best NCO below ``nco_min`` or the runner-up within ``margin`` of it) or where
@@ -29,10 +29,10 @@ other branch).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +77,44 @@ class Tracking:
     nco: np.ndarray
     refined: np.ndarray
     ambiguous: np.ndarray
+
+
+def linear_assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-cost one-to-one assignment of the rows of ``cost`` (n, m) to its columns: ``(rows,
+    cols)``, :func:`scipy.optimize.linear_sum_assignment` itself (:func:`_scipy_lsap`)."""
+    return _scipy_lsap()(cost)
+
+
+@lru_cache(maxsize=1)
+def _scipy_lsap() -> Callable:
+    """scipy's ``linear_sum_assignment`` (its compiled ``scipy.optimize._lsap``) without importing
+    the ``scipy.optimize`` package, whose ``__init__`` imports every optimiser (a fifth of a
+    second, a tenth of the Campbell command's time): the extension file is loaded on its own. The
+    function is the one ``scipy.optimize`` exports; where the file is not found or does not load
+    (another scipy layout), the package is imported after all."""
+    import sys
+
+    if "scipy.optimize" not in sys.modules:
+        try:
+            import importlib.machinery
+            import importlib.util
+            from pathlib import Path
+
+            import scipy
+
+            folder = Path(scipy.__file__).parent / "optimize"
+            for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+                path = folder / f"_lsap{suffix}"
+                if path.is_file():
+                    spec = importlib.util.spec_from_file_location("scipy.optimize._lsap", path)
+                    module = importlib.util.module_from_spec(spec)
+                    spec.loader.exec_module(module)
+                    return module.linear_sum_assignment
+        except (ImportError, OSError, AttributeError):
+            pass
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment
 
 
 def nco(A: np.ndarray, B: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -175,7 +213,7 @@ def _match(state: _State, new: ModeSet, W, s: TrackSettings):
         lam_pred = np.where(low, lam_pred.real + 1j * np.abs(lam_pred.imag), lam_pred)
     pred = np.abs(new.lam[None, :] - lam_pred[:, None]) / np.maximum(np.abs(lam_pred)[:, None], 1e-300)
     score = S - s.w_pred * np.minimum(pred, 1.0)
-    rows, perm = linear_sum_assignment(-score)
+    rows, perm = linear_assignment(-score)
     perm = perm[np.argsort(rows)]
     best = S[np.arange(perm.size), perm]
     # tie groups: degenerate subspaces and modes of the same shape at one speed (e.g. the two

@@ -13,7 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +27,8 @@ from drillstring.model.mode_select import (DEFAULT_MODES, MAX_MODES, ModeSelecti
                                            select_basis)
 from drillstring.model.modes import modal_basis
 from drillstring.model.tracking import TrackSettings
-from drillstring.report.plotting import figure, in_background, save, style
-from drillstring.report.static_report import plot_static, static_to_dict
+from drillstring.report.plotting import PlotWorkers, figure, save, style
+from drillstring.report.static_report import draw_static_figure, static_figures, static_to_dict
 from drillstring.model.mesh import by_node
 from drillstring.model.units import RAD_PER_S_PER_RPM
 
@@ -108,8 +108,17 @@ def plot_campbell(r: CampbellResult, out: Path, title: str = "") -> list[Path]:
     over-drawn in red; each excitation line ``f = k rpm / 60`` in its own style, labelled at its
     end; critical speeds circled and labelled with their rpm; the legend outside the axes.
     """
+    return [draw_campbell_figure(name, r, title, out) for name in CAMPBELL_FIGURES]
+
+
+#: The figures of :func:`plot_campbell` (file stems).
+CAMPBELL_FIGURES = ("campbell", "campbell_alpha")
+
+
+def draw_campbell_figure(name: str, r: CampbellResult, title: str, out: Path) -> Path:
+    """One figure of :func:`plot_campbell`: ``name`` in :data:`CAMPBELL_FIGURES`."""
     with style():
-        return [_plot_frequencies(r, out, title), _plot_alpha(r, out, title)]
+        return {"campbell": _plot_frequencies, "campbell_alpha": _plot_alpha}[name](r, out, title)
 
 
 def _plot_frequencies(r: CampbellResult, out: Path, title: str) -> Path:
@@ -177,47 +186,86 @@ def plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show
     """Mode shapes along MD at the speed nearest ``rpm`` (the paper's Figs. 8, 16 in 2D): for a
     bending mode the lateral ``u`` and ``v`` at t = 0 and a quarter period later (the whirl),
     for a torsional mode ``theta_z``, for an axial mode ``w``; each normalised to its largest
-    amplitude."""
-    with style():
-        return _plot_modes(lm, r, rpm, out, n_show)
+    amplitude. :func:`mode_shapes` and :func:`draw_modes`."""
+    return draw_modes(mode_shapes(lm, r, rpm, n_show), out)
 
 
-def _plot_modes(lm: LinearModel, r: CampbellResult, rpm: float, out: Path, n_show: int) -> Path:
-    from matplotlib.lines import Line2D
+@dataclass(frozen=True)
+class ModePanel:
+    """One panel of the mode-shape figure: ``branch``, its frequency ``f_hz`` [Hz], ``type``
+    ('F'/'T'/'L'), ``whirl``, ``S`` (S_F, S_T, S_L), and ``comps``: (name, shape (n_nodes,)
+    complex, normalised to a largest amplitude of 1) per component shown."""
 
+    branch: int
+    f_hz: float
+    type: str
+    whirl: str
+    S: tuple[float, float, float]
+    comps: tuple[tuple[str, np.ndarray], ...]
+
+
+@dataclass(frozen=True)
+class ModeShapes:
+    """What the mode-shape figure shows: ``md`` (n_nodes,) [m], the speed ``rpm`` [rpm] and the
+    panels, lowest frequency first."""
+
+    md: np.ndarray
+    rpm: float
+    panels: tuple[ModePanel, ...]
+
+
+def mode_shapes(lm: LinearModel, r: CampbellResult, rpm: float, n_show: int = 6) -> ModeShapes:
+    """The lowest ``n_show`` branches at the speed of ``r`` nearest ``rpm``, expanded to the full
+    dofs (``X = Phi q``), each normalised to its largest component amplitude."""
     k = int(np.argmin(np.abs(r.speeds_rpm - rpm)))
     mesh = lm.mesh
-    n_show = min(n_show, r.f_hz.shape[0])
+    panels = []
+    for b in np.argsort(r.f_hz[:, k])[:min(n_show, r.f_hz.shape[0])]:
+        X = np.zeros(mesh.n_dofs, complex)
+        X[lm.free] = r.basis.Phi @ r.Q[b, k]
+        t = str(r.type[b, k])
+        comps = [(name, X[j::6]) for j, name in SHAPE_DOFS[t]]
+        s = max(max(np.abs(c).max() for _, c in comps), 1e-300)
+        panels.append(ModePanel(int(b), float(r.f_hz[b, k]), t, str(r.whirl[b, k]),
+                                tuple(float(x) for x in r.S[b, k]), tuple((name, c / s) for name, c in comps)))
+    return ModeShapes(mesh.md, float(r.speeds_rpm[k]), tuple(panels))
+
+
+def draw_modes(shapes: ModeShapes, out: Path) -> Path:
+    """The mode-shape figure ``out / 'campbell_modes.png'`` of :func:`mode_shapes`."""
+    with style():
+        return _draw_modes(shapes, out)
+
+
+def _draw_modes(shapes: ModeShapes, out: Path) -> Path:
+    from matplotlib.lines import Line2D
+
+    md = shapes.md
+    n_show = len(shapes.panels)
     cols = min(2, n_show)
     rows = int(np.ceil(n_show / cols))
     height = 2.2 * rows + 0.8  # inches: the panels, the title and legend above, the MD label below
     fig, axs = figure((6 * cols, height), rows, cols, sharex=True, squeeze=False)
     fig.subplots_adjust(left=0.07, right=0.98, top=1 - 0.75 / height, bottom=0.5 / height,
                         hspace=0.45, wspace=0.15)
-    order = np.argsort(r.f_hz[:, k])
     for ax in axs.flat[n_show:]:
         ax.set_visible(False)
-    for ax, b in zip(axs.flat, order[:n_show]):
-        X = np.zeros(mesh.n_dofs, complex)
-        X[lm.free] = r.basis.Phi @ r.Q[b, k]
-        t = str(r.type[b, k])
-        comps = [(X[j::6], name) for j, name in SHAPE_DOFS[t]]
-        s = max(max(np.abs(c).max() for c, _ in comps), 1e-300)
-        for (c, name), col in zip(comps, SHAPE_COLOURS):
-            ax.plot(mesh.md, (c / s).real, "-", color=col, lw=1.0)
-            if t == "F":
-                ax.plot(mesh.md, (c / s * 1j).real, ":", color=col, lw=0.9)
+    for ax, p in zip(axs.flat, shapes.panels):
+        for (name, c), col in zip(p.comps, SHAPE_COLOURS):
+            ax.plot(md, c.real, "-", color=col, lw=1.0)
+            if p.type == "F":
+                ax.plot(md, (c * 1j).real, ":", color=col, lw=0.9)
         ax.axhline(0, color="0.7", lw=0.6)
         ax.set_ylim(-1.1, 1.1)
         ax.set_yticks([-1.0, 0.0, 1.0])
-        ax.set_ylabel(", ".join(name for _, name in comps), fontsize=8)
-        label = f"{t}, {r.whirl[b, k]} whirl" if t == "F" else t
-        ax.set_title(f"branch {b}: {r.f_hz[b, k]:.3f} Hz ({label}); S_F={r.S[b, k, 0]:.2f} "
-                     f"S_T={r.S[b, k, 1]:.2f} S_L={r.S[b, k, 2]:.2f}", fontsize=8)
+        ax.set_ylabel(", ".join(name for name, _ in p.comps), fontsize=8)
+        label = f"{p.type}, {p.whirl} whirl" if p.type == "F" else p.type
+        ax.set_title(f"branch {p.branch}: {p.f_hz:.3f} Hz ({label}); S_F={p.S[0]:.2f} "
+                     f"S_T={p.S[1]:.2f} S_L={p.S[2]:.2f}", fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axs[-1]:
         ax.set_xlabel("MD [m]", fontsize=8)
-    fig.suptitle(f"Mode shapes at {r.speeds_rpm[k]:.0f} rpm (normalised)", fontsize=10, y=0.995)
+    fig.suptitle(f"Mode shapes at {shapes.rpm:.0f} rpm (normalised)", fontsize=10, y=0.995)
     # one legend for all panels (the panel's y label names its components)
     handles = [Line2D([], [], color=SHAPE_COLOURS[0], label="u (bending), theta_z (torsion), w (axial) at t = 0"),
                Line2D([], [], color=SHAPE_COLOURS[0], ls=":", label="u at t = T/4"),
@@ -282,23 +330,50 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     mode_rpm : speed of the mode-shape plot (default: the case's static speed); selection :
     modes by type or frequency band (:class:`drillstring.model.mode_select.ModeSelection`);
     timings : a dict that receives the wall seconds of each stage (``load``, ``model``, ``static``,
-    ``linearize``, ``campbell``, ``write``, ``plots``) and their CPU seconds (``load_cpu``, ...;
-    ``static_plots_cpu``: those of the child process that drew the static plots);
-    parallel_plots : draw the static plots in a child process
-    (:func:`drillstring.report.plotting.in_background`) while the Campbell diagram is computed
-    and drawn here.
+    ``linearize``, ``campbell``, ``write``, ``plots``: in this process, with ``plots`` the
+    hand-over of the figures and the wait for them) and their CPU seconds (``load_cpu``, ...;
+    ``plot_workers_cpu``: those of the processes that drew);
+    parallel_plots : draw the figures in two worker processes
+    (:class:`drillstring.report.plotting.PlotWorkers`: the static plots while the Campbell
+    diagram is computed, the Campbell plots while the results are written); False: in line.
 
     Writes ``campbell.json``, ``campbell.csv``, ``static.json`` (the quasi-static state it
     linearises around) and (``plots``) ``campbell.png``, ``campbell_alpha.png``,
     ``campbell_modes.png`` and the static plots in ``out_dir``.
     """
     clock = _Clock(timings)
+    out = Path(out_dir)
+    workers = PlotWorkers(out, 2 if parallel_plots else 0) if plots else None
+    clock("plots")
+    try:
+        r = _compute_write_and_plot(case, out, speeds_rpm, n_modes, orders, full_order, mode_rpm, selection,
+                                    workers, clock)
+    except BaseException:
+        if workers is not None:  # wait for the workers, drop their figures; the error here is the one to report
+            workers.abort()
+        raise
+    if workers is not None:
+        cpu = workers.join()
+        if timings is not None:
+            timings["plot_workers_cpu"] = cpu
+    clock("plots")
+    return r
+
+
+def _compute_write_and_plot(case, out, speeds_rpm, n_modes, orders, full_order, mode_rpm, selection, workers,
+                            clock) -> CampbellResult:
+    """The stages of :func:`run_campbell`; each figure is handed to ``workers`` as soon as its data exist."""
     case = case if isinstance(case, Case) else load_case(case)
     clock("load")
     model = build_model(case)
     clock("model")
     static = solve_model_static(model)
     clock("static")
+    if workers is not None:  # the static plots drawn while the Campbell diagram is computed
+        light = replace(model, matrices=None)  # the figures need the case and mesh, not the matrices
+        for name in static_figures():
+            workers.submit(draw_static_figure, name, light, static, None, None)
+        clock("plots")
     lm = linearize(case, model.mesh, model.matrices, model.dofs, static)
     basis, cs = choose_settings(lm, case, speeds_rpm, n_modes, orders, selection)
     speeds = cs.speeds_rpm
@@ -312,44 +387,21 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     settings = TrackSettings()
     r = campbell(lm, speeds, basis.n, orders=orders, full_order_speeds=full_speeds, basis=basis, settings=settings)
     clock("campbell")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    join = None
-    if plots and parallel_plots:  # the static plots drawn in a child while this process writes and draws
-        import matplotlib.backends.backend_agg  # noqa: F401  (imported once, before the fork)
-        import matplotlib.figure  # noqa: F401
-
+    if workers is not None:
+        title = f"({case.name})"
+        shapes = mode_shapes(lm, r, lm.Omega0 / RAD_PER_S_PER_RPM if mode_rpm is None else mode_rpm)
+        workers.submit(draw_modes, shapes)
+        for name in CAMPBELL_FIGURES:
+            workers.submit(draw_campbell_figure, name, r, title)
         clock("plots")
-        join = in_background(plot_static, model, static, None, out)
-    try:
-        _write_and_plot(case, model, static, lm, r, cs, settings, out, plots, mode_rpm, join is None, clock)
-    except BaseException:
-        if join is not None:  # reap the child; the error here is the one to report
-            try:
-                join()
-            except RuntimeError:
-                pass
-        raise
-    if join is not None:
-        child_cpu = join()
-        if timings is not None:
-            timings["static_plots_cpu"] = child_cpu
-    clock("plots")
-    return r
-
-
-def _write_and_plot(case, model, static, lm, r, cs, settings, out, plots, mode_rpm, static_plots, clock) -> None:
+    out.mkdir(parents=True, exist_ok=True)
     data = result_to_dict(case, lm, r, settings)
     data["settings"] = {"speeds_from": cs.speeds_from, "modes_from": cs.modes_from, "capped": cs.capped}
     (out / "campbell.json").write_text(json.dumps(data, indent=1))
     write_csv(r, out / "campbell.csv")
     (out / "static.json").write_text(json.dumps(static_to_dict(model, static)))
     clock("write")
-    if plots:
-        plot_campbell(r, out, f"({case.name})")
-        plot_modes(lm, r, lm.Omega0 / RAD_PER_S_PER_RPM if mode_rpm is None else mode_rpm, out)
-        if static_plots:
-            plot_static(model, static, None, out)
+    return r
 
 
 class _Clock:

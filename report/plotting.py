@@ -9,13 +9,19 @@ manager (nothing to close, no backend to choose), and their titles sit at a fixe
 (:data:`RC`): matplotlib otherwise lays out every y tick label of every axes on each draw to
 place a title above a possible top x axis, which the reports never have.
 
-:func:`in_background` draws one group of figures in a forked process while the caller goes on
-(the Campbell report draws its static plots beside the eigen-solves and its own plots: on two
-cores the plots then cost the wall time of the longer group, not of the sum).
+:class:`PlotWorkers` draws figures in forked processes while the caller computes: the first
+worker is forked before matplotlib is imported anywhere, imports it (half a second) and warms
+it up (fonts, text layout) while the caller solves, then forks the others, which inherit it.
+The caller hands figures over as they become possible (the static plots as soon as the static
+state exists, the Campbell plots when the diagram is done); an idle worker takes the next one.
+On two cores the plots then cost little more than the wall time the last ones need after the
+computation, instead of the import plus every figure in series.
 """
 from __future__ import annotations
 
 import os
+import struct
+import sys
 import warnings
 from contextlib import contextmanager
 from functools import lru_cache
@@ -69,49 +75,225 @@ def save(fig, path: Path, dpi: int = 100) -> Path:
     return Path(path)
 
 
-def in_background(fn: Callable[..., object], *args) -> Callable[[], float]:
-    """Run ``fn(*args)`` in a forked child process and return ``join``.
+def warm_up() -> None:
+    """Import matplotlib's figure and Agg modules and draw one small throw-away figure (loads the
+    font, the text layout and tick machinery), so that the first real figure does not pay for it."""
+    import io
 
-    ``join()`` waits for the child and returns its CPU seconds (user + system); it raises
-    ``RuntimeError`` with the child's one-line error if ``fn`` raised (warnings the caller treats
-    as errors are errors in the child too: the filters are inherited). Where ``os.fork`` does not
-    exist or fails, ``fn`` runs here, at once, and ``join`` returns 0. ``fn`` must not need
-    anything from the caller after the fork; what it returns is dropped (it writes files).
-    Import matplotlib before the call so that parent and child do not both import it.
+    with style():
+        fig, ax = figure((2, 1.5))
+        ax.plot([0.0, 1.0], [0.0, 1.0], "o-", label="x")
+        ax.set(title="t", xlabel="x [m]", ylabel="y [m]")
+        ax.legend(fontsize=8)
+        ax.annotate("a", (0.5, 0.5), fontsize=7)
+        fig.savefig(io.BytesIO(), format="png", dpi=20, pil_kwargs={"compress_level": 1})
+
+
+class PlotError(RuntimeError):
+    """A figure drawn by a :class:`PlotWorkers` process failed; the message is the worker's error."""
+
+
+_JOB = struct.Struct("<q")  # a job number on the job pipe (8 bytes: one atomic write, one read)
+_REPORT_MAX = 3000  # bytes of one worker's final report (below PIPE_BUF: one atomic write)
+_OPEN_FDS: set[int] = set()  # parent ends of the pipes of live PlotWorkers (closed in new workers)
+
+
+class PlotWorkers:
+    """Processes that draw figures into ``out`` while the caller goes on computing.
+
+    ``submit(fn, *args)`` queues ``fn(*args, out)`` (``fn`` a module-level function, ``args``
+    picklable): the arguments are pickled to a file in a private folder of ``out`` and the next
+    idle worker draws. The figures are written into that folder; :meth:`join` waits for every
+    worker, moves the figures into ``out`` and returns the workers' CPU seconds, or raises
+    :class:`PlotError` with the first worker's one-line error (a figure that failed, a worker that
+    died); no figure of a failed run is left in ``out``. :meth:`abort` (the caller failed) waits
+    for the workers and removes what they drew. Use it as a context manager: ``with
+    PlotWorkers(out) as pw: ... pw.submit(...) ...`` joins on success and aborts on an exception.
+
+    ``n`` workers: the first is forked at construction, imports matplotlib and runs
+    :func:`warm_up`, then forks the ``n - 1`` others (which inherit the imported matplotlib) and
+    reaps them before it exits; the caller reaps the first, so no process outlives :meth:`join`.
+    Warnings filters (errors in the tests) are inherited. ``n = 0``, or no ``os.fork`` (or a fork
+    that fails), draws in line at ``submit``. A worker writes nothing to stdout or stderr: its
+    error reaches the caller through a pipe.
     """
-    if not hasattr(os, "fork"):
-        fn(*args)
-        return lambda: 0.0
-    r, w = os.pipe()
-    try:
-        with warnings.catch_warnings():
-            # Python >= 3.12 warns on fork() in a process with threads (a BLAS thread pool): the
-            # child draws figures only, and OpenBLAS resets its pool in its own fork handlers
-            warnings.filterwarnings("ignore", "This process .* is multi-threaded", DeprecationWarning)
-            pid = os.fork()
-    except OSError:
-        os.close(r)
-        os.close(w)
-        fn(*args)
-        return lambda: 0.0
-    if pid == 0:  # the child: run, report a failure through the pipe, never return to the caller
-        code = 0
+
+    def __init__(self, out: str | Path, n: int = 2):
+        import tempfile
+
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.dir = Path(tempfile.mkdtemp(prefix=".plots-", dir=self.out))
+        self._jobs = 0
+        self._pid: int | None = None
+        self._done = False
+        if n < 1 or not hasattr(os, "fork"):
+            return
+        job_r, job_w = os.pipe()
+        rep_r, rep_w = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
         try:
-            os.close(r)
-            fn(*args)
-        except BaseException as err:  # noqa: BLE001 - everything is reported to the parent
-            os.write(w, f"{type(err).__name__}: {err}".encode()[:4000])
-            code = 1
+            with warnings.catch_warnings():
+                # Python >= 3.12 warns on fork() in a process with threads (a BLAS thread pool):
+                # the workers draw figures only, and OpenBLAS resets its pool in its fork handlers
+                warnings.filterwarnings("ignore", "This process .* is multi-threaded", DeprecationWarning)
+                pid = os.fork()
+        except OSError:
+            for fd in (job_r, job_w, rep_r, rep_w):
+                os.close(fd)
+            return
+        if pid == 0:
+            _first_worker(n, job_r, job_w, rep_r, rep_w, self.dir)  # never returns
+        os.close(job_r)
+        os.close(rep_w)
+        self._pid, self._n, self._job_w, self._rep_r = pid, n, job_w, rep_r
+        _OPEN_FDS.update((job_w, rep_r))
+
+    def submit(self, fn: Callable[..., object], *args) -> None:
+        """Draw ``fn(*args, folder)`` in a worker (in line without workers)."""
+        if self._done:
+            raise RuntimeError("PlotWorkers.submit after join or abort")
+        if self._pid is None:
+            fn(*args, self.dir)
+            return
+        import pickle
+
+        path = self.dir / f"job-{self._jobs}.pickle"
+        path.write_bytes(pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
+        os.write(self._job_w, _JOB.pack(self._jobs))
+        self._jobs += 1
+
+    def join(self) -> float:
+        """Wait for the workers; move the figures into ``out``; return the workers' CPU seconds
+        (user + system). Raises :class:`PlotError` (nothing moved) if a figure failed."""
+        import shutil
+
+        try:
+            cpu, error = self._wait()
+            if error:
+                raise PlotError(error)
+            for f in sorted(self.dir.iterdir()):
+                if not f.name.startswith("job-"):
+                    os.replace(f, self.out / f.name)
+            return cpu
         finally:
-            os._exit(code)
-    os.close(w)
+            shutil.rmtree(self.dir, ignore_errors=True)
 
-    def join() -> float:
-        with os.fdopen(r, "rb") as fh:
-            message = fh.read().decode(errors="replace")
-        _, status, usage = os.wait4(pid, 0)
-        if status != 0:
-            raise RuntimeError(f"drawing in the child process {pid} failed: {message or f'status {status}'}")
-        return usage.ru_utime + usage.ru_stime
+    def abort(self) -> None:
+        """The caller failed: wait for the workers (their errors are dropped), remove what they drew."""
+        import shutil
 
-    return join
+        try:
+            self._wait()
+        finally:
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+    def __enter__(self) -> "PlotWorkers":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self._done:
+            return
+        if exc_type is None:
+            self.join()
+        else:
+            self.abort()
+
+    def _wait(self) -> tuple[float, str]:
+        """Close the job pipe (the workers end after the queued jobs), read the reports, reap the
+        first worker. Returns (CPU seconds, first error or '')."""
+        self._done = True
+        if self._pid is None:
+            return 0.0, ""
+        _OPEN_FDS.difference_update((self._job_w, self._rep_r))
+        os.close(self._job_w)
+        try:
+            with os.fdopen(self._rep_r, "rb") as fh:
+                reports = fh.read().decode(errors="replace").split("\0")
+        finally:
+            os.waitpid(self._pid, 0)  # the first worker reaps the others before it exits
+        reports = [r for r in reports if r]
+        cpu, errors = 0.0, []
+        for r in reports:
+            state, seconds, message = r.split(" ", 2)
+            cpu += float(seconds)
+            if state != "ok":
+                errors.append(message)
+        if not errors and len(reports) < self._n:
+            errors.append(f"{self._n - len(reports)} of {self._n} plot worker processes ended without a report "
+                          "(killed?); figures are missing")
+        return cpu, (f"drawing the figures failed: {errors[0]}" if errors else "")
+
+
+def _first_worker(n: int, job_r: int, job_w: int, rep_r: int, rep_w: int, folder: Path) -> None:
+    """The first worker: import and warm up matplotlib, fork ``n - 1`` more workers, serve jobs,
+    reap the others; leaves through ``os._exit`` only."""
+    code = 1
+    try:
+        os.close(job_w)
+        os.close(rep_r)
+        for fd in _OPEN_FDS:  # pipes of other live PlotWorkers of the caller: not ours to hold open
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        error = ""
+        try:
+            warm_up()
+        except BaseException as err:  # noqa: BLE001 - reported to the caller
+            error = f"{type(err).__name__}: {err}"
+        children = []
+        for _ in range(n - 1):
+            try:
+                with warnings.catch_warnings():
+                    warnings.filterwarnings("ignore", "This process .* is multi-threaded", DeprecationWarning)
+                    pid = os.fork()
+            except OSError:  # fewer workers: this one serves the whole queue
+                _report(rep_w, "ok", "", cpu=0.0)  # stands for the worker that could not start
+                continue
+            if pid == 0:
+                code = _serve(job_r, rep_w, folder, error)
+                os._exit(code)
+            children.append(pid)
+        code = _serve(job_r, rep_w, folder, error)
+        os.close(rep_w)
+        for pid in children:
+            os.waitpid(pid, 0)
+    finally:
+        os._exit(code)
+
+
+def _serve(job_r: int, rep_w: int, folder: Path, error: str) -> int:
+    """Draw queued jobs until the job pipe closes; then write one report ``'ok'|'error' CPU
+    message`` and return the exit code. After an error the remaining jobs are skipped."""
+    import pickle
+
+    try:
+        while True:
+            head = os.read(job_r, _JOB.size)
+            if not head:
+                break
+            if error:
+                continue
+            try:
+                path = folder / f"job-{_JOB.unpack(head)[0]}.pickle"
+                fn, args = pickle.loads(path.read_bytes())
+                fn(*args, folder)
+            except BaseException as err:  # noqa: BLE001 - reported to the caller
+                error = f"{type(err).__name__}: {err}".replace("\0", " ")
+    except BaseException as err:  # noqa: BLE001 - e.g. KeyboardInterrupt while waiting
+        error = error or f"{type(err).__name__}: {err}"
+    _report(rep_w, "error" if error else "ok", error)
+    return 1 if error else 0
+
+
+def _report(rep_w: int, state: str, message: str, cpu: float | None = None) -> None:
+    """One report on the report pipe: ``state CPU message`` and a NUL (one atomic write)."""
+    import resource
+
+    if cpu is None:
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        cpu = usage.ru_utime + usage.ru_stime
+    text = f"{state} {cpu:.6f} {message}"
+    os.write(rep_w, text.encode()[:_REPORT_MAX] + b"\0")

@@ -63,17 +63,25 @@ def plot_static(model: Model, state: StaticState, static0: StaticState | None, o
                 other: StaticState | None = None) -> list[Path]:
     """PNG plots like the paper's Figs. 6 and 11-14, the buckling margin, and (``other``: the
     state in the other torque reading) the element torque of both readings."""
+    return [draw_static_figure(name, model, state, static0, other, out)
+            for name in static_figures(other is not None)]
+
+
+def static_figures(both_readings: bool = False) -> tuple[str, ...]:
+    """Names of the static figures (file stems), the slowest first."""
+    return STATIC_FIGURES + (("torque_readings",) if both_readings else ())
+
+
+def draw_static_figure(name: str, model: Model, state: StaticState, static0: StaticState | None,
+                       other: StaticState | None, out: Path) -> Path:
+    """One static figure ``out / (name + '.png')`` (``name`` from :func:`static_figures`)."""
     with style():
-        return _plot_static(model, state, static0, out, other)
+        return _STATIC_DRAW[name](model, state, static0, other, out)
 
 
-def _plot_static(model: Model, state: StaticState, static0: StaticState | None, out: Path,
-                 other: StaticState | None) -> list[Path]:
-
+def _radial_displacement(model, state, static0, other, out):
     m = model.mesh
     md = m.md
-    files = []
-
     fig, ax = figure((9, 4))
     ax.plot(md, m.clearance, ".", color="0.6", ms=3, label="clearance j\u2080")
     if static0 is not None:
@@ -81,20 +89,26 @@ def _plot_static(model: Model, state: StaticState, static0: StaticState | None, 
     ax.plot(md, state.radial_displacement, "-", lw=1.2, label="quasi-static")
     ax.set(xlabel="MD [m]", ylabel="radial displacement r [m]", title=f"{model.case.name}: radial displacement")
     ax.legend()
-    files.append(_save(fig, out / "radial_displacement.png"))
+    return _save(fig, out / "radial_displacement.png")
 
+
+def _lateral_displacement(model, state, static0, other, out):
+    md = model.mesh.md
     d = by_node(state.delta)
     fig, ax = figure((9, 4))
     ax.plot(md, d[:, 0], label="u (nodal x)")
     ax.plot(md, d[:, 1], label="v (nodal y)")
     ax.set(xlabel="MD [m]", ylabel="displacement [m]", title="lateral displacements")
     ax.legend()
-    files.append(_save(fig, out / "lateral_displacement.png"))
+    return _save(fig, out / "lateral_displacement.png")
 
+
+def _contact_forces(model, state, static0, other, out):
     # contact forces as line densities averaged over a window (a pipe touches the wall at its
     # tool joints, so node by node they are a comb): q(x) = [C(x + W/2) - C(x - W/2)] / W with C
     # the cumulative node force along MD; the window W is a stand (3 joints, about 30 m) or a
     # twentieth of the string if shorter
+    md = model.mesh.md
     window = min(30.0, (md[-1] - md[0]) / 20.0)
     x = np.linspace(md[0], md[-1], 1200)
     fig, axs = figure((9, 7), 3, 1, sharex=True)
@@ -117,8 +131,11 @@ def _plot_static(model: Model, state: StaticState, static0: StaticState | None, 
     axs[0].set_title(f"{model.case.name}: contact forces per unit length, averaged over {window:.3g} m "
                      f"({n_c} of {md.size} nodes in contact)", fontsize=10)
     axs[2].set_xlabel("MD [m]")
-    files.append(_save(fig, out / "contact_forces.png", top=0.94, bottom=0.08, hspace=0.12))
+    return _save(fig, out / "contact_forces.png", top=0.94, bottom=0.08, hspace=0.12)
 
+
+def _axial_force_torque(model, state, static0, other, out):
+    md = model.mesh.md
     mid = 0.5 * (md[:-1] + md[1:])
     fig, (ax1, ax2) = figure((9, 5.5), 2, 1, sharex=True)
     ax1.plot(mid, state.axial_force / 1e3, "-", color="tab:blue", lw=1.2)
@@ -129,8 +146,12 @@ def _plot_static(model: Model, state: StaticState, static0: StaticState | None, 
     ax2.set(ylabel="torque [kN m]", xlabel="MD [m]")
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
-    files.append(_save(fig, out / "axial_force_torque.png", left=0.11, top=0.93, bottom=0.1, hspace=0.1))
+    return _save(fig, out / "axial_force_torque.png", left=0.11, top=0.93, bottom=0.1, hspace=0.1)
 
+
+def _buckling_margin(model, state, static0, other, out):
+    m = model.mesh
+    mid = 0.5 * (m.md[:-1] + m.md[1:])
     b = buckling_loads(m, model.case.loads.gravity, state.axial_force)
     fig, axs = figure((9, 6), 2, 1, sharex=True)
     axs[0].plot(mid, b.compression / 1e3, "-", label="compression (lower element end)")
@@ -141,20 +162,30 @@ def _plot_static(model: Model, state: StaticState, static0: StaticState | None, 
     axs[1].plot(mid, b.margin / 1e3, "-")
     axs[1].axhline(0, color="r", lw=0.8)
     axs[1].set(xlabel="MD [m]", ylabel="sinusoidal margin [kN]", yscale="symlog")
-    files.append(_save(fig, out / "buckling_margin.png"))
+    return _save(fig, out / "buckling_margin.png")
 
-    if other is not None:
-        reading = model.case.static.torque
-        alt = "paper" if reading == "bend" else "bend"
-        fig, ax = figure((9, 4))
-        ax.plot(mid, state.torque, "-", label=f"{reading!r} reading: surface {state.surface_torque:.5g} N m")
-        ax.plot(mid, other.torque, "--", label=f"{alt!r} reading: surface {other.surface_torque:.5g} N m")
-        balance = float(model.case.loads.tob - np.sum(state.friction_torque))
-        ax.axhline(balance, color="0.6", lw=0.8, ls=":", label=f"TOB + sum of friction torques {balance:.5g} N m")
-        ax.set(xlabel="MD [m]", ylabel="element torque [N m]", title=f"{model.case.name}: torque along the string")
-        ax.legend(fontsize=8)
-        files.append(_save(fig, out / "torque_readings.png"))
-    return files
+
+def _torque_readings(model, state, static0, other, out):
+    md = model.mesh.md
+    mid = 0.5 * (md[:-1] + md[1:])
+    reading = model.case.static.torque
+    alt = "paper" if reading == "bend" else "bend"
+    fig, ax = figure((9, 4))
+    ax.plot(mid, state.torque, "-", label=f"{reading!r} reading: surface {state.surface_torque:.5g} N m")
+    ax.plot(mid, other.torque, "--", label=f"{alt!r} reading: surface {other.surface_torque:.5g} N m")
+    balance = float(model.case.loads.tob - np.sum(state.friction_torque))
+    ax.axhline(balance, color="0.6", lw=0.8, ls=":", label=f"TOB + sum of friction torques {balance:.5g} N m")
+    ax.set(xlabel="MD [m]", ylabel="element torque [N m]", title=f"{model.case.name}: torque along the string")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "torque_readings.png")
+
+
+_STATIC_DRAW = {"buckling_margin": _buckling_margin, "contact_forces": _contact_forces,
+                "axial_force_torque": _axial_force_torque, "lateral_displacement": _lateral_displacement,
+                "radial_displacement": _radial_displacement, "torque_readings": _torque_readings}
+#: The static figures drawn for every state (file stems), the slowest first.
+STATIC_FIGURES = ("buckling_margin", "contact_forces", "axial_force_torque", "lateral_displacement",
+                  "radial_displacement")
 
 
 def _save(fig, path: Path, **margins) -> Path:

@@ -162,3 +162,23 @@ def test_campbell_types_option_keeps_the_torsional_and_axial_modes(tmp_path):
     assert {m["type"][0] for m in data["modes"]} <= {"T", "L"}
     bad = run("campbell", "academic-1", "--out", str(tmp_path), "--types", "X")
     assert bad.returncode == 2 and "--types: got 'X'" in bad.stderr
+
+
+def test_campbell_plots_are_drawn_and_a_figure_that_fails_fails_the_command_with_its_error(tmp_path):
+    out = run("campbell", "academic-1", "--out", str(tmp_path / "ok"), "--speeds", "0:300:5", "--modes", "4")
+    assert out.returncode == 0, out.stderr
+    pngs = {"campbell.png", "campbell_alpha.png", "campbell_modes.png", "radial_displacement.png",
+            "lateral_displacement.png", "contact_forces.png", "axial_force_torque.png", "buckling_margin.png"}
+    assert {p.name for p in (tmp_path / "ok").iterdir()} == pngs | {"campbell.json", "campbell.csv", "static.json"}
+    # a figure drawn in a worker process that raises: exit 1, its one-line error, no PNG at all
+    code = ("import sys; import drillstring.report.static_report as s\n"
+            "def bad(*a): raise OSError('disk full while drawing')\n"
+            "s._STATIC_DRAW['contact_forces'] = bad\n"
+            "from drillstring.cli.main import main\n"
+            f"sys.exit(main(['campbell', 'academic-1', '--out', {str(tmp_path / 'bad')!r}, '--speeds', '0:300:5', "
+            "'--modes', '4']))")
+    bad = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert bad.returncode == 1
+    assert bad.stderr.strip().splitlines() == [
+        "drillstring: error: drawing the figures failed: OSError: disk full while drawing"]
+    assert not list((tmp_path / "bad").glob("*.png")) and not list((tmp_path / "bad").glob(".plots-*"))

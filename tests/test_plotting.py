@@ -1,31 +1,47 @@
-"""report/plotting.py: figures on their own Agg canvas, and one group drawn in a forked child
-whose failure reaches the caller."""
+"""report/plotting.py: figures on their own Agg canvas, and figures drawn by forked worker
+processes whose failures reach the caller."""
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 
-from drillstring.report.plotting import figure, in_background, save, style
+from drillstring.report.plotting import PlotError, PlotWorkers, figure, save, style
+
+needs_fork = pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork: PlotWorkers draws in line")
 
 
-def _draw(path):
+def _draw(name, out):
     with style():
         fig, ax = figure((3, 2))
         ax.plot([0, 1], [0, 1])
         ax.set_title("t")
-        save(fig, path)
+        save(fig, out / name)
 
 
-def _fail(path):
-    raise ValueError(f"cannot draw {path.name}")
+def _fail(name, out):
+    raise ValueError(f"cannot draw {name}")
+
+
+def _die(name, out):
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _pid_file(name, out):
+    (out / name).write_text(str(os.getpid()))
+
+
+def _gone(pid: int) -> bool:
+    """The process ``pid`` no longer exists (neither running nor a zombie)."""
+    return not os.path.exists(f"/proc/{pid}") if os.path.isdir("/proc") else True
 
 
 def test_figure_is_saved_as_png_outside_pyplot_and_the_style_does_not_leak(tmp_path):
     import matplotlib
 
     before = matplotlib.rcParams["axes.titley"]
-    _draw(tmp_path / "a.png")
+    _draw("a.png", tmp_path)
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if "matplotlib.pyplot" in __import__("sys").modules:
         import matplotlib.pyplot as plt
@@ -33,15 +49,56 @@ def test_figure_is_saved_as_png_outside_pyplot_and_the_style_does_not_leak(tmp_p
     assert matplotlib.rcParams["axes.titley"] == before  # style() restores the rc settings
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork: in_background runs in line")
-def test_background_drawing_writes_its_file_and_returns_the_child_cpu(tmp_path):
-    join = in_background(_draw, tmp_path / "b.png")
-    cpu = join()
-    assert (tmp_path / "b.png").is_file() and cpu >= 0.0
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_workers_draw_every_submitted_figure_into_the_output_folder_and_nothing_else(tmp_path, n):
+    with PlotWorkers(tmp_path, n) as pw:
+        for i in range(5):
+            pw.submit(_draw, f"f{i}.png")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"f{i}.png" for i in range(5)]
+    assert all((tmp_path / f"f{i}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for i in range(5))
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork: in_background runs in line")
-def test_background_failure_is_raised_by_join_with_the_child_error(tmp_path):
-    join = in_background(_fail, tmp_path / "c.png")
-    with pytest.raises(RuntimeError, match="ValueError: cannot draw c.png"):
-        join()
+@needs_fork
+def test_two_workers_share_the_jobs_are_other_processes_and_are_all_reaped_by_join(tmp_path):
+    pw = PlotWorkers(tmp_path, 2)
+    for i in range(40):
+        pw.submit(_pid_file, f"p{i}")
+    cpu = pw.join()
+    pids = {int((tmp_path / f"p{i}").read_text()) for i in range(40)}
+    assert os.getpid() not in pids and 1 <= len(pids) <= 2 and cpu >= 0.0
+    assert all(_gone(pid) for pid in pids)  # no zombie: the caller reaped the first, the first the second
+
+
+@needs_fork
+def test_a_failing_figure_raises_plot_error_with_its_message_and_leaves_no_figure(tmp_path):
+    pw = PlotWorkers(tmp_path, 2)
+    pw.submit(_draw, "ok.png")
+    pw.submit(_fail, "bad.png")
+    with pytest.raises(PlotError, match="ValueError: cannot draw bad.png"):
+        pw.join()
+    assert list(tmp_path.iterdir()) == []
+
+
+@needs_fork
+def test_a_killed_worker_is_reported_not_a_silently_missing_figure(tmp_path):
+    pw = PlotWorkers(tmp_path, 2)
+    pw.submit(_die, "x.png")
+    with pytest.raises(PlotError, match="ended without a report"):
+        pw.join()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_abort_after_a_failure_of_the_caller_removes_the_figures_and_the_context_reraises(tmp_path):
+    with pytest.raises(KeyError):
+        with PlotWorkers(tmp_path, 2) as pw:
+            pw.submit(_draw, "a.png")
+            raise KeyError("the caller failed")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_inline_failure_is_raised_at_submit(tmp_path):
+    pw = PlotWorkers(tmp_path, 0)
+    with pytest.raises(ValueError, match="cannot draw"):
+        pw.submit(_fail, "c.png")
+    pw.abort()
+    assert list(tmp_path.iterdir()) == []

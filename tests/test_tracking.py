@@ -111,3 +111,35 @@ def test_gyroscopic_pairs_forward_and_backward_branches_cross_and_keep_identity(
 def test_degenerate_groups_label_close_eigenvalues_together():
     lab = degenerate_groups(np.array([1j, 1j * (1 + 1e-7), 2j, 3j]), 1e-4)
     assert list(lab) == [0, 0, 1, 2]
+
+
+def test_linear_assignment_is_scipys_minimum_on_random_square_and_rectangular_matrices():
+    from itertools import permutations
+
+    from scipy.optimize import linear_sum_assignment
+
+    from drillstring.model.tracking import linear_assignment
+
+    rng = np.random.default_rng(13)
+    for n, m in [(1, 1), (2, 2), (5, 5), (10, 10), (40, 40), (4, 7), (7, 4)]:
+        for _ in range(20):
+            C = rng.standard_normal((n, m))
+            rows, cols = linear_assignment(C)
+            ref_rows, ref_cols = linear_sum_assignment(C)
+            np.testing.assert_array_equal(rows, ref_rows)
+            np.testing.assert_array_equal(cols, ref_cols)
+    for _ in range(20):  # and the minimum over all assignments, by enumeration
+        C = rng.integers(0, 4, (6, 6)).astype(float)  # many ties
+        rows, cols = linear_assignment(C)
+        assert C[rows, cols].sum() == min(C[np.arange(6), list(p)].sum() for p in permutations(range(6)))
+        np.testing.assert_array_equal(cols, linear_sum_assignment(C)[1])
+
+
+def test_tracking_does_not_import_scipy_optimize():
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np; from drillstring.model.tracking import linear_assignment; "
+            "linear_assignment(np.eye(3)); print('scipy.optimize' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
