@@ -4,8 +4,10 @@
    interpreter (wall and CPU seconds of the child: what the user waits for);
 2. the split of ``campbell paper-3d`` in one process: imports (the CLI and the stage modules),
    case load, model (mesh + assembly), static, linearise (+ basis), Campbell, writing, plots;
-   once as the command runs (the static plots drawn in a forked child while this process draws
-   the Campbell plots; the child's CPU seconds printed apart) and once with every plot in line;
+   once as the command runs (every figure drawn by two forked worker processes,
+   :class:`drillstring.report.plotting.PlotWorkers`: "plots" is then this process's hand-over
+   and its wait for the last figure after writing, and the workers' CPU seconds, matplotlib's
+   import included, are printed apart) and once with every figure drawn in line;
 3. a 200-element straight tube (academic-1 with ``max_element_length = 0.055 m``): case load +
    mesh + assembly, best of ``--repeat``.
 
@@ -61,15 +63,15 @@ def main() -> None:
     from drillstring.report import campbell_report
 
     t_stage, c_stage = time.perf_counter() - t0 - t_cli, time.process_time() - c0 - c_cli
-    for parallel in (True, False):  # static plots in a forked child beside the Campbell plots, or in line
+    for parallel in (True, False):  # figures drawn by two worker processes, or in line
         timings: dict = {}
         campbell_report.run_campbell("paper-3d", a.out, timings=timings, parallel_plots=parallel)
-        stages = [k for k in timings if not k.endswith("_cpu")]
-        child_cpu = timings.get("static_plots_cpu", 0.0)
-        how = "static plots in a child process" if parallel else "all plots in this process"
+        stages = [k for k in ("load", "model", "static", "linearize", "campbell", "write", "plots") if k in timings]
+        child_cpu = timings.get("plot_workers_cpu", 0.0)
+        how = "figures drawn by 2 worker processes" if parallel else "all figures in this process"
         for kind, first, suffix in (("wall", (t_cli, t_stage), ""), ("cpu", (c_cli, c_stage), "_cpu")):
             vals = {k: timings[k + suffix] for k in stages}
-            extra = f", child (static plots) {child_cpu:.3f}" if kind == "cpu" and parallel else ""
+            extra = f", plot workers {child_cpu:.3f}" if kind == "cpu" and parallel else ""
             print(f"campbell paper-3d split ({how}), {kind} [s]: imports cli {first[0]:.3f}, stage modules "
                   f"{first[1]:.3f}, " + ", ".join(f"{k} {v:.3f}" for k, v in vals.items()) + extra
                   + f", total {sum(first) + sum(vals.values()) + (child_cpu if kind == 'cpu' else 0.0):.3f} "

@@ -149,15 +149,19 @@ def _score(A, lam_a, B, lam_b, W, tol):
     """Shape score matrix (n_a, n_b) with degenerate groups on either side taken as subspaces."""
     S = nco(A, B, W)
     ga, gb = degenerate_groups_unsorted(lam_a, tol), degenerate_groups(lam_b, tol)
-    for g in np.unique(gb):
+    for g in _shared(gb):
         cols = np.flatnonzero(gb == g)
-        if cols.size > 1:
-            S[:, cols] = np.maximum(S[:, cols], _subspace_nco(A, B[:, cols], W)[:, None])
-    for g in np.unique(ga):
+        S[:, cols] = np.maximum(S[:, cols], _subspace_nco(A, B[:, cols], W)[:, None])
+    for g in _shared(ga):
         rows = np.flatnonzero(ga == g)
-        if rows.size > 1:
-            S[rows, :] = np.maximum(S[rows, :], _subspace_nco(B, A[:, rows], W)[None, :])
+        S[rows, :] = np.maximum(S[rows, :], _subspace_nco(B, A[:, rows], W)[None, :])
     return np.clip(S, 0.0, 1.0), ga, gb
+
+
+def _shared(labels: np.ndarray) -> np.ndarray:
+    """The labels that occur more than once, increasing."""
+    values, counts = np.unique(labels, return_counts=True)
+    return values[counts > 1]
 
 
 def degenerate_groups_unsorted(lam: np.ndarray, tol: float) -> np.ndarray:
@@ -222,13 +226,10 @@ def _match(state: _State, new: ModeSet, W, s: TrackSettings):
     ga = _components(ga, _same_shape(state.Q, state.lam, W, thr, s.low_f))
     gb = _components(gb, _same_shape(new.Q, new.lam, W, thr, s.low_f))
     row_group_of_col = ga[np.argsort(perm)]
-    ambiguous = False
-    for b, j in enumerate(perm):
-        # runner-ups in the same subspace (on either side) are not rivals
-        rival = (gb != gb[j]) & (row_group_of_col != ga[b])
-        second = S[b, rival].max() if rival.any() else 0.0
-        if best[b] < s.nco_min or best[b] - second < s.margin:
-            ambiguous = True
+    # runner-ups in the same subspace (on either side) are not rivals: rival[b, j] for branch b
+    rival = (gb[None, :] != gb[perm][:, None]) & (row_group_of_col[None, :] != ga[:, None])
+    second = np.where(rival.any(axis=1), np.where(rival, S, -np.inf).max(axis=1), 0.0)
+    ambiguous = bool(np.any((best < s.nco_min) | (best - second < s.margin)))
     return perm, best, ambiguous, _swaps(state.lam.imag, new.lam[perm].imag, s.degenerate_tol)
 
 

@@ -12,6 +12,7 @@ solver: converged, iterations, residual, history.
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -162,7 +163,23 @@ def _buckling_margin(model, state, static0, other, out):
     axs[1].plot(mid, b.margin / 1e3, "-")
     axs[1].axhline(0, color="r", lw=0.8)
     axs[1].set(xlabel="MD [m]", ylabel="sinusoidal margin [kN]", yscale="symlog")
+    for ax in axs:  # decade labels as plain text (matplotlib's default builds its mathtext parser: 0.3 s)
+        ax.yaxis.set_major_formatter(_decades)
     return _save(fig, out / "buckling_margin.png")
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _decades(x: float, pos=None) -> str:
+    """Tick label of a symlog axis: ``0``, ``10\u00b3``, ``\u221210\u00b2`` at the decades (as matplotlib
+    writes them in mathtext), ``x`` in ``%g`` elsewhere."""
+    if x == 0:
+        return "0"
+    k = round(math.log10(abs(x)))
+    if not math.isclose(abs(x), 10.0 ** k, rel_tol=1e-9):
+        return f"{x:g}".replace("-", "\u2212")
+    return ("\u2212" if x < 0 else "") + "10" + str(k).translate(_SUPERSCRIPT)
 
 
 def _torque_readings(model, state, static0, other, out):
