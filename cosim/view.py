@@ -9,7 +9,10 @@ simulated seconds). What it holds (display units in brackets; the MCAP log stays
     ``xyz + M (u e1 + v e2)`` at each frame with the lateral displacement magnified by ``M``
     (:func:`drillstring.cosim.view_string.magnification`, stated in the view's title and by the
     label ``scale``); ``string/contacts`` the candidate nodes in wall contact, coloured by their
-    normal force (inferno colormap from 0 to the run's largest force); ``string/orbits/<node>``
+    normal force (inferno colormap from 0 to the run's largest force); ``string/beyond_wall``
+    the nodes whose lateral displacement exceeds the clearance by more than 5 % (red; the reduced
+    FMU has wall contact at its contact candidates only, and a span between two of them can
+    bow through the wall: drawn, not hidden); ``string/orbits/<node>``
     the orbit of the bit and of the FMU's output nodes over a trailing window (``ORBIT_WINDOW``).
     The string is rebuilt at every mesh node from the logged modal coordinates (``/string/modal``)
     and the FMU's shapes (the ``profile.npz`` attachment, :mod:`drillstring.cosim.view_string`).
@@ -312,6 +315,12 @@ def waterfall(f, ts, S, t_rpm, rpm, x_range, n_bins: int = 90):
 
 # ----------------------------------------------------------------------------- per frame
 
+#: A node is drawn as beyond the wall (``/well3d/string/beyond_wall``) where its lateral
+#: displacement exceeds this multiple of the clearance (a contact node on its stop is a
+#: fraction of a per cent past it: the penalty law's penetration).
+BEYOND_WALL = 1.05
+
+
 def log_frame(rec, shape: StringShape, magnify: float, state, trail_q: np.ndarray, f_scale: float,
               charts: dict) -> None:
     """One frame of the string (at the time already set on ``rec``): centreline, contacts, orbits
@@ -321,6 +330,11 @@ def log_frame(rec, shape: StringShape, magnify: float, state, trail_q: np.ndarra
     c = centreline(shape, state.uv, magnify)
     every = max(1, len(c) // 600)  # the drawn line: at most ~600 points
     rec.log("/well3d/string/centreline", rr.LineStrips3D([c[np.unique(np.r_[np.arange(0, len(c), every), len(c) - 1])]], colors=[(250, 150, 40)], radii=[ui(2.5)]))
+    # nodes beyond the wall: the reduced FMU has wall contact at its contact candidates only
+    # (drillstring.fmu.reduce.select_candidates), a span between two of them can bow through it
+    out = np.flatnonzero(state.lateral > BEYOND_WALL * shape.clearance)
+    rec.log("/well3d/string/beyond_wall", rr.Points3D(c[out].reshape(-1, 3), colors=[(235, 40, 40)],
+                                                      radii=[ui(3.5)]))
     on = np.flatnonzero(state.contact_force > 0.0)
     rec.log("/well3d/string/contacts", rr.Points3D(c[on], colors=colormap(state.contact_force[on], 0.0, f_scale,
                                                                           "inferno") if len(on) else None,

@@ -149,6 +149,24 @@ def test_centreline_is_the_well_path_plus_the_magnified_modal_displacement(rrd):
     np.testing.assert_allclose(np.array(path)[:, 2], MD, atol=1e-5)
 
 
+def test_nodes_beyond_the_wall_are_marked_where_the_closed_form_radius_exceeds_the_clearance(rrd):
+    """r_i = 0.06 sqrt((md_i/100)^2 sin^2 wt + cos^2 wt) against 1.05 x 0.05 m (BEYOND_WALL)."""
+    from drillstring.cosim.view import BEYOND_WALL
+
+    _, chunks = _chunks(rrd)
+    got = rows(chunks, "/well3d/string/beyond_wall", "Points3D:positions")
+    assert len(got) == N // EVERY
+    seen = 0
+    for t_ns, p in got:
+        q = q_at(t_ns * 1e-9)
+        u, v = 1e-3 * MD / 100 * q[0], np.full(len(MD), 1e-3 * q[1])
+        beyond = np.hypot(u, v) > BEYOND_WALL * J0
+        want = np.column_stack([50.0 * u, 50.0 * v, MD])[beyond]
+        np.testing.assert_allclose(np.array(p).reshape(-1, 3), want, atol=2e-5)
+        seen += int(beyond.sum())
+    assert seen > 0  # the bit (r = 0.06 m) always, other nodes near wt = 0, pi
+
+
 def test_only_the_bit_is_in_contact_and_the_profiles_are_the_closed_form(rrd):
     _, chunks = _chunks(rrd)
     pts = rows(chunks, "/well3d/string/contacts", "Points3D:positions")
