@@ -106,8 +106,8 @@ class PlotWorkers:
     idle worker draws. The figures are written into that folder; :meth:`join` waits for every
     worker, moves the figures into ``out`` and returns the workers' CPU seconds, or raises
     :class:`PlotError` with the first worker's one-line error (a figure that failed, a worker that
-    died); no figure of a failed run is left in ``out``. :meth:`abort` (the caller failed) waits
-    for the workers and removes what they drew. Use it as a context manager: ``with
+    died); no figure of a failed run is left in ``out``. :meth:`abort` (the caller failed) stops
+    the workers, waits for them and removes what they drew. Use it as a context manager: ``with
     PlotWorkers(out) as pw: ... pw.submit(...) ...`` joins on success and aborts on an exception.
 
     ``n`` workers: the first is forked at construction, imports matplotlib and runs
@@ -161,7 +161,10 @@ class PlotWorkers:
 
         path = self.dir / f"job-{self._jobs}.pickle"
         path.write_bytes(pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
-        os.write(self._job_w, _JOB.pack(self._jobs))
+        try:
+            os.write(self._job_w, _JOB.pack(self._jobs))
+        except BrokenPipeError:  # no worker left to read it: join reports the workers' end
+            pass
         self._jobs += 1
 
     def join(self) -> float:
@@ -181,9 +184,15 @@ class PlotWorkers:
             shutil.rmtree(self.dir, ignore_errors=True)
 
     def abort(self) -> None:
-        """The caller failed: wait for the workers (their errors are dropped), remove what they drew."""
+        """The caller failed: stop the workers, wait for them (their errors are dropped) and remove
+        what they drew. The first worker is terminated (it may still be importing matplotlib); the
+        others find the queued jobs gone and skip them, after the figure they may be drawing."""
         import shutil
+        import signal
 
+        shutil.rmtree(self.dir, ignore_errors=True)
+        if self._pid is not None and not self._done:
+            os.kill(self._pid, signal.SIGTERM)  # not reaped yet: the pid is still ours
         try:
             self._wait()
         finally:

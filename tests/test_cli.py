@@ -182,3 +182,9 @@ def test_campbell_plots_are_drawn_and_a_figure_that_fails_fails_the_command_with
     assert bad.stderr.strip().splitlines() == [
         "drillstring: error: drawing the figures failed: OSError: disk full while drawing"]
     assert not list((tmp_path / "bad").glob("*.png")) and not list((tmp_path / "bad").glob(".plots-*"))
+
+
+def test_campbell_of_a_missing_case_is_a_one_line_error_and_leaves_no_plot_folder(tmp_path):
+    out = run("campbell", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert not list((tmp_path / "o").glob(".plots-*"))

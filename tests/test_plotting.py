@@ -102,3 +102,11 @@ def test_an_inline_failure_is_raised_at_submit(tmp_path):
         pw.submit(_fail, "c.png")
     pw.abort()
     assert list(tmp_path.iterdir()) == []
+
+
+@needs_fork
+def test_abort_while_the_first_worker_still_imports_matplotlib_leaves_no_process_and_no_folder(tmp_path):
+    pw = PlotWorkers(tmp_path, 2)
+    pid = pw._pid
+    pw.abort()
+    assert _gone(pid) and list(tmp_path.iterdir()) == []
