@@ -10,9 +10,8 @@ manager (nothing to close, no backend to choose), and their titles sit at a fixe
 place a title above a possible top x axis, which the reports never have.
 
 :class:`PlotWorkers` draws figures in forked processes while the caller computes: the first
-worker is forked before matplotlib is imported anywhere, imports it (half a second) and warms
-it up (fonts, text layout) while the caller solves, then forks the others, which inherit it.
-The caller hands figures over as they become possible (the static plots as soon as the static
+worker imports matplotlib (half a second; the Campbell command never imports it in the main
+process) while the caller solves, then forks the others, which inherit it. The caller hands figures over as they become possible (the static plots as soon as the static
 state exists, the Campbell plots when the diagram is done); an idle worker takes the next one.
 On two cores the plots then cost little more than the wall time the last ones need after the
 computation, instead of the import plus every figure in series.
@@ -76,17 +75,11 @@ def save(fig, path: Path, dpi: int = 100) -> Path:
 
 
 def warm_up() -> None:
-    """Import matplotlib's figure and Agg modules and draw one small throw-away figure (loads the
-    font, the text layout and tick machinery), so that the first real figure does not pay for it."""
-    import io
-
-    with style():
-        fig, ax = figure((2, 1.5))
-        ax.plot([0.0, 1.0], [0.0, 1.0], "o-", label="x")
-        ax.set(title="t", xlabel="x [m]", ylabel="y [m]")
-        ax.legend(fontsize=8)
-        ax.annotate("a", (0.5, 0.5), fontsize=7)
-        fig.savefig(io.BytesIO(), format="png", dpi=20, pil_kwargs={"compress_level": 1})
+    """Import matplotlib's figure and Agg canvas modules (what the workers inherit). Drawing a
+    throw-away figure as well was measured not to make the first real figure cheaper."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    import matplotlib.lines  # noqa: F401
 
 
 class PlotError(RuntimeError):
@@ -110,8 +103,8 @@ class PlotWorkers:
     the workers, waits for them and removes what they drew. Use it as a context manager: ``with
     PlotWorkers(out) as pw: ... pw.submit(...) ...`` joins on success and aborts on an exception.
 
-    ``n`` workers: the first is forked at construction, imports matplotlib and runs
-    :func:`warm_up`, then forks the ``n - 1`` others (which inherit the imported matplotlib) and
+    ``n`` workers: the first is forked at construction, imports matplotlib (:func:`warm_up`),
+    then forks the ``n - 1`` others (which inherit the imported matplotlib) and
     reaps them before it exits; the caller reaps the first, so no process outlives :meth:`join`.
     Warnings filters (errors in the tests) are inherited. ``n = 0``, or no ``os.fork`` (or a fork
     that fails), draws in line at ``submit``. A worker writes nothing to stdout or stderr: its
@@ -236,7 +229,7 @@ class PlotWorkers:
 
 
 def _first_worker(n: int, job_r: int, job_w: int, rep_r: int, rep_w: int, folder: Path) -> None:
-    """The first worker: import and warm up matplotlib, fork ``n - 1`` more workers, serve jobs,
+    """The first worker: import matplotlib, fork ``n - 1`` more workers, serve jobs,
     reap the others; leaves through ``os._exit`` only."""
     code = 1
     try:
