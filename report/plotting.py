@@ -86,6 +86,10 @@ class PlotError(RuntimeError):
     """A figure drawn by a :class:`PlotWorkers` process failed; the message is the worker's error."""
 
 
+#: Workers are forked on Linux only: macOS's system libraries (Accelerate, which numpy may use for
+#: BLAS) are not safe to use in a forked child, and Windows has no fork; there the figures are
+#: drawn in line.
+FORK_OK = hasattr(os, "fork") and sys.platform.startswith("linux")
 _JOB = struct.Struct("<q")  # a job number on the job pipe (8 bytes: one atomic write, one read)
 _REPORT_MAX = 3000  # bytes of one worker's final report (below PIPE_BUF: one atomic write)
 _OPEN_FDS: set[int] = set()  # parent ends of the pipes of live PlotWorkers (closed in new workers)
@@ -106,8 +110,8 @@ class PlotWorkers:
     ``n`` workers: the first is forked at construction, imports matplotlib (:func:`warm_up`),
     then forks the ``n - 1`` others (which inherit the imported matplotlib) and
     reaps them before it exits; the caller reaps the first, so no process outlives :meth:`join`.
-    Warnings filters (errors in the tests) are inherited. ``n = 0``, or no ``os.fork`` (or a fork
-    that fails), draws in line at ``submit``. A worker writes nothing to stdout or stderr: its
+    Warnings filters (errors in the tests) are inherited. ``n = 0``, a system other than Linux
+    (:data:`FORK_OK`) or a fork that fails draws in line at ``submit``. A worker writes nothing to stdout or stderr: its
     error reaches the caller through a pipe.
     """
 
@@ -120,7 +124,7 @@ class PlotWorkers:
         self._jobs = 0
         self._pid: int | None = None
         self._done = False
-        if n < 1 or not hasattr(os, "fork"):
+        if n < 1 or not FORK_OK:
             return
         job_r, job_w = os.pipe()
         rep_r, rep_w = os.pipe()
@@ -144,11 +148,15 @@ class PlotWorkers:
         _OPEN_FDS.update((job_w, rep_r))
 
     def submit(self, fn: Callable[..., object], *args) -> None:
-        """Draw ``fn(*args, folder)`` in a worker (in line without workers)."""
+        """Draw ``fn(*args, folder)`` in a worker (in line without workers: a failure raises
+        :class:`PlotError` here)."""
         if self._done:
             raise RuntimeError("PlotWorkers.submit after join or abort")
         if self._pid is None:
-            fn(*args, self.dir)
+            try:
+                fn(*args, self.dir)
+            except Exception as err:  # as a worker would report it
+                raise PlotError(f"drawing the figures failed: {type(err).__name__}: {err}") from err
             return
         import pickle
 

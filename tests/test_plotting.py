@@ -7,9 +7,9 @@ import signal
 
 import pytest
 
-from drillstring.report.plotting import PlotError, PlotWorkers, figure, save, style
+from drillstring.report.plotting import FORK_OK, PlotError, PlotWorkers, figure, save, style
 
-needs_fork = pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork: PlotWorkers draws in line")
+needs_fork = pytest.mark.skipif(not FORK_OK, reason="not Linux: PlotWorkers draws in line (plotting.FORK_OK)")
 
 
 def _draw(name, out):
@@ -96,9 +96,9 @@ def test_abort_after_a_failure_of_the_caller_removes_the_figures_and_the_context
     assert list(tmp_path.iterdir()) == []
 
 
-def test_an_inline_failure_is_raised_at_submit(tmp_path):
+def test_an_inline_failure_is_raised_at_submit_as_the_same_plot_error(tmp_path):
     pw = PlotWorkers(tmp_path, 0)
-    with pytest.raises(ValueError, match="cannot draw"):
+    with pytest.raises(PlotError, match="drawing the figures failed: ValueError: cannot draw c.png"):
         pw.submit(_fail, "c.png")
     pw.abort()
     assert list(tmp_path.iterdir()) == []
