@@ -75,8 +75,23 @@ def save(fig, path: Path, dpi: int = 100) -> Path:
 
 
 def warm_up() -> None:
-    """Import matplotlib's figure and Agg canvas modules (what the workers inherit). Drawing a
-    throw-away figure as well was measured not to make the first real figure cheaper."""
+    """Import matplotlib's figure and Agg canvas modules (what the workers inherit); called in the
+    first worker only. Drawing a throw-away figure as well was measured not to make the first
+    real figure cheaper.
+
+    A third of matplotlib's import time is spent writing the docstrings of the ``set()`` method
+    of every artist class (``matplotlib.artist.kwdoc`` inspects each setter as the class is
+    created). A worker never shows a docstring, so where the artist classes are still to be
+    created, ``kwdoc`` is replaced by one that returns an empty text first: the classes, their
+    setters and the figures are unchanged; only those docstrings are empty, in the worker.
+    """
+    import sys
+
+    if "matplotlib.lines" not in sys.modules:
+        import matplotlib.artist
+
+        if callable(getattr(matplotlib.artist, "kwdoc", None)):
+            matplotlib.artist.kwdoc = lambda artist: ""
     import matplotlib.backends.backend_agg  # noqa: F401
     import matplotlib.figure  # noqa: F401
     import matplotlib.lines  # noqa: F401

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -110,3 +111,41 @@ def test_abort_while_the_first_worker_still_imports_matplotlib_leaves_no_process
     pid = pw._pid
     pw.abort()
     assert _gone(pid) and list(tmp_path.iterdir()) == []
+
+
+@needs_fork
+def test_a_worker_draws_the_same_png_bytes_as_the_caller_with_an_unchanged_matplotlib(tmp_path):
+    """The worker imports matplotlib with empty artist ``set()`` docstrings (warm_up); its PNG is
+    byte for byte the one an ordinary matplotlib draws (a fresh interpreter: not yet imported)."""
+    import subprocess
+    import sys
+
+    code = f"""
+import sys
+from pathlib import Path
+from drillstring.report.plotting import PlotWorkers
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from test_plotting import _draw_rich
+out = Path({str(tmp_path)!r})
+with PlotWorkers(out / "w", 1) as pw:
+    pw.submit(_draw_rich, "a.png")
+assert "matplotlib" not in sys.modules
+_draw_rich("a.png", out)
+import matplotlib.lines
+print(bool(matplotlib.lines.Line2D.set.__doc__))
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "True"  # the caller's matplotlib keeps its docstrings
+    assert (tmp_path / "w" / "a.png").read_bytes() == (tmp_path / "a.png").read_bytes()
+
+
+def _draw_rich(name, out):
+    with style():
+        fig, axs = figure((5, 4), 2, 1, sharex=True)
+        axs[0].plot([0, 1, 2], [0, 1, 0], "o-", label="line")
+        axs[0].annotate("peak", (1, 1), fontsize=7)
+        axs[0].legend(fontsize=8)
+        axs[1].fill_between([0, 1, 2], 0, [1, 2, 1], alpha=0.3)
+        axs[1].set(yscale="symlog", xlabel="x [m]", ylabel="y [N]", title="t")
+        save(fig, out / name)
