@@ -105,6 +105,9 @@ class PlotError(RuntimeError):
 #: BLAS) are not safe to use in a forked child, and Windows has no fork; there the figures are
 #: drawn in line.
 FORK_OK = hasattr(os, "fork") and sys.platform.startswith("linux")
+#: Niceness added to the workers: while the caller computes and both workers draw (three
+#: processes on two cores), the caller keeps a core and the workers share the other.
+WORKER_NICE = 5
 _JOB = struct.Struct("<q")  # a job number on the job pipe (8 bytes: one atomic write, one read)
 _REPORT_MAX = 3000  # bytes of one worker's final report (below PIPE_BUF: one atomic write)
 _OPEN_FDS: set[int] = set()  # parent ends of the pipes of live PlotWorkers (closed in new workers)
@@ -122,7 +125,8 @@ class PlotWorkers:
     the workers, waits for them and removes what they drew. Use it as a context manager: ``with
     PlotWorkers(out) as pw: ... pw.submit(...) ...`` joins on success and aborts on an exception.
 
-    ``n`` workers: the first is forked at construction, imports matplotlib (:func:`warm_up`),
+    ``n`` workers (niceness +:data:`WORKER_NICE`): the first is forked at construction, imports
+    matplotlib (:func:`warm_up`),
     then forks the ``n - 1`` others (which inherit the imported matplotlib) and
     reaps them before it exits; the caller reaps the first, so no process outlives :meth:`join`.
     Warnings filters (errors in the tests) are inherited. ``n = 0``, a system other than Linux
@@ -263,6 +267,10 @@ def _first_worker(n: int, job_r: int, job_w: int, rep_r: int, rep_w: int, folder
                 os.close(fd)
             except OSError:
                 pass
+        try:  # the caller's computation is the critical path: it goes first on a busy core
+            os.nice(WORKER_NICE)
+        except OSError:
+            pass
         error = ""
         try:
             warm_up()
