@@ -175,9 +175,12 @@ def degenerate_groups_unsorted(lam: np.ndarray, tol: float) -> np.ndarray:
 def _same_shape(Q, lam, W, thr, low_f) -> np.ndarray:
     """Pairs of modes of one speed with NCO above ``thr`` (or, if one is near f = 0, whose
     conjugate shapes have it: the conjugate continuation makes them rivals of each other)."""
+    same = nco(Q, Q, W) > thr
     low = lam.imag < low_f * np.abs(lam)
+    if not low.any():  # no mode near f = 0: no conjugate rivals
+        return same
     near0 = low[:, None] | low[None, :]
-    return (nco(Q, Q, W) > thr) | (near0 & (nco(Q.conj(), Q, W) > thr))
+    return same | (near0 & (nco(Q.conj(), Q, W) > thr))
 
 
 def _components(labels: np.ndarray, linked: np.ndarray) -> np.ndarray:
