@@ -6,7 +6,7 @@ define. This module uses a normalised complex cross-orthogonality weighted by th
 
 .. math::  \\mathrm{NCO}(a, b) = \\frac{|a^H W b|^2}{(a^H W a)(b^H W b)} \\in [0, 1],
 
-a one-to-one assignment between consecutive speeds (``scipy.optimize.linear_sum_assignment``) that
+a one-to-one assignment between consecutive speeds (:func:`linear_assignment`) that
 maximises the sum of NCO plus a small predictor term (linear extrapolation of each branch's
 eigenvalue from its two previous points), and a recursive halving of the speed step wherever a
 match is ambiguous (best NCO below ``nco_min`` or the runner-up within ``margin`` of it) or where
@@ -29,10 +29,10 @@ other branch).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +79,44 @@ class Tracking:
     ambiguous: np.ndarray
 
 
+def linear_assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-cost one-to-one assignment of the rows of ``cost`` (n, m) to its columns: ``(rows,
+    cols)``, :func:`scipy.optimize.linear_sum_assignment` itself (:func:`_scipy_lsap`)."""
+    return _scipy_lsap()(cost)
+
+
+@lru_cache(maxsize=1)
+def _scipy_lsap() -> Callable:
+    """scipy's ``linear_sum_assignment`` (its compiled ``scipy.optimize._lsap``) without importing
+    the ``scipy.optimize`` package, whose ``__init__`` imports every optimiser (a fifth of a
+    second, a tenth of the Campbell command's time): the extension file is loaded on its own. The
+    function is the one ``scipy.optimize`` exports; where the file is not found or does not load
+    (another scipy layout), the package is imported after all."""
+    import sys
+
+    if "scipy.optimize" not in sys.modules:
+        try:
+            import importlib.machinery
+            import importlib.util
+            from pathlib import Path
+
+            import scipy
+
+            folder = Path(scipy.__file__).parent / "optimize"
+            for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+                path = folder / f"_lsap{suffix}"
+                if path.is_file():
+                    spec = importlib.util.spec_from_file_location("scipy.optimize._lsap", path)
+                    module = importlib.util.module_from_spec(spec)
+                    spec.loader.exec_module(module)
+                    return module.linear_sum_assignment
+        except (ImportError, OSError, AttributeError):
+            pass
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment
+
+
 def nco(A: np.ndarray, B: np.ndarray, W: np.ndarray) -> np.ndarray:
     """Matrix of normalised complex cross-orthogonalities ``NCO(A[:, i], B[:, j])`` (n_a, n_b)."""
     WB = W @ B
@@ -111,15 +149,19 @@ def _score(A, lam_a, B, lam_b, W, tol):
     """Shape score matrix (n_a, n_b) with degenerate groups on either side taken as subspaces."""
     S = nco(A, B, W)
     ga, gb = degenerate_groups_unsorted(lam_a, tol), degenerate_groups(lam_b, tol)
-    for g in np.unique(gb):
+    for g in _shared(gb):
         cols = np.flatnonzero(gb == g)
-        if cols.size > 1:
-            S[:, cols] = np.maximum(S[:, cols], _subspace_nco(A, B[:, cols], W)[:, None])
-    for g in np.unique(ga):
+        S[:, cols] = np.maximum(S[:, cols], _subspace_nco(A, B[:, cols], W)[:, None])
+    for g in _shared(ga):
         rows = np.flatnonzero(ga == g)
-        if rows.size > 1:
-            S[rows, :] = np.maximum(S[rows, :], _subspace_nco(B, A[:, rows], W)[None, :])
+        S[rows, :] = np.maximum(S[rows, :], _subspace_nco(B, A[:, rows], W)[None, :])
     return np.clip(S, 0.0, 1.0), ga, gb
+
+
+def _shared(labels: np.ndarray) -> np.ndarray:
+    """The labels that occur more than once, increasing."""
+    values, counts = np.unique(labels, return_counts=True)
+    return values[counts > 1]
 
 
 def degenerate_groups_unsorted(lam: np.ndarray, tol: float) -> np.ndarray:
@@ -133,9 +175,12 @@ def degenerate_groups_unsorted(lam: np.ndarray, tol: float) -> np.ndarray:
 def _same_shape(Q, lam, W, thr, low_f) -> np.ndarray:
     """Pairs of modes of one speed with NCO above ``thr`` (or, if one is near f = 0, whose
     conjugate shapes have it: the conjugate continuation makes them rivals of each other)."""
+    same = nco(Q, Q, W) > thr
     low = lam.imag < low_f * np.abs(lam)
+    if not low.any():  # no mode near f = 0: no conjugate rivals
+        return same
     near0 = low[:, None] | low[None, :]
-    return (nco(Q, Q, W) > thr) | (near0 & (nco(Q.conj(), Q, W) > thr))
+    return same | (near0 & (nco(Q.conj(), Q, W) > thr))
 
 
 def _components(labels: np.ndarray, linked: np.ndarray) -> np.ndarray:
@@ -175,7 +220,7 @@ def _match(state: _State, new: ModeSet, W, s: TrackSettings):
         lam_pred = np.where(low, lam_pred.real + 1j * np.abs(lam_pred.imag), lam_pred)
     pred = np.abs(new.lam[None, :] - lam_pred[:, None]) / np.maximum(np.abs(lam_pred)[:, None], 1e-300)
     score = S - s.w_pred * np.minimum(pred, 1.0)
-    rows, perm = linear_sum_assignment(-score)
+    rows, perm = linear_assignment(-score)
     perm = perm[np.argsort(rows)]
     best = S[np.arange(perm.size), perm]
     # tie groups: degenerate subspaces and modes of the same shape at one speed (e.g. the two
@@ -184,13 +229,10 @@ def _match(state: _State, new: ModeSet, W, s: TrackSettings):
     ga = _components(ga, _same_shape(state.Q, state.lam, W, thr, s.low_f))
     gb = _components(gb, _same_shape(new.Q, new.lam, W, thr, s.low_f))
     row_group_of_col = ga[np.argsort(perm)]
-    ambiguous = False
-    for b, j in enumerate(perm):
-        # runner-ups in the same subspace (on either side) are not rivals
-        rival = (gb != gb[j]) & (row_group_of_col != ga[b])
-        second = S[b, rival].max() if rival.any() else 0.0
-        if best[b] < s.nco_min or best[b] - second < s.margin:
-            ambiguous = True
+    # runner-ups in the same subspace (on either side) are not rivals: rival[b, j] for branch b
+    rival = (gb[None, :] != gb[perm][:, None]) & (row_group_of_col[None, :] != ga[:, None])
+    second = np.where(rival.any(axis=1), np.where(rival, S, -np.inf).max(axis=1), 0.0)
+    ambiguous = bool(np.any((best < s.nco_min) | (best - second < s.margin)))
     return perm, best, ambiguous, _swaps(state.lam.imag, new.lam[perm].imag, s.degenerate_tol)
 
 
