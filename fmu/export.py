@@ -86,16 +86,22 @@ def _resources(data: bytes, profile: dict | None) -> tuple[dict, str]:
     return resources, hashlib.sha256(data).hexdigest()
 
 
+def _case_html(d, case_hash: str, res_sha: str, sizes: str) -> str:
+    """The "Case" paragraph of the FMU's documentation: name, case hash, ``sizes`` (the model's own
+    counts), output nodes, the static state and the resource checksum."""
+    return (f"<p>Case <b>{escape(d.name)}</b>{' (sha256 ' + case_hash + ')' if case_hash else ''}: "
+            f"{sizes}, {d.n_out} output nodes; static speed "
+            f"{d.Omega0:.6g} rad/s, surface torque {d.T_s:.6g} N m, WOB {d.WOB_s:.6g} N, hook load "
+            f"{d.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
+
+
 def drillstring_spec(rm: ReducedModel, profile: dict | None = None, description: str | None = None,
                      case_hash: str = "") -> FmuSpec:
     """The :class:`FmuSpec` of the drillstring FMU of ``rm``."""
     variables = variable_table(rm.n, rm.n_out, defaults_of(rm))
     desc = description or f"reduced nonlinear drillstring '{rm.name}' (n = {rm.n} modes, {rm.nc} contact candidates)"
     resources, res_sha = _resources(to_bytes(rm), profile)
-    case_html = (f"<p>Case <b>{escape(rm.name)}</b>{' (sha256 ' + case_hash + ')' if case_hash else ''}: "
-                 f"n = {rm.n} modes, {rm.nc} wall-contact candidate nodes, {rm.n_out} output nodes; static speed "
-                 f"{rm.Omega0:.6g} rad/s, surface torque {rm.T_s:.6g} N m, WOB {rm.WOB_s:.6g} N, hook load "
-                 f"{rm.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
+    case_html = _case_html(rm, case_hash, res_sha, f"n = {rm.n} modes, {rm.nc} wall-contact candidate nodes")
     return FmuSpec(
         model_identifier=MODEL_IDENTIFIER, model_name="drillstring", description=desc, variables=variables,
         core_files=CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(resources["drillstring.bin"]),
@@ -183,10 +189,7 @@ def full_spec(fm, profile: dict | None = None, description: str | None = None, c
                   f'drivemodes="0: speed set-point, 1: motor torque" omega0="{fm.Omega0!r}" '
                   f'surfaceTorque="{fm.T_s!r}" wobStatic="{fm.WOB_s!r}" hookLoad="{fm.H_s!r}" discardRollsBack="true">'
                   f'<outputNodes nodes="{" ".join(str(int(j)) for j in out)}"/></drillstring>')
-    case_html = (f"<p>Case <b>{escape(fm.name)}</b>{' (sha256 ' + case_hash + ')' if case_hash else ''}: "
-                 f"{fm.n} free dofs, {fm.nc} nodes with a wall stop, {fm.n_out} output nodes; static speed "
-                 f"{fm.Omega0:.6g} rad/s, surface torque {fm.T_s:.6g} N m, WOB {fm.WOB_s:.6g} N, hook load "
-                 f"{fm.H_s:.6g} N. resources/drillstring.bin sha256 {res_sha}.</p>")
+    case_html = _case_html(fm, case_hash, res_sha, f"{fm.n} free dofs, {fm.nc} nodes with a wall stop")
     return FmuSpec(
         model_identifier=MODEL_IDENTIFIER, model_name="drillstring", description=desc, variables=variables,
         core_files=FULL_CORE_FILES, header=c_header(), resources=resources, resource_id=resource_id(resources["drillstring.bin"]),

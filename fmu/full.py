@@ -105,14 +105,6 @@ class FullModel(TransientData):
     name: str = "drillstring"
     info: dict = field(default_factory=dict)
 
-    @property
-    def nc(self) -> int:
-        return int(self.j0.shape[0])
-
-    @property
-    def n_out(self) -> int:
-        return int(self.out_idx.shape[0])
-
 
 def _row_dofs(P, rows_per: int) -> np.ndarray:
     """Column of the single 1 in each row of the selector ``P`` (-1 for a zero row), shaped (-1, rows_per)."""

@@ -74,6 +74,16 @@ class TransientData:
     q_ref: float
     cand_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
+    @property
+    def nc(self) -> int:
+        """Number of contact candidates (the wall-law arrays' length)."""
+        return int(self.j0.shape[0])
+
+    @property
+    def n_out(self) -> int:
+        """Number of output nodes."""
+        return int(self.out_idx.shape[0])
+
 
 @dataclass(frozen=True, eq=False, kw_only=True)
 class ReducedModel(TransientData):
@@ -107,14 +117,6 @@ class ReducedModel(TransientData):
     @property
     def n(self) -> int:
         return int(self.m.shape[0])
-
-    @property
-    def nc(self) -> int:
-        return int(self.P_c.shape[0])
-
-    @property
-    def n_out(self) -> int:
-        return int(self.out_idx.shape[0])
 
     def __post_init__(self) -> None:
         n, nc = self.n, self.nc

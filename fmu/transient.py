@@ -43,13 +43,5 @@ class TransientSystem(TransientData):
         return int(self.M.shape[0])
 
     @property
-    def nc(self) -> int:
-        return int(self.j0.shape[0])
-
-    @property
-    def n_out(self) -> int:
-        return int(self.out_idx.shape[0])
-
-    @property
     def sparse(self) -> bool:
         return sp.issparse(self.M)

@@ -146,6 +146,27 @@ def test_linear_limit_free_response_frequencies_equal_campbell(case, tmp_path):
 
 
 # ---------------------------------------------------------------- stick-slip, vertical well (item 6)
+# the material, wall stops and damping of the test wells below (as paper-3d), and their boundary
+_STEEL_STOPS_DAMPING = """[material]
+rho = 7860.0
+E = 2.1e11
+nu = 0.3
+
+[contact]
+k_c = 1.0e9
+lambda_k = 7.0e9
+stops = "all"
+
+[damping]
+c_M = 0.03
+c_K = 0.0
+
+"""
+_TOP_CLAMPED_BIT_FREE = """[boundary]
+top = ["u", "v", "w", "theta_x", "theta_y", "theta_z"]
+bottom = []
+
+"""
 VERTICAL_CASE = """
 name = "vertical-1000"
 description = "1000 m vertical well, dry: bit, 100 m of collars, drill pipe (torsional stick-slip)"
@@ -191,31 +212,13 @@ length = 6.5
 outer_diameter = 0.127
 inner_diameter = 0.108
 
-[material]
-rho = 7860.0
-E = 2.1e11
-nu = 0.3
-
-[contact]
-k_c = 1.0e9
-lambda_k = 7.0e9
-stops = "all"
-
-[damping]
-c_M = 0.03
-c_K = 0.0
-
-[loads]
+""" + _STEEL_STOPS_DAMPING + """[loads]
 gravity = 9.81
 wob = "40 kN"
 tob = "2.2 kN*m"
 rpm = "100 rpm"
 
-[boundary]
-top = ["u", "v", "w", "theta_x", "theta_y", "theta_z"]
-bottom = []
-
-[mesh]
+""" + _TOP_CLAMPED_BIT_FREE + """[mesh]
 max_element_length = 10.0
 """
 
@@ -350,31 +353,13 @@ length = 2.5
 outer_diameter = 0.127
 inner_diameter = 0.108
 
-[material]
-rho = 7860.0
-E = 2.1e11
-nu = 0.3
-
-[contact]
-k_c = 1.0e9
-lambda_k = 7.0e9
-stops = "all"
-
-[damping]
-c_M = 0.03
-c_K = 0.0
-
-[loads]
+""" + _STEEL_STOPS_DAMPING + """[loads]
 gravity = 9.81
 wob = "20 kN"
 tob = "0 kN*m"
 rpm = "60 rpm"
 
-[boundary]
-top = ["u", "v", "w", "theta_x", "theta_y", "theta_z"]
-bottom = []
-
-[mesh]
+""" + _TOP_CLAMPED_BIT_FREE + """[mesh]
 max_element_length = 5.0
 """
 
