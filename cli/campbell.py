@@ -7,7 +7,7 @@ import time
 
 
 def add_parser(sub) -> None:
-    """Register ``drillstring campbell CASE --out DIR [--speeds A:B:N] [--modes N] [--orders 1,3] [--full-order]``."""
+    """Register ``drillstring campbell CASE --out DIR [--speeds A:B:N] [--modes N] [--orders 1,3] [--full-order] [--contact-model M]``."""
     p = sub.add_parser("campbell", help="Campbell diagram around the quasi-static state (JSON, CSV, PNG)")
     p.add_argument("case", help="case TOML file or built-in example name (see `drillstring examples`)")
     p.add_argument("--out", required=True, help="output directory")
@@ -23,6 +23,10 @@ def add_parser(sub) -> None:
     p.add_argument("--orders", default="1", help="excitation orders k of the lines f = k rpm/60, e.g. 1,3")
     p.add_argument("--full-order", action="store_true", help="also solve the unreduced problem at 3 speeds")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--contact-model", default="isotropic", choices=("isotropic", "tangent", "transient"),
+                   help="reading of the static contacts (docs/campbell.md): isotropic (default, the paper's: held "
+                        "in both lateral directions), tangent (radially only), transient (the linearised transient "
+                        "wall law: tangent, contact damping and kinetic friction, per speed)")
     p.set_defaults(func=run)
 
 
@@ -86,7 +90,7 @@ def run(args) -> int:
         lo, hi = parse_band(args.band) if args.band else (0.0, None)
         selection = ModeSelection(types=parse_types(args.types) if args.types else ("F", "T", "L"), f_min=lo, f_max=hi)
     r = run_campbell(args.case, args.out, speeds, args.modes, parse_orders(args.orders), args.full_order,
-                     plots=not args.no_plots, selection=selection)
+                     plots=not args.no_plots, selection=selection, contact_model=args.contact_model)
     print(f"campbell: {r.f_hz.shape[0]} branches x {r.speeds_rpm.size} speeds "
           f"({r.speeds_rpm[0]:g}-{r.speeds_rpm[-1]:g} rpm), "
           f"{len(r.critical_speeds)} critical speeds, {len(r.unstable_ranges)} unstable ranges "

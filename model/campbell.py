@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .linearize import CLASSES, LinearModel
+from .linearize import CLASSES, LinearModel, WallTerm
 from .mesh import by_node
 from .modes import ModalBasis, Reduced, full_order_eigs, modal_basis, qep_modes, reduce_model, single_blas
 from .tracking import (ModeSet, Tracking, TrackSettings, _subspace_nco, degenerate_groups, linear_assignment, nco,
@@ -202,9 +202,43 @@ def unstable_ranges(speeds_rpm, alpha, f_hz=None) -> tuple:
     return tuple(out)
 
 
-def _modes_at(red: Reduced):
+@dataclass(frozen=True, eq=False)
+class ReducedWall:
+    """The speed-dependent wall term of the ``"transient"`` reading on a modal basis:
+    ``P (m, 3, n)`` the rows of Phi at (u, v, theta_z) of each contact node (zero where held), so
+    that ``Phi^T K_w(Omega) Phi = sum_j P_j^T K_j(Omega) P_j`` (O(m n^2) per speed, no n_free matrix)."""
+
+    wall: WallTerm
+    P: np.ndarray
+
+    def at(self, Omega: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reduced ``(k_w, c_w)`` (n, n) at speed Omega [rad/s]."""
+        K, C = self.wall.blocks(Omega)
+        return (np.einsum("jan,jab,jbm->nm", self.P, K, self.P, optimize=True),
+                np.einsum("jan,jab,jbm->nm", self.P, C, self.P, optimize=True))
+
+
+def reduce_wall(lm: LinearModel, basis: ModalBasis) -> ReducedWall | None:
+    """:class:`ReducedWall` of ``lm.wall`` on ``basis`` (None without a wall term)."""
+    if lm.wall is None:
+        return None
+    idx = lm.wall.idx
+    P = np.where((idx >= 0)[:, :, None], basis.Phi[np.maximum(idx, 0)], 0.0)
+    return ReducedWall(lm.wall, P)
+
+
+def reduced_at(red: Reduced, rw: ReducedWall | None, Omega: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reduced ``(m, c(Omega), k(Omega))`` with the wall term ``rw`` (None: ``red.at``)."""
+    m, c, k = red.at(Omega)
+    if rw is None:
+        return m, c, k
+    kw, cw = rw.at(Omega)
+    return m, c + cw, k + kw
+
+
+def _modes_at(red: Reduced, rw: ReducedWall | None = None):
     def solve(Omega: float) -> ModeSet:
-        lam, Q = qep_modes(*red.at(Omega), n_keep=red.m.shape[0])
+        lam, Q = qep_modes(*reduced_at(red, rw, Omega), n_keep=red.m.shape[0])
         return ModeSet(Omega, lam, Q)
     return solve
 
@@ -225,7 +259,8 @@ def campbell(
     lm : LinearModel; speeds_rpm : (K,) increasing rotary speeds [rpm]; n_modes : basis size;
     orders : excitation orders k of the lines ``f = k Omega / 60``; full_order_speeds : speeds
     [rpm] where the unreduced problem is also solved for the lowest modes (reduction error).
-    basis : a precomputed basis (else :func:`modal_basis`).
+    basis : a precomputed basis (else :func:`modal_basis`). With ``lm.wall`` (the
+    ``"transient"`` reading) its reduced term :class:`ReducedWall` is added at every speed.
 
     Returns
     -------
@@ -240,9 +275,10 @@ def campbell(
         raise ValueError(f"orders: got {tuple(orders)!r}; expected positive integers")
     basis = basis if basis is not None else modal_basis(lm, n_modes)
     red = reduce_model(lm, basis)
+    rw = reduce_wall(lm, basis)
     n_b = basis.n
     with single_blas():
-        tr: Tracking = track(_modes_at(red), speeds_rpm * RAD_PER_S_PER_RPM, red.m, settings)
+        tr: Tracking = track(_modes_at(red, rw), speeds_rpm * RAD_PER_S_PER_RPM, red.m, settings)
     K = speeds_rpm.size
     lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(K)]).T  # (n_b, K)
     Q = np.array([tr.sets[k].Q[:, tr.order[k]] for k in range(K)]).transpose(2, 0, 1)  # (n_b, K, n)
@@ -270,7 +306,7 @@ def full_order_check(lm: LinearModel, basis: ModalBasis, red: Reduced, rpm: floa
     degenerate with it (relative gap < ``degenerate_tol``: a pair at rest has no unique shapes)."""
     n = n or max(1, basis.n // 2)
     lam_f, X = full_order_eigs(lm, rpm * RAD_PER_S_PER_RPM, n)
-    lam_r, Qr = qep_modes(*red.at(rpm * RAD_PER_S_PER_RPM))
+    lam_r, Qr = qep_modes(*reduced_at(red, reduce_wall(lm, basis), rpm * RAD_PER_S_PER_RPM))
     Xr = basis.Phi @ Qr
     A = nco(X, Xr, lm.M)
     dist = np.abs(lam_f[:, None] - lam_r[None, :]) / np.abs(lam_f)[:, None]

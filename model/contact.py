@@ -195,3 +195,115 @@ def contact_law(case) -> ContactLaw:
     """The wall contact law of a case (``case.contact``: k_c, lambda_k, c_c, lambda_c, v_r)."""
     c = case.contact
     return ContactLaw(k_c=c.k_c, lam_k=c.lambda_k, c_c=c.c_c, lam_c=c.lambda_c, v_r=c.v_r)
+
+
+def mu_and_slope(v, mu_s, mu_d, v_r):
+    """Eq. (4) ``mu(v)`` [-] and its slope ``d mu / d v`` [s/m], elementwise, safe for no friction.
+
+    As :func:`mu` with ``mu_d`` clipped to ``mu_s`` (``xi = 0``: no weakening) and ``mu = 0``
+    where ``mu_s``, ``mu_d`` or ``v_r`` is not positive (the transient cores' convention). With
+    ``a = 1 + b |v|``, ``b = (1 - xi) / (2 v_r mu_d)``:
+
+    .. math::
+
+        \\frac{d\\mu}{dv} = \\frac{1}{2 v_r}\\Big[\\frac{1-\\xi}{a} + \\frac{1+\\xi}{a^2}
+            - b|v|\\Big(\\frac{1-\\xi}{a^2} + \\frac{2(1+\\xi)}{a^3}\\Big)\\Big],
+
+    ``1/v_r`` at ``v = 0``, negative beyond the peak of ``mu`` (velocity weakening) and ``O(1/v^2)``
+    as ``|v| -> inf``.
+    """
+    v = np.asarray(v, float)
+    mu_s = np.broadcast_to(np.asarray(mu_s, float), v.shape)
+    mu_d = np.minimum(np.broadcast_to(np.asarray(mu_d, float), v.shape), mu_s)
+    v_r = np.broadcast_to(np.asarray(v_r, float), v.shape)
+    ok = (mu_s > 0) & (mu_d > 0) & (v_r > 0)
+    s = np.where(ok, mu_s, 1.0)
+    d = np.where(ok, mu_d, 1.0)
+    vr = np.where(ok, v_r, 1.0)
+    xi = np.sqrt(1.0 - d / s)
+    b = (1.0 - xi) / (2.0 * vr * d)
+    av = np.abs(v)
+    a = 1.0 + b * av
+    m = v / (2.0 * vr) * ((1.0 - xi) / a + (1.0 + xi) / (a * a))
+    dm = ((1.0 - xi) / a + (1.0 + xi) / a**2 - b * av * ((1.0 - xi) / a**2 + 2.0 * (1.0 + xi) / a**3)) / (2.0 * vr)
+    return np.where(ok, m, 0.0), np.where(ok, dm, 0.0)
+
+
+@dataclass(frozen=True)
+class WallTangent:
+    """Consistent linearisation of the transient wall law (eqs. 2-4 as the FMU cores integrate
+    them) at the nodes ``(m,)``, about the static positions ``(u, v)`` with the string turning at
+    ``Omega`` (:func:`transient_wall_tangent`).
+
+    ``K (m, 3, 3)`` = ``-d(F_x, F_y, T_z)/d(u, v, theta_z)`` [N/m, N, N m/m] (the theta_z column
+    is zero), ``C (m, 3, 3)`` = ``-d(F_x, F_y, T_z)/d(u_dot, v_dot, theta_z_dot)`` [N s/m ...];
+    ``N (m,)`` the normal force ``K_c(G) G`` [N], ``mu``, ``dmu`` (m,) the friction coefficient
+    and its slope at the sliding speed ``v_g = Omega R_e`` [-], [s/m].
+    """
+
+    K: np.ndarray
+    C: np.ndarray
+    N: np.ndarray
+    mu: np.ndarray
+    dmu: np.ndarray
+
+
+def transient_wall_tangent(u, v, j0, R_e, mu_s, mu_d, law: ContactLaw, Omega: float) -> WallTangent:
+    """Jacobian of the transient wall forces about ``(u, v)`` at rest in the frame turning at ``Omega``.
+
+    The transient law (``fmu/validation/reference.py`` ``wall_forces``, the C cores): with
+    ``r = |(u, v)|``, ``n = (u, v)/r``, ``t = (-n_y, n_x)``, ``G = r - j0``, ``G_dot = n . x_dot``,
+
+    .. math::
+
+        N = K_c(G) G + C_c(G) \\dot G, \\qquad
+        v_g = t \\cdot \\dot x + (\\Omega + \\dot\\theta_z) R_e, \\qquad
+        F = -N (n + \\mu(v_g) t), \\qquad T_z = -\\mu(v_g) N R_e.
+
+    About ``x_dot = 0``, ``theta_z_dot = 0`` (rigid rotation: ``v_g = Omega R_e``), with
+    ``k_n = dN/dG = K_c + K_c' G``, ``c_n = C_c(G)``, ``mu' = dmu/dv`` at ``v_g``, and
+    ``dn = t t^T dx / r``, ``dt = -n t^T dx / r``:
+
+    .. math::
+
+        K_{xx} = k_n (n + \\mu t) n^T + \\frac{N}{r}(t t^T - \\mu\\, n t^T), \\qquad
+        K_{Tx} = \\mu R_e k_n n^T,
+
+        C_{xx} = c_n (n + \\mu t) n^T + N \\mu' t t^T, \\quad C_{x\\theta} = N \\mu' R_e t, \\quad
+        C_{Tx} = R_e (\\mu c_n n^T + N \\mu' t^T), \\quad C_{T\\theta} = N \\mu' R_e^2.
+
+    The friction terms are the circulatory stiffness ``mu k_n t n^T - mu (N/r) n t^T`` (not
+    symmetric: friction-induced whirl) and the damping ``N mu'`` along the wall and in torsion,
+    negative for a velocity-weakening law (``mu' < 0`` beyond the peak of eq. 4). Without
+    friction and contact damping it is the ``"tangent"`` K_b of ``model.linearize`` with ``N``
+    in place of the shifted ``f`` (they differ by ``k_c / (pi^2 lam_k)``, 0.0145 N at k_c = 1e9 N/m).
+
+    Parameters
+    ----------
+    u, v, j0, R_e, mu_s, mu_d : (m,) static displacements [m], clearance [m], contact radius [m],
+        friction coefficients [-]; law : ContactLaw (k_c, lam_k, c_c, lam_c, v_r);
+    Omega : rotary speed [rad/s].
+    """
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    R_e = np.asarray(R_e, float)
+    r = np.maximum(np.hypot(u, v), 1e-15)  # the cores' guard
+    n = np.stack([u / r, v / r], axis=-1)
+    t = np.stack([-n[:, 1], n[:, 0]], axis=-1)
+    G = r - np.asarray(j0, float)
+    Kc = K_c(G, law.k_c, law.lam_k)
+    N = Kc * G
+    kn = Kc + dK_c(G, law.k_c, law.lam_k) * G
+    cn = C_c(G, law.c_c, law.lam_c)
+    m, dm = mu_and_slope(Omega * R_e, mu_s, mu_d, law.v_r)
+    outer = lambda a, b: a[:, :, None] * b[:, None, :]  # noqa: E731
+    nm = n + m[:, None] * t
+    K = np.zeros(u.shape + (3, 3))
+    K[:, :2, :2] = kn[:, None, None] * outer(nm, n) + (N / r)[:, None, None] * (outer(t, t) - m[:, None, None] * outer(n, t))
+    K[:, 2, :2] = (m * R_e * kn)[:, None] * n
+    C = np.zeros(u.shape + (3, 3))
+    Nd = N * dm
+    C[:, :2, :2] = cn[:, None, None] * outer(nm, n) + Nd[:, None, None] * outer(t, t)
+    C[:, :2, 2] = (Nd * R_e)[:, None] * t
+    C[:, 2, :2] = R_e[:, None] * ((m * cn)[:, None] * n + Nd[:, None] * t)
+    C[:, 2, 2] = Nd * R_e**2
+    return WallTangent(K=K, C=C, N=N, mu=m, dmu=dm)

@@ -25,9 +25,17 @@ displacements of these nodes" without writing it. Two readings are offered:
   only the wall-curvature term ``f/r`` (the contact force turns with a node sliding along the
   circular wall), so the node is nearly free along the wall.
 
-Both are symmetric positive semi-definite. The static friction (mu_s) is not linearised into K_b:
-during rotation the friction is kinetic, and its tangent would add a circulatory term of size
-mu k_c that the paper's K_b does not contain.
+- ``"transient"``: the consistent linearisation of the transient wall law (eqs. 2-4 as the FMU
+  cores integrate them: unilateral normal law, contact damping, kinetic friction mu(v_g) of
+  eq. 4) about the static state, the string turning at each speed Omega of the diagram
+  (:func:`drillstring.model.contact.transient_wall_tangent`). K_b is the ``"tangent"`` one (it
+  builds the modal basis); the rest, :class:`WallTerm`, depends on Omega through mu(Omega R_e)
+  and mu'(Omega R_e) and enters ``C(Omega)``, ``K(Omega)``: a circulatory stiffness of size
+  mu k_c and a wall damping ``N mu'``, negative for velocity weakening.
+
+The first two are symmetric positive semi-definite. There the static friction (mu_s) is not
+linearised into K_b: during rotation the friction is kinetic, and its tangent adds the
+circulatory term of size mu k_c that the paper's K_b does not contain (``"transient"`` has it).
 """
 from __future__ import annotations
 
@@ -38,7 +46,7 @@ import scipy.sparse as sp
 
 from . import assembly, elements
 from .assembly import restrict
-from .contact import ContactLaw, contact_law, normal_force_magnitude
+from .contact import ContactLaw, contact_law, normal_force_magnitude, transient_wall_tangent
 from .mesh import Mesh, by_node, dof, dofs
 
 CLASSES = ("F", "T", "L")
@@ -64,6 +72,46 @@ class FluidMean:
 
 
 @dataclass(frozen=True, eq=False)
+class WallTerm:
+    """The speed-dependent part of the ``"transient"`` contact reading (module docstring).
+
+    ``idx (m, 3)`` free-dof positions of (u, v, theta_z) at the static contact nodes (-1: held);
+    ``u, v, j0, R_e, mu_s, mu_d (m,)`` their static displacements, clearances, contact radii [m]
+    and friction coefficients; ``law`` the contact law; ``K_b (m, 2, 2)`` the blocks already in
+    ``LinearModel.K_b`` (``"tangent"``), subtracted so that ``K_b + K_w(Omega)`` is the whole
+    transient tangent; ``n`` the size of the free-dof system.
+    """
+
+    idx: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    j0: np.ndarray
+    R_e: np.ndarray
+    mu_s: np.ndarray
+    mu_d: np.ndarray
+    law: ContactLaw
+    K_b: np.ndarray
+    n: int
+
+    def blocks(self, Omega: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(K_w, C_w)``, each ``(m, 3, 3)`` on (u, v, theta_z) of each node, at speed Omega [rad/s]:
+        the transient wall tangent minus ``K_b``."""
+        wt = transient_wall_tangent(self.u, self.v, self.j0, self.R_e, self.mu_s, self.mu_d, self.law, Omega)
+        K = wt.K.copy()
+        K[:, :2, :2] -= self.K_b
+        return K, wt.C
+
+    def matrices(self, Omega: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """``(K_w, C_w)`` as sparse ``(n, n)`` matrices on the free dofs at speed Omega [rad/s]."""
+        K, C = self.blocks(Omega)
+        rows = np.repeat(self.idx[:, :, None], 3, axis=2)
+        cols = np.repeat(self.idx[:, None, :], 3, axis=1)
+        keep = (rows >= 0) & (cols >= 0)
+        make = lambda B: sp.csr_matrix((B[keep], (rows[keep], cols[keep])), shape=(self.n, self.n))  # noqa: E731
+        return make(K), make(C)
+
+
+@dataclass(frozen=True, eq=False)
 class LinearModel:
     """Linear model on the free dofs (all matrices ``(n_free, n_free)`` CSR, SI units).
 
@@ -75,7 +123,9 @@ class LinearModel:
     straight string. ``Omega0`` the static speed [rad/s]; ``free`` (n_free,) global dof indices;
     ``mesh`` and ``static`` may be None for constructed systems; ``fluid_mean`` None when dry.
     ``lateral_l2``: (n_free, n_free) diagonal, ``X^T lateral_l2 X = int_annulus (u^2 + v^2) dz``
-    (lumped), used by the modal fluid damping c_eta.
+    (lumped), used by the modal fluid damping c_eta. ``contact_model`` the K_b reading;
+    ``wall`` its speed-dependent part (:class:`WallTerm`, ``"transient"`` only, else None),
+    added to ``C(Omega)`` and ``K(Omega)`` (not to ``K0``, which builds the modal basis).
     """
 
     M: sp.csr_matrix
@@ -94,25 +144,64 @@ class LinearModel:
     static: object | None = None
     fluid_mean: FluidMean | None = None
     lateral_l2: sp.csr_matrix | None = None
+    contact_model: str = "isotropic"
+    wall: WallTerm | None = None
 
     @property
     def n(self) -> int:
         return int(self.M.shape[0])
 
     def C(self, Omega: float) -> sp.csr_matrix:
-        """Damping ``C_ad + Omega G`` at speed Omega [rad/s]."""
-        return (self.C_ad + Omega * self.G).tocsr()
+        """Damping ``C_ad + Omega G (+ C_w(Omega))`` at speed Omega [rad/s]."""
+        C = self.C_ad + Omega * self.G
+        return (C if self.wall is None else C + self.wall.matrices(Omega)[1]).tocsr()
 
     def K0(self) -> sp.csr_matrix:
         """Omega-independent stiffness ``K_a + K_geo + K_b``."""
         return (self.K_a + self.K_geo + self.K_b).tocsr()
 
     def K(self, Omega: float) -> sp.csr_matrix:
-        """Stiffness ``K_a + K_geo + K_b + Omega^2 K_fe`` at speed Omega [rad/s]."""
-        return (self.K0() + Omega**2 * self.K_fe).tocsr()
+        """Stiffness ``K_a + K_geo + K_b + Omega^2 K_fe (+ K_w(Omega))`` at speed Omega [rad/s]."""
+        K = self.K0() + Omega**2 * self.K_fe
+        return (K if self.wall is None else K + self.wall.matrices(Omega)[0]).tocsr()
 
 
-CONTACT_MODELS = ("isotropic", "tangent")
+CONTACT_MODELS = ("isotropic", "tangent", "transient")
+
+
+def _check_contact_model(model: str) -> None:
+    if model not in CONTACT_MODELS:
+        raise ValueError(f"contact_model: got {model!r}; expected one of {', '.join(CONTACT_MODELS)}")
+
+
+def _kb_blocks(mesh: Mesh, delta: np.ndarray, nodes: np.ndarray, law: ContactLaw, model: str) -> np.ndarray:
+    """The (m, 2, 2) K_b blocks on (u, v) at ``nodes`` (:func:`contact_stiffness`)."""
+    u, v = delta[dof(nodes, "u")], delta[dof(nodes, "v")]
+    r = np.hypot(u, v)
+    f, df = normal_force_magnitude(r, mesh.clearance[nodes], law)
+    rs = np.where(r > 0, r, 1.0)
+    n = np.stack([u / rs, v / rs], axis=1)
+    nn = n[:, :, None] * n[:, None, :]
+    tang = df if model == "isotropic" else np.where(r > 0, f / rs, 0.0)
+    return df[:, None, None] * nn + tang[:, None, None] * (np.eye(2) - nn)
+
+
+def wall_term(mesh: Mesh, delta: np.ndarray, nodes: np.ndarray, law: ContactLaw, free) -> WallTerm:
+    """The :class:`WallTerm` of the ``"transient"`` reading at the static contact ``nodes``.
+
+    Parameters
+    ----------
+    mesh : Mesh (clearance, contact_radius, mu_s, mu_d per node); delta : (n_dofs,) static
+    displacements [m]; nodes : (m,) int; law : ContactLaw; free : (n_free,) free global dofs.
+    """
+    nodes = np.asarray(nodes, int)
+    free = np.asarray(free)
+    pos = np.full(mesh.n_dofs, -1)
+    pos[free] = np.arange(free.size)
+    return WallTerm(
+        idx=pos[dofs(nodes, ("u", "v", "theta_z"))], u=delta[dof(nodes, "u")], v=delta[dof(nodes, "v")],
+        j0=mesh.clearance[nodes], R_e=mesh.contact_radius[nodes], mu_s=mesh.mu_s[nodes], mu_d=mesh.mu_d[nodes],
+        law=law, K_b=_kb_blocks(mesh, delta, nodes, law, "tangent"), n=int(free.size))
 
 
 def contact_stiffness(mesh: Mesh, delta: np.ndarray, nodes: np.ndarray, law: ContactLaw,
@@ -123,19 +212,11 @@ def contact_stiffness(mesh: Mesh, delta: np.ndarray, nodes: np.ndarray, law: Con
     ----------
     mesh : Mesh; delta : (n_dofs,) static displacements in nodal frames [m];
     nodes : (m,) int, nodes in contact; law : ContactLaw (k_c [N/m], lam_k [1/m]);
-    model : "isotropic" or "tangent".
+    model : "isotropic", "tangent" or "transient" (whose K_b is the "tangent" one).
     """
-    if model not in CONTACT_MODELS:
-        raise ValueError(f"contact_model: got {model!r}; expected one of {', '.join(CONTACT_MODELS)}")
+    _check_contact_model(model)
     nodes = np.asarray(nodes, int)
-    u, v = delta[dof(nodes, "u")], delta[dof(nodes, "v")]
-    r = np.hypot(u, v)
-    f, df = normal_force_magnitude(r, mesh.clearance[nodes], law)
-    rs = np.where(r > 0, r, 1.0)
-    n = np.stack([u / rs, v / rs], axis=1)
-    nn = n[:, :, None] * n[:, None, :]
-    tang = df if model == "isotropic" else np.where(r > 0, f / rs, 0.0)
-    blocks = df[:, None, None] * nn + tang[:, None, None] * (np.eye(2) - nn)
+    blocks = _kb_blocks(mesh, delta, nodes, law, "isotropic" if model == "isotropic" else "tangent")
     idx = dofs(nodes, ("u", "v"))
     rows = np.repeat(idx[:, :, None], 2, axis=2)
     cols = np.repeat(idx[:, None, :], 2, axis=1)
@@ -207,10 +288,12 @@ def linear_model(mesh: Mesh, matrices, free, static=None, law: ContactLaw | None
     free : (n_free,) int free global dofs; law : contact law (needed when ``static`` has
     contacts); c_M [1/s], c_K [s] Rayleigh coefficients; eta [m^2/s] annulus kinematic
     viscosity (c_eta); Omega0 [rad/s] the speed of the static state; contact_model: K_b reading
-    ("isotropic" or "tangent", module docstring).
+    ("isotropic", "tangent" or "transient", module docstring).
     """
+    _check_contact_model(contact_model)
     free = np.asarray(free)
     n = mesh.n_dofs
+    wall = None
     if static is None:
         K_geo_full = sp.csr_matrix((n, n))
         K_b_full = sp.csr_matrix((n, n))
@@ -219,6 +302,8 @@ def linear_model(mesh: Mesh, matrices, free, static=None, law: ContactLaw | None
         K_geo_full = assembly.geometric_stiffness(mesh, static.axial_force, static.element_twist)
         nodes = np.flatnonzero(np.asarray(static.in_contact) & mesh.can_contact)
         K_b_full = contact_stiffness(mesh, static.delta, nodes, law, contact_model) if nodes.size else sp.csr_matrix((n, n))
+        if contact_model == "transient" and nodes.size:
+            wall = wall_term(mesh, static.delta, nodes, law, free)
     M_a, K_a = restrict(matrices.M_a, free), restrict(matrices.K_a, free)
     K_geo = restrict(K_geo_full, free)
     Me = elements.mass(mesh.length, mesh.r_out, mesh.r_in, mesh.rho, mesh.E, mesh.nu)
@@ -242,6 +327,8 @@ def linear_model(mesh: Mesh, matrices, free, static=None, law: ContactLaw | None
         static=static,
         fluid_mean=fluid_mean(mesh, eta),
         lateral_l2=restrict(lateral_l2(mesh), free),
+        contact_model=contact_model,
+        wall=wall,
     )
 
 

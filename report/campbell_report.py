@@ -35,6 +35,15 @@ from drillstring.model.units import RAD_PER_S_PER_RPM
 TYPE_COLOURS = {"F": "tab:blue", "T": "tab:green", "L": "tab:orange"}
 
 
+#: What each ``contact_model`` holds at the static contact nodes (``campbell.json`` reduction.K_b).
+CONTACT_READINGS = {
+    "isotropic": "radial stop stiffness f'(r) in both lateral directions at the static contact nodes (the paper's)",
+    "tangent": "tangent of the radial stop normal force at the static contact nodes: f'(r) radially, f/r along the wall",
+    "transient": "linearised transient wall law at the static contact nodes: tangent normal law, contact damping and "
+                 "kinetic friction mu(Omega R_e) with its slope, per speed",
+}
+
+
 def result_to_dict(case: Case, lm: LinearModel, r: CampbellResult, settings: TrackSettings) -> dict:
     """The documented ``campbell.json`` content."""
     whirl = r.whirl
@@ -62,7 +71,8 @@ def result_to_dict(case: Case, lm: LinearModel, r: CampbellResult, settings: Tra
             "fluid_mean": None if fm is None else {"rho_f": fm.rho_f, "eta": fm.eta, "R_fi": fm.R_fi, "R_fe": fm.R_fe,
                                                     "m_a": fm.m_a},
             "contact_nodes": n_contact,
-            "K_b": "tangent of the radial stop normal force at the static contact nodes",
+            "contact_model": lm.contact_model,
+            "K_b": CONTACT_READINGS[lm.contact_model],
         },
         "tracking": {**asdict(settings), "refined_rpm": r.refined_rpm.tolist(), "ambiguous_rpm": r.ambiguous_rpm.tolist()},
         "full_order": [
@@ -318,7 +328,8 @@ def choose_settings(lm: LinearModel, case: Case, speeds_rpm=None, n_modes: int |
 
 def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, orders=(1,), full_order=False,
                  plots: bool = True, mode_rpm: float | None = None, selection: ModeSelection | None = None,
-                 timings: dict | None = None, parallel_plots: bool = True) -> CampbellResult:
+                 timings: dict | None = None, parallel_plots: bool = True,
+                 contact_model: str = "isotropic") -> CampbellResult:
     """Whole chain for a case: mesh, assembly, quasi-static state, linearisation, Campbell.
 
     Parameters
@@ -335,7 +346,9 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     ``plot_workers_cpu``: those of the processes that drew);
     parallel_plots : draw the figures in two worker processes
     (:class:`drillstring.report.plotting.PlotWorkers`: the static plots while the Campbell
-    diagram is computed, the Campbell plots while the results are written); False: in line.
+    diagram is computed, the Campbell plots while the results are written); False: in line;
+    contact_model : reading of the static contacts (``model.linearize``: "isotropic", the
+    paper's, "tangent" or "transient", the linearised transient wall law).
 
     Writes ``campbell.json``, ``campbell.csv``, ``static.json`` (the quasi-static state it
     linearises around) and (``plots``) ``campbell.png``, ``campbell_alpha.png``,
@@ -347,7 +360,7 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
     clock("plots")
     try:
         r = _compute_write_and_plot(case, out, speeds_rpm, n_modes, orders, full_order, mode_rpm, selection,
-                                    workers, clock)
+                                    workers, clock, contact_model)
     except BaseException:
         if workers is not None:  # wait for the workers, drop their figures; the error here is the one to report
             workers.abort()
@@ -361,7 +374,7 @@ def run_campbell(case, out_dir, speeds_rpm=None, n_modes: int | None = None, ord
 
 
 def _compute_write_and_plot(case, out, speeds_rpm, n_modes, orders, full_order, mode_rpm, selection, workers,
-                            clock) -> CampbellResult:
+                            clock, contact_model: str = "isotropic") -> CampbellResult:
     """The stages of :func:`run_campbell`; each figure is handed to ``workers`` as soon as its data exist."""
     case = case if isinstance(case, Case) else load_case(case)
     clock("load")
@@ -374,7 +387,7 @@ def _compute_write_and_plot(case, out, speeds_rpm, n_modes, orders, full_order, 
         for name in static_figures():
             workers.submit(draw_static_figure, name, light, static, None, None)
         clock("plots")
-    lm = linearize(case, model.mesh, model.matrices, model.dofs, static)
+    lm = linearize(case, model.mesh, model.matrices, model.dofs, static, contact_model=contact_model)
     basis, cs = choose_settings(lm, case, speeds_rpm, n_modes, orders, selection)
     speeds = cs.speeds_rpm
     clock("linearize")

@@ -132,3 +132,124 @@ def test_reduced_pieces_are_projections_of_the_linear_model():
     np.testing.assert_allclose(c, P.T @ (lm.C(Om) @ P), atol=1e-9 * np.abs(c).max())
     np.testing.assert_allclose(k, P.T @ (lm.K(Om) @ P), atol=1e-9 * np.abs(k).max())
     np.testing.assert_allclose(red.m_class.sum(0), P.T @ (lm.M_a @ P), atol=1e-10)
+
+
+def _reference_wall(u, v, j0, R_e, mu_s, mu_d, law):
+    """The transient cores' wall law in its Python mirror (fmu/validation/reference.py), at nodes
+    with static positions (u, v): ``F(y3, yd3, Omega)`` -> (m, 3) forces (F_x, F_y, T_z)."""
+    from types import SimpleNamespace
+
+    from drillstring.fmu.validation.reference import Params, wall_forces
+
+    m = u.size
+    rm = SimpleNamespace(c_static=np.stack([u, v, np.zeros(m)], axis=1), j0=j0, R_e=R_e, k_c=np.full(m, law.k_c),
+                         lam_k=np.full(m, law.lam_k), c_c=np.full(m, law.c_c), lam_c=np.full(m, law.lam_c),
+                         mu_s=mu_s, mu_d=mu_d, v_r=np.full(m, law.v_r))
+    return lambda y3, yd3, Om: wall_forces(rm, Params(), y3, yd3, Om)[0]
+
+
+def test_transient_wall_tangent_is_minus_the_jacobian_of_the_cores_wall_law_at_random_states():
+    """Central differences of the transient wall forces of the FMU cores' Python mirror
+    (``reference.wall_forces``: eq. 2 as printed, contact damping, friction mu(v_g) of eq. 4) at
+    random contact states: penetrations 1e-5..1e-4 m, directions all round, both senses of
+    rotation, sliding speeds below and above the peak of mu (v_r = 0.01 m/s). Steps 1e-8 m and
+    1e-6 m/s. Error of the differences: round-off of the gap ``G = r - j0`` (eps r k_c / h = 0.7 N/m
+    at r = 0.03 m) and truncation h^2 N'''/6 < 1e-3 N/m (N''' ~ K_c'/G < 5e13 N/m^3 at G >= 1e-5 m);
+    tolerance 1e-6 of each entry + 5 N/m (1e-3 N s/m in damping: round-off eps |F| / h < 2e-5),
+    compared in the (n, t) frame of each node so that the small tangential terms N/r (> 2e5 N/m
+    here, 2.5e-5 of it) and mu N/r are checked on their own scale."""
+    from drillstring.model.contact import transient_wall_tangent
+
+    rng = np.random.default_rng(11)
+    m = 40
+    law = ContactLaw(k_c=1e9, lam_k=7e9, c_c=1e5, lam_c=7e9, v_r=0.01)
+    j0 = rng.uniform(0.01, 0.05, m)
+    G = 10 ** rng.uniform(-5, -4, m)
+    phi = rng.uniform(0, 2 * np.pi, m)
+    u, v = (j0 + G) * np.cos(phi), (j0 + G) * np.sin(phi)
+    R_e = rng.uniform(0.06, 0.09, m)
+    mu_s = rng.uniform(0.15, 0.4, m)
+    mu_d = mu_s * rng.uniform(0.5, 1.0, m)
+    F = _reference_wall(u, v, j0, R_e, mu_s, mu_d, law)
+    for Om in (-6.0, -0.05, 0.02, 0.3, 4.2, 12.0):
+        wt = transient_wall_tangent(u, v, j0, R_e, mu_s, mu_d, law, Om)
+        n = np.stack([u, v], axis=1) / np.hypot(u, v)[:, None]
+        R = np.zeros((m, 3, 3))  # rows: the (n, t, z) frame of each node
+        R[:, 0, :2], R[:, 1, :2], R[:, 2, 2] = n, np.stack([-n[:, 1], n[:, 0]], axis=1), 1.0
+        K_fd, C_fd = np.zeros((m, 3, 3)), np.zeros((m, 3, 3))  # (n, t, z) components
+        z = np.zeros((m, 3))
+        hx, hv = 1e-8, 1e-6
+        for a in range(3):  # steps along n, t, z: no truncation error of one direction in another
+            e = R[:, a, :]
+            K_fd[:, :, a] = -np.einsum("jab,jb->ja", R, F(hx * e, z, Om) - F(-hx * e, z, Om)) / (2 * hx)
+            C_fd[:, :, a] = -np.einsum("jab,jb->ja", R, F(z, hv * e, Om) - F(z, -hv * e, Om)) / (2 * hv)
+        rot = lambda A: R @ A @ R.transpose(0, 2, 1)  # noqa: E731
+        for A, B, atol in ((wt.K, K_fd, 5.0), (wt.C, C_fd, 1e-3)):
+            np.testing.assert_allclose(rot(A), B, rtol=1e-6, atol=atol)
+        # the terms named in the docstring are there: tangential stiffness N/r, circulatory -mu N/r
+        r = np.hypot(u, v)
+        np.testing.assert_allclose(rot(wt.K)[:, 1, 1], wt.N / r, rtol=1e-9)  # round-off of the rotation: eps k_c
+        np.testing.assert_allclose(rot(wt.K)[:, 0, 1], -wt.mu * wt.N / r, rtol=1e-9)
+        assert np.all(wt.N / r > 2e5)
+
+
+def test_mu_slope_is_the_derivative_of_eq_4_and_negative_beyond_its_peak():
+    """d mu/dv of :func:`mu_and_slope` against central differences of eq. 4 (step 1e-7 m/s, error
+    O(h^2 mu''') < 1e-8; v != 0), 1/v_r at v = 0, and negative beyond the peak speed
+    2 v_r mu_d / (xi (1 - xi)) of the velocity-weakening law."""
+    from drillstring.model.contact import mu, mu_and_slope
+
+    mu_s, mu_d, v_r = 0.3, 0.225, 0.01
+    v = np.concatenate([-np.logspace(-4, 1, 30), [0.0], np.logspace(-4, 1, 30)])
+    m, dm = mu_and_slope(v, mu_s, mu_d, v_r)
+    np.testing.assert_allclose(m, mu(v, mu_s, mu_d, v_r), rtol=1e-14, atol=0)
+    h = 1e-7
+    fd = (mu(v + h, mu_s, mu_d, v_r) - mu(v - h, mu_s, mu_d, v_r)) / (2 * h)
+    off0 = v != 0  # at v = 0 mu'' jumps (mu has |v| in it): central differences are O(h) there
+    np.testing.assert_allclose(dm[off0], fd[off0], rtol=1e-6, atol=1e-8)
+    assert dm[30] == pytest.approx(1 / v_r, rel=1e-14)
+    xi = np.sqrt(1 - mu_d / mu_s)
+    v_peak = 2 * v_r * mu_d / (xi * (1 - xi))
+    assert np.all(dm[np.abs(v) > 1.01 * v_peak] < 0) and np.all(dm[np.abs(v) < 0.99 * v_peak] > 0)
+    # no friction (mu_s = 0) and no weakening (mu_d = mu_s: mu rises to mu_s monotonically)
+    assert not np.any(mu_and_slope(v, 0.0, 0.0, v_r)[0])
+    assert np.all(mu_and_slope(v, 0.3, 0.3, v_r)[1] > 0)
+
+
+def test_transient_reading_without_friction_and_contact_damping_is_the_tangent_reading():
+    """The wall term of contact_model "transient" with mu_s = 0 and c_c = 0 adds nothing to the
+    "tangent" K_b but the offset of the shifted static law (model/contact.py): K_w = -(k_c /
+    (pi^2 lam_k) / r) t t^T exactly, and C_w = 0; with friction and damping it adds both."""
+    from dataclasses import replace
+
+    from drillstring.model.contact import off_contact_offset
+    from drillstring.model.linearize import wall_term
+
+    mesh = tube_mesh(4, r_hole=0.07)
+    mesh = replace(mesh, mu_s=np.full(mesh.n_nodes, 0.3), mu_d=np.full(mesh.n_nodes, 0.2))
+    delta = np.zeros(mesh.n_dofs)
+    nodes = np.array([1, 2, 3])
+    j0 = mesh.clearance[nodes]
+    ang = np.array([0.3, 2.0, -2.5])
+    delta[6 * nodes], delta[6 * nodes + 1] = (j0 + 2e-5) * np.cos(ang), (j0 + 2e-5) * np.sin(ang)
+    free = np.arange(6, mesh.n_dofs)  # the first node held
+    law = ContactLaw(k_c=1e9, lam_k=7e9, c_c=1e5, lam_c=7e9, v_r=0.01)
+    Kb_t = contact_stiffness(mesh, delta, nodes, law, "tangent")
+    assert (contact_stiffness(mesh, delta, nodes, law, "transient") != Kb_t).nnz == 0
+    dry = replace(mesh, mu_s=np.zeros(mesh.n_nodes), mu_d=np.zeros(mesh.n_nodes))
+    w0 = wall_term(dry, delta, nodes, replace(law, c_c=0.0), free)
+    K, C = w0.blocks(3.0)
+    r = np.hypot(w0.u, w0.v)
+    t = np.stack([-w0.v, w0.u], axis=1) / r[:, None]
+    expect = np.zeros((3, 3, 3))
+    expect[:, :2, :2] = -(off_contact_offset(law) / r)[:, None, None] * t[:, :, None] * t[:, None, :]
+    np.testing.assert_allclose(K, expect, rtol=1e-6, atol=1e-9)
+    assert not C.any()
+    K1, C1 = wall_term(mesh, delta, nodes, law, free).blocks(3.0)
+    assert np.abs(K1).max() > 1e8 and np.abs(C1).max() > 1e4  # mu k_c, c_c
+    # the sparse matrices put the blocks on (u, v, theta_z) of each node in the free numbering
+    Kw, Cw = wall_term(mesh, delta, nodes, law, free).matrices(3.0)
+    i = 6 * nodes[1] - 6 + np.array([0, 1, 5])
+    np.testing.assert_array_equal(Kw.toarray()[np.ix_(i, i)], K1[1])
+    np.testing.assert_array_equal(Cw.toarray()[np.ix_(i, i)], C1[1])
+    assert Kw.nnz <= 9 * nodes.size
