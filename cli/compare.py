@@ -7,7 +7,7 @@ from drillstring.cli.paths import output_dir
 
 
 def add_parser(sub) -> None:
-    """``drillstring compare RUN.mcap --campbell DIR --out DIR2 [--from T] [--fmax F]``."""
+    """``drillstring compare RUN.mcap --campbell DIR --out DIR2 [--from T] [--fmax F] [--contact-model M]``."""
     p = sub.add_parser("compare", help="spectra of a run vs the Campbell frequencies",
                        description="Welch spectra of a run's signals labelled against its Campbell result: "
                                    "fundamental and harmonics of a periodic motion, modes within one frequency "
@@ -22,6 +22,9 @@ def add_parser(sub) -> None:
     p.add_argument("--fmax", type=float, default=None,
                    help="highest frequency analysed [Hz] (default 1.5 x the highest branch at the run's speed)")
     p.add_argument("--peaks", type=int, default=6, help="peaks per signal (default 6)")
+    p.add_argument("--contact-model", default=None, choices=("isotropic", "tangent", "transient"),
+                   help="require the Campbell to have this reading of the static contacts (drillstring campbell "
+                        "--contact-model; transient: the linearised wall law of the FMU, for kicked full-order runs)")
     p.set_defaults(func=run)
 
 
@@ -29,6 +32,6 @@ def run(args) -> int:
     from drillstring.cosim.compare import compare, summary_line
 
     output_dir(args.out)
-    res = compare(args.run, args.campbell, args.out, args.t_start, args.fmax, args.peaks)
+    res = compare(args.run, args.campbell, args.out, args.t_start, args.fmax, args.peaks, args.contact_model)
     print(f"compare: {summary_line(res)} -> {Path(args.out) / 'compare.json'}")
     return 0

@@ -11,7 +11,8 @@ speed over the window). ``drillstring compare`` and ``drillstring run --campbell
 :func:`analyse_run` and its defaults. Writes:
 
 ``DIR2/compare.json``
-    ``run``, ``campbell`` (paths), ``rpm`` (operating speed), ``window_s`` [t_start, t_end],
+    ``run``, ``campbell`` (paths), ``contact_model`` (the Campbell's reading of the static
+    contacts, ``drillstring campbell --contact-model``), ``rpm`` (operating speed), ``window_s`` [t_start, t_end],
     ``sample_rate_hz``, ``resolution_hz`` (Welch bin width), ``fundamental_hz`` (of the harmonic
     series of the most energetic signal that has one, or null), ``counts`` (peaks per label),
     ``branches_at_rpm`` (each: ``branch``, ``f_hz``, ``alpha``, ``type``, ``whirl``), ``peaks``
@@ -38,8 +39,8 @@ import numpy as np
 
 from drillstring.cosim.mcap_read import RunLog, read_log
 from drillstring.model.units import RAD_PER_S_PER_RPM
-from drillstring.cosim.spectra import (CampbellData, CompareError, Spectrum, analyse, load_campbell, spectrogram,
-                                      speed_varies, track_ramp)
+from drillstring.cosim.spectra import (CampbellData, CompareError, Spectrum, analyse, load_campbell,
+                                      require_contact_model, spectrogram, speed_varies, track_ramp)
 
 #: Defaults of :func:`analyse_run` (``drillstring compare`` and ``drillstring run --campbell``):
 #: window from half the run (``t_start`` None) to its end, 6 peaks per signal, band up to 1.5 x the
@@ -98,7 +99,8 @@ def comparison_dict(spectra: list[Spectrum], rpm: float, campbell: CampbellData 
     series = [sp for sp in spectra if any(p.harmonic for p in sp.peaks)]
     top = max(series, key=lambda sp: float(np.max(sp.psd)), default=None)
     return {
-        "run": run, "campbell": campbell.source if campbell else None, "rpm": rpm,
+        "run": run, "campbell": campbell.source if campbell else None,
+        "contact_model": campbell.contact_model if campbell else None, "rpm": rpm,
         "window_s": [first.t_start, first.t_end] if first else None,
         "sample_rate_hz": first.fs if first else None,
         "resolution_hz": float(first.f[1] - first.f[0]) if first else None,
@@ -294,9 +296,11 @@ def write_comparison(out_dir, run: str, signals: dict, surface_t, surface_omega,
 
 
 def compare(run_path, campbell_dir, out_dir, t_start: float | None = None, fmax: float | None = None,
-            n_peaks: int = 6) -> dict:
+            n_peaks: int = 6, contact_model: str | None = None) -> dict:
     """Compare a run log with a Campbell result (:func:`analyse_run`, its defaults); writes
-    compare.json and compare.png.
+    compare.json and compare.png. ``contact_model``: the Campbell must have been computed with
+    that reading of the static contacts (``drillstring campbell --contact-model``; None: any;
+    :func:`drillstring.cosim.spectra.require_contact_model`).
 
     Returns
     -------
@@ -305,6 +309,8 @@ def compare(run_path, campbell_dir, out_dir, t_start: float | None = None, fmax:
     """
     log = read_log(run_path)
     campbell = load_campbell(campbell_dir) if campbell_dir is not None else None
+    if campbell is not None:
+        require_contact_model(campbell, contact_model)
     sig = signals_from_log(log)
     s = log.series["/surface"]
     analysis = analyse_run(sig, s["sim_time"], s["omega"], campbell, t_start, fmax, n_peaks)

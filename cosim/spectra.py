@@ -34,7 +34,8 @@ same rule (``tol`` from the spectrogram's resolution).
 
 ``campbell.json`` (written by ``drillstring campbell``) is read by :func:`load_campbell`:
 ``speeds_rpm`` and ``modes`` (each with ``f_hz``, ``alpha``, ``type``, ``whirl`` per speed),
-``critical_speeds``.
+``critical_speeds`` and the contact reading ``reduction.contact_model`` (``drillstring campbell
+--contact-model``; :func:`require_contact_model` checks it when a comparison asks for one).
 """
 from __future__ import annotations
 
@@ -63,11 +64,14 @@ class Branch:
 @dataclass(frozen=True)
 class CampbellData:
     """Campbell result as read from ``campbell.json``: speeds [rpm], branches, critical speeds
-    (dicts with branch, order, rpm, f_hz, type)."""
+    (dicts with branch, order, rpm, f_hz, type), ``contact_model`` the reading of the static
+    contacts it was computed with (``reduction.contact_model``: "isotropic", the paper's and the
+    default of files that do not say, "tangent" or "transient"; docs/campbell.md)."""
     speeds_rpm: np.ndarray
     branches: tuple
     critical_speeds: tuple = ()
     source: str = ""
+    contact_model: str = "isotropic"
 
     def at(self, rpm: float) -> list[dict]:
         """Branch frequencies [Hz] at ``rpm`` (linear interpolation along each branch), with the
@@ -118,7 +122,22 @@ def load_campbell(path) -> CampbellData:
         branches.append(Branch(index=int(m.get("branch", i)), f_hz=f,
                                alpha=np.asarray(m.get("alpha", np.zeros(n)), float),
                                type=tuple(typ), whirl=tuple(whirl)))
-    return CampbellData(s, tuple(branches), tuple(data.get("critical_speeds", ())), str(p))
+    cm = str((data.get("reduction") or {}).get("contact_model", "isotropic"))
+    return CampbellData(s, tuple(branches), tuple(data.get("critical_speeds", ())), str(p), cm)
+
+
+def require_contact_model(campbell: CampbellData, contact_model: str | None) -> CampbellData:
+    """``campbell`` if it was computed with ``contact_model`` (None: any).
+
+    Raises
+    ------
+    CompareError
+        it was computed with another reading (one line naming both and the command that makes it).
+    """
+    if contact_model is not None and campbell.contact_model != contact_model:
+        raise CompareError(f"campbell.json: contact_model: got {campbell.contact_model!r}; expected "
+                           f"{contact_model!r} (drillstring campbell CASE --contact-model {contact_model})")
+    return campbell
 
 
 #: Fewest peaks (fundamental included) that make a harmonic series.

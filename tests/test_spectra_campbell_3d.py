@@ -1,0 +1,96 @@
+"""Spectra of the full-order FMU against the Campbell diagram on a coarse 3D well (issue 11 item 5).
+
+short-3d (bench/short-3d.toml: 600 m build-and-turn well, 10 m elements, 384 free dofs, 65 nodes
+with a stop, the string on the low side) turned at 40 rpm, without surface and bit torque and
+without wall friction (mu_s = 0 in both sections: the steady rotation in contact is then stable;
+with the paper's friction it is not, docs/fmu-validation.md §8). The full-order FMU starts from
+its own equilibrium; a 1e-6 m/s kick of the bit's u dof; the spectrum of bit_u, bit_v against the
+branches of ``drillstring campbell --contact-model transient`` (the linearised transient wall law)
+at 40 rpm, through the comparison's own reader (``cosim.spectra``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drillstring.cosim.spectra import find_peaks, load_campbell, require_contact_model, welch
+from drillstring.fmu.export import package_full_fmu
+from drillstring.fmu.full import full_case
+from drillstring.fmu.validation.slave import open_slave, unzip
+from drillstring.report.campbell_report import run_campbell
+
+SHORT_3D = Path(__file__).resolve().parents[1] / "bench" / "short-3d.toml"
+RPM = 40.0
+KICK = 1e-6  # [m/s]
+T_END, DT = 40.0, 1e-2  # record [s] and output interval [s]
+
+
+def dry_short_3d(tmp: Path) -> Path:
+    """short-3d at 40 rpm, no torque, no wall friction (test-local TOML)."""
+    text = SHORT_3D.read_text()
+    for a, b in (('rpm = "60 rpm"', 'rpm = "40 rpm"'), ('tob = "1.5 kN*m"', 'tob = "0 kN*m"'),
+                 ("mu_s = 0.2", "mu_s = 0.0"), ("mu_s = 0.3", "mu_s = 0.0")):
+        assert a in text, a
+        text = text.replace(a, b)
+    p = tmp / "short-3d-dry.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def kicked(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("spectra3d")
+    case = dry_short_3d(tmp)
+    cb = run_campbell(case, tmp / "campbell", speeds_rpm=[RPM - 2, RPM, RPM + 2], n_modes=240, plots=False,
+                      contact_model="transient")
+    fm, ts, prof = full_case(case)
+    s = open_slave(unzip(package_full_fmu(fm, tmp / "full.fmu", 2, profile=prof), tmp / "u"))
+    s.init(omega_td_set=RPM * np.pi / 30, kick_mode=int(fm.bit_dofs[0]) + 1, kick_qd=KICK, mu_bs=0.0, mu_bd=0.0)
+    names = ("bit_u", "bit_v", "n_contacts")
+    y0 = np.array(s.get(*names))
+    t, y = s.run(T_END, DT, names)
+    s.free()
+    return cb, load_campbell(tmp / "campbell"), t, y, y0
+
+
+def test_kicked_full_order_bit_spectrum_peaks_lie_on_the_transient_campbell_branches(kicked):
+    """The three largest peaks of the bit's lateral response (u and v, 40 s at 100 Hz, one Hann
+    window: bin 0.025 Hz, the peak refined by the parabola through three bins) each within 2 % of
+    the nearest branch of the transient-reading Campbell at 40 rpm (240 modes, up to 30+ Hz: the
+    BHA modes at 4.8 and 26-27 Hz dominate the bit).
+
+    Tolerance: the frequency estimate is within a fraction of a bin (0.025 Hz: 0.5 % at 4.8 Hz,
+    0.1 % at 26 Hz); the reduction of the Campbell to 240 modes is within 1 % of the full order at
+    these speeds (``--full-order``); the remaining difference is the linearisation itself. Measured
+    (dense eigenvalues of the unreduced transient linearisation): 4.8354 Hz vs 4.8156 Hz (+0.41 %),
+    26.652 Hz vs 26.711 Hz (-0.22 %), 27.104 Hz vs 27.168 Hz (-0.24 %). Preconditions: the kick is
+    small (the bit moves by < 1e-8 m, far below the static penetrations of the nodes that carry
+    the string) and the run stays in the contact state of its equilibrium (n_contacts constant).
+    Note: near 4.8 Hz the branches are 0.06 Hz (1.3 %) apart, so this checks the band in which the
+    energy sits rather than one mode; at 26-27 Hz the peaks are separated by 2 % and resolved."""
+    cb, cd, t, y, y0 = kicked
+    require_contact_model(cd, "transient")
+    assert cb.f_hz[:, 1].max() > 30.0  # the basis reaches the bit's frequencies
+    du = y[:, :2] - y0[:2]
+    assert 1e-12 < np.abs(du).max() < 1e-8
+    assert np.all(y[:, 2] == y0[2])
+    fb = np.array([b["f_hz"] for b in cd.at(RPM) if b["f_hz"] > 0])
+    fs = 1.0 / DT
+    for k in range(2):
+        f, p = welch(du[:, k], fs, nperseg=du.shape[0])
+        peaks = find_peaks(f, p, n_peaks=3, fmin=2.0 / T_END, fmax=0.5 * fs)
+        assert len(peaks) == 3
+        for fp, _ in peaks:
+            near = fb[np.argmin(np.abs(fb - fp))]
+            assert abs(fp - near) <= 0.02 * near, (k, fp, near)
+
+
+def test_transient_campbell_of_the_dry_case_has_no_unstable_speed_and_records_its_reading(kicked):
+    """Without wall friction the transient reading is the tangent normal law plus contact damping
+    (c_c = 1e5 N s/m): every branch at 38-42 rpm damped (alpha < 0), so the kicked run is a free
+    decay about a stable state; campbell.json says which reading it is."""
+    cb, cd, *_ = kicked
+    assert cd.contact_model == "transient"
+    assert not cb.unstable_ranges
+    assert np.all(cb.alpha[cb.f_hz > 0] < 0)
