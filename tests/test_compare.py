@@ -194,6 +194,33 @@ def test_compare_writes_json_and_png_with_matched_peaks(tmp_path):
     assert res == on_disk
 
 
+def test_compare_checks_the_campbell_contact_reading_and_records_it(tmp_path):
+    """campbell.json without ``reduction.contact_model`` is the paper's isotropic reading;
+    ``compare(..., contact_model=M)`` refuses a Campbell of another reading with a one-line error
+    naming the field, both readings and the command, and compare.json carries the reading."""
+    from drillstring.cosim.spectra import require_contact_model
+
+    data = _campbell(tmp_path)
+    assert load_campbell(tmp_path).contact_model == "isotropic"
+    with pytest.raises(CompareError, match=r"contact_model: got 'isotropic'; expected 'transient' "
+                                           r"\(drillstring campbell CASE --contact-model transient\)"):
+        require_contact_model(load_campbell(tmp_path), "transient")
+    (tmp_path / "campbell.json").write_text(json.dumps({**data, "reduction": {"contact_model": "transient"}}))
+    cd = load_campbell(tmp_path)
+    assert require_contact_model(cd, "transient") is cd and require_contact_model(cd, None) is cd
+    omega = 120 * 2 * math.pi / 60
+    with McapLog(tmp_path / "run.mcap", start_ns=0) as log:
+        for k in range(4000):
+            t = k / FS
+            log.scalars("/bit", t, (omega, 0.0, 1e4, 1e-3 * math.sin(2 * math.pi * 3.2 * t), 0.0, 0.0))
+            log.scalars("/surface", t, (omega, omega, 1e3, 0.0))
+            log.scalars("/hook", t, (1e6, 1e4, 0.0))
+    with pytest.raises(CompareError, match="contact_model"):
+        compare(tmp_path / "run.mcap", tmp_path, tmp_path / "cmp", contact_model="tangent")
+    res = compare(tmp_path / "run.mcap", tmp_path, tmp_path / "cmp", contact_model="transient")
+    assert res["contact_model"] == "transient"
+
+
 def test_impulse_on_the_drillstring_fmu_matches_campbell(tmp_path):
     """Issue 5 item 4 on the real FMU: academic-2 at its static speed, kick of mode 1 and small
     WOB/rpm pulses (the scenario's 1 rpm for 20 ms at 0.5 s, and 1 kN for 20 ms at 1 s, both seen
