@@ -214,8 +214,9 @@ class ReducedWall:
     def at(self, Omega: float) -> tuple[np.ndarray, np.ndarray]:
         """Reduced ``(k_w, c_w)`` (n, n) at speed Omega [rad/s]."""
         K, C = self.wall.blocks(Omega)
-        return (np.einsum("jan,jab,jbm->nm", self.P, K, self.P, optimize=True),
-                np.einsum("jan,jab,jbm->nm", self.P, C, self.P, optimize=True))
+        P2 = self.P.reshape(-1, self.P.shape[2])  # (3 m, n)
+        proj = lambda B: P2.T @ np.einsum("jab,jbn->jan", B, self.P).reshape(P2.shape)  # noqa: E731
+        return proj(K), proj(C)
 
 
 def reduce_wall(lm: LinearModel, basis: ModalBasis) -> ReducedWall | None:

@@ -182,3 +182,29 @@ def test_bad_speeds_and_orders_are_rejected_with_the_field_named(tube):
         campbell(tube, [0.0, 50.0], 4, orders=(0,))
     with pytest.raises(ValueError, match="n_modes"):
         campbell(tube, [0.0, 50.0], 0)
+
+
+def test_transient_wall_term_is_projected_per_speed_exactly_as_the_sparse_matrices():
+    """contact_model "transient" on short-3d (65 stops, 53 in static contact): the reduced wall
+    term of each speed (rows of Phi at the contact nodes, no n_free matrix) equals
+    ``Phi^T K_w(Omega) Phi`` and ``Phi^T C_w(Omega) Phi`` of the sparse free-dof matrices to
+    round-off, LinearModel.K/C carry the term, and it changes with the speed (mu(Omega R_e))."""
+    from pathlib import Path
+
+    from drillstring.model.campbell import reduce_wall
+    from drillstring.model.pipeline import case_linear_model
+
+    lm = case_linear_model(Path(__file__).resolve().parents[1] / "bench" / "short-3d.toml",
+                           contact_model="transient").linear
+    assert lm.contact_model == "transient" and lm.wall is not None and lm.wall.idx.shape[0] > 40
+    basis = modal_basis(lm, 12)
+    rw = reduce_wall(lm, basis)
+    for Om in (0.5, 4.0):
+        Kw, Cw = lm.wall.matrices(Om)
+        k, c = rw.at(Om)
+        P = basis.Phi
+        np.testing.assert_allclose(k, P.T @ (Kw @ P), rtol=0, atol=1e-12 * np.abs(k).max())
+        np.testing.assert_allclose(c, P.T @ (Cw @ P), rtol=0, atol=1e-12 * np.abs(c).max())
+        assert abs(lm.K(Om) - lm.K0() - Om**2 * lm.K_fe - Kw).max() <= 1e-9 * abs(Kw).max()
+        assert abs(lm.C(Om) - lm.C_ad - Om * lm.G - Cw).max() <= 1e-9 * abs(Cw).max()
+    assert abs(lm.wall.matrices(0.5)[1] - lm.wall.matrices(4.0)[1]).max() > 0
