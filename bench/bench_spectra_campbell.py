@@ -45,6 +45,8 @@ from drillstring.fmu.export import package_full_fmu  # noqa: E402
 from drillstring.fmu.full import coarser_case, full_case  # noqa: E402
 from drillstring.fmu.validation.slave import open_slave, unzip  # noqa: E402
 from drillstring.model.case_load import load_case  # noqa: E402
+from drillstring.model.modes import full_order_eigs  # noqa: E402
+from drillstring.model.pipeline import case_linear_model  # noqa: E402
 from drillstring.report.campbell_report import run_campbell  # noqa: E402
 
 
@@ -100,6 +102,7 @@ def main(argv=None) -> int:
     ap.add_argument("--kick", type=float, default=1e-8)
     ap.add_argument("--growth-window", default="0.15:0.45")
     ap.add_argument("--skip-friction", action="store_true")
+    ap.add_argument("--skip-dry", action="store_true")
     a = ap.parse_args(argv)
     base = load_case(a.case)
     if a.element_length:
@@ -108,6 +111,16 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench_spectra_"))
     print(f"case {a.case}, element length {a.element_length} m, {rpm:g} rpm, no torque; {a.modes} modes")
 
+    if not a.skip_dry:
+        dry_table(a, base, rpm, tmp)
+    if not a.skip_friction:
+        friction_table(a, base, rpm, tmp)
+    print("uptime:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
+    return 0
+
+
+def dry_table(a, base, rpm, tmp):
+    """The dry run and its table (module docstring)."""
     dry = variant(base, rpm, friction=False)
     r_tr, b_tr, s_tr = campbell_at(dry, tmp / "cb_tr", rpm, a.modes, "transient")
     _, b_is, s_is = campbell_at(dry, tmp / "cb_is", rpm, a.modes, "isotropic")
@@ -137,33 +150,41 @@ def main(argv=None) -> int:
                   f"{bi['f_hz']:13.4f} {100 * ei:+7.2f}")
     print(f"largest |error| against the transient reading: {100 * worst:.2f} % (target 2 %)")
 
-    if not a.skip_friction:
-        fr = variant(base, rpm, friction=True)
-        r_f, b_f, s_f = campbell_at(fr, tmp / "cb_fr", rpm, a.modes, "transient")
-        un = sorted((b for b in b_f if b["alpha"] > 0), key=lambda b: -b["alpha"])
-        print(f"\nfriction Campbell (transient): {s_f:.1f} s; {len(un)} unstable roots at {rpm:g} rpm; the largest:")
-        for b in un[:6]:
-            print(f"  f {b['f_hz']:9.4f} Hz  alpha {b['alpha']:+.4f} Hz ({b['type']}, {b['whirl']})")
-        lo, hi = (float(x) for x in a.growth_window.split(":"))
-        t, du, dv, (n0, nct), wall, info = kicked_run(fr, tmp / "fr", rpm, 1e-9, hi + 0.05, 1e-3, rtol=1e-6)
-        sel = (t >= lo) & (t <= hi)
-        for name, x in (("bit_u", du), ("bit_v", dv)):
-            xs = x[sel]
-            f, p = welch(xs, 1000.0, nperseg=xs.size)
-            pk = find_peaks(f, p, n_peaks=2, fmin=1.0, fmax=500.0)
-            env = np.array([np.abs(xs[max(0, k - 20):k + 20]).max() for k in range(0, xs.size, 20)])
-            rate = np.polyfit(t[sel][::20][: env.size], np.log(env), 1)[0] / (2 * np.pi)
-            print(f"  FMU {name}: |x| {abs(xs[0]):.1e} -> {abs(xs).max():.1e} m over {lo:g}-{hi:g} s, growth "
-                  f"{rate:+.2f} Hz (Re lambda / 2 pi), peaks " + ", ".join(f"{fp:.2f} Hz" for fp, _ in pk))
-            for fp, _ in pk[:1]:
-                if un:
-                    b = min(un, key=lambda b: abs(b["f_hz"] - fp))
-                    print(f"    nearest unstable root {b['f_hz']:.4f} Hz, alpha {b['alpha']:+.4f} Hz: "
-                          f"{100 * (fp - b['f_hz']) / b['f_hz']:+.2f} %")
-        print(f"  friction FMU: {hi + 0.05:g} s in {wall:.1f} s; contacts {int(n0)} at the start, "
-              f"{int(nct.min())}..{int(nct.max())} during the run")
-    print("uptime:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
-    return 0
+
+def friction_table(a, base, rpm, tmp):
+    """The run with the case's wall friction (module docstring)."""
+    fr = variant(base, rpm, friction=True)
+    r_f, b_f, s_f = campbell_at(fr, tmp / "cb_fr", rpm, a.modes, "transient")
+    un = sorted((b for b in b_f if b["alpha"] > 0), key=lambda b: -b["alpha"])
+    print(f"\nfriction Campbell (transient): {s_f:.1f} s; {len(un)} unstable roots at {rpm:g} rpm; the largest:")
+    for b in un[:6]:
+        print(f"  f {b['f_hz']:9.4f} Hz  alpha {b['alpha']:+.4f} Hz ({b['type']}, {b['whirl']})")
+    lo, hi = (float(x) for x in a.growth_window.split(":"))
+    t, du, dv, (n0, nct), wall, info = kicked_run(fr, tmp / "fr", rpm, 1e-9, hi, 1e-3, rtol=1e-6)
+    # the linear part of the growth: from lo until a contact changes or the bit has moved 1e-8 m
+    big = np.flatnonzero((nct != n0) | (np.hypot(du, dv) > 1e-8))
+    end = t[big[0]] if big.size else t[-1]
+    sel = (t >= lo) & (t <= end)
+    print(f"  friction FMU: {hi:g} s in {wall:.1f} s; contacts {int(n0)} at the start, {int(nct.min())}..{int(nct.max())} "
+          f"during the run; linear window {lo:g}-{end:.3f} s (no contact change, bit within 1e-8 m)")
+    lm = case_linear_model(fr, contact_model="transient").linear
+    for name, x in (("bit_u", du), ("bit_v", dv)):
+        xs, ts_ = x[sel], t[sel]
+        f, p = welch(xs, 1000.0, nperseg=xs.size)
+        pk = find_peaks(f, p, n_peaks=2, fmin=2.0 / max(ts_[-1] - ts_[0], 1e-3), fmax=500.0)
+        w = 20
+        env = np.array([np.abs(xs[k:k + 2 * w]).max() for k in range(0, xs.size - 2 * w, w)])
+        rate = np.polyfit(ts_[w: xs.size - w: w][: env.size], np.log(env), 1)[0] / (2 * np.pi)
+        print(f"  FMU {name}: |x| {abs(xs[:40]).max():.1e} -> {abs(xs).max():.1e} m, envelope growth "
+              f"{rate:+.3f} Hz (Re lambda / 2 pi), bin {1.0 / (ts_[-1] - ts_[0]):.2f} Hz, peaks "
+              + ", ".join(f"{fp:.2f} Hz" for fp, _ in pk))
+        for fp, _ in pk[:1]:
+            lam, _X = full_order_eigs(lm, rpm * np.pi / 30, 20, sigma=2j * np.pi * fp)
+            fl, al = lam.imag / (2 * np.pi), lam.real / (2 * np.pi)
+            j = int(np.argmin(np.abs(fl - fp)))
+            print(f"    full-order transient roots near {fp:.2f} Hz: " + ", ".join(
+                f"{fl[i]:.3f} ({al[i]:+.3f})" for i in np.argsort(np.abs(fl - fp))[:4])
+                  + f" Hz (alpha); nearest {100 * (fp - fl[j]) / fl[j]:+.2f} %")
 
 
 if __name__ == "__main__":
