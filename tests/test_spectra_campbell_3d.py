@@ -61,10 +61,10 @@ def test_kicked_full_order_bit_spectrum_peaks_lie_on_the_transient_campbell_bran
     BHA modes at 4.8 and 26-27 Hz dominate the bit).
 
     Tolerance: the frequency estimate is within a fraction of a bin (0.025 Hz: 0.5 % at 4.8 Hz,
-    0.1 % at 26 Hz); the reduction of the Campbell to 240 modes is within 1 % of the full order at
-    these speeds (``--full-order``); the remaining difference is the linearisation itself. Measured
-    (dense eigenvalues of the unreduced transient linearisation): 4.8354 Hz vs 4.8156 Hz (+0.41 %),
-    26.652 Hz vs 26.711 Hz (-0.22 %), 27.104 Hz vs 27.168 Hz (-0.24 %). Preconditions: the kick is
+    0.1 % at 26 Hz); the 240-mode branches at these peaks equal the dense eigenvalues of the
+    unreduced transient linearisation to 5 digits (measured), so the remaining difference is the
+    linearisation itself. Measured: 4.8354 Hz vs 4.8156 Hz (+0.41 %), 26.652 Hz vs 26.711 Hz
+    (-0.22 %), 27.104 Hz vs 27.168 Hz (-0.24 %; the isotropic reading: +2.8 %). Preconditions: the kick is
     small (the bit moves by < 1e-8 m, far below the static penetrations of the nodes that carry
     the string) and the run stays in the contact state of its equilibrium (n_contacts constant).
     Note: near 4.8 Hz the branches are 0.06 Hz (1.3 %) apart, so this checks the band in which the
