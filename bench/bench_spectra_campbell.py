@@ -17,7 +17,10 @@ the lateral response alone). Two runs:
     the case's wall friction (eq. 4). The transient-reading Campbell lists the unstable roots at
     that speed; the FMU from its equilibrium with a 1e-9 m/s kick, 1 ms outputs, over the
     ``--growth-window`` where the response grows from round-off: the dominant frequency and the
-    growth rate of the bit's u, against the unstable roots (``Im lambda``, ``Re lambda``).
+    growth rate of the bit's u and v (the window ends where a contact changes or the bit has
+    moved 1e-8 m), against the roots of the unreduced transient linearisation within 10 % of the
+    peak (``Im lambda``, ``Re lambda``; ``model.modes.full_order_eigs``, sparse shift-invert) and
+    the unstable roots of the reduced diagram.
 
 Prints both tables, the wall times and ``uptime``. Usage: ``python bench/bench_spectra_campbell.py
 [CASE] [--element-length M] [--rpm R] [--modes N] [--duration S] [--dt S] [--kick V] [--skip-friction]``.
@@ -179,12 +182,16 @@ def friction_table(a, base, rpm, tmp):
               f"{rate:+.3f} Hz (Re lambda / 2 pi), bin {1.0 / (ts_[-1] - ts_[0]):.2f} Hz, peaks "
               + ", ".join(f"{fp:.2f} Hz" for fp, _ in pk))
         for fp, _ in pk[:1]:
-            lam, _X = full_order_eigs(lm, rpm * np.pi / 30, 20, sigma=2j * np.pi * fp)
+            # the unreduced transient linearisation about the quasi-static state: the roots within
+            # 10 % of the peak (shift-invert; full_order_eigs keeps the lowest Im of those it finds,
+            # so the shift sits above the peak)
+            lam, _X = full_order_eigs(lm, rpm * np.pi / 30, 80, sigma=2j * np.pi * 1.05 * fp)
             fl, al = lam.imag / (2 * np.pi), lam.real / (2 * np.pi)
-            j = int(np.argmin(np.abs(fl - fp)))
-            print(f"    full-order transient roots near {fp:.2f} Hz: " + ", ".join(
-                f"{fl[i]:.3f} ({al[i]:+.3f})" for i in np.argsort(np.abs(fl - fp))[:4])
-                  + f" Hz (alpha); nearest {100 * (fp - fl[j]) / fl[j]:+.2f} %")
+            near = np.flatnonzero(np.abs(fl - fp) <= 0.1 * fp)
+            top3 = near[np.argsort(-al[near])][:3]
+            print(f"    full-order transient roots within 10 % of {fp:.2f} Hz: {near.size}, "
+                  f"{int(np.sum(al[near] > 0))} unstable; the fastest " + ", ".join(
+                      f"{fl[i]:.3f} Hz (alpha {al[i]:+.3f} Hz, {100 * (fp - fl[i]) / fl[i]:+.2f} %)" for i in top3))
 
 
 if __name__ == "__main__":
