@@ -208,3 +208,23 @@ def test_transient_wall_term_is_projected_per_speed_exactly_as_the_sparse_matric
         assert abs(lm.K(Om) - lm.K0() - Om**2 * lm.K_fe - Kw).max() <= 1e-9 * abs(Kw).max()
         assert abs(lm.C(Om) - lm.C_ad - Om * lm.G - Cw).max() <= 1e-9 * abs(Cw).max()
     assert abs(lm.wall.matrices(0.5)[1] - lm.wall.matrices(4.0)[1]).max() > 0
+
+
+def test_campbell_cli_contact_model_is_recorded_and_a_bad_one_is_refused(tmp_path, capsys):
+    """``drillstring campbell CASE --contact-model transient`` writes its reading into
+    campbell.json (reduction.contact_model, and what K_b holds); the default stays the paper's
+    isotropic reading; an unknown reading is refused by the parser (exit 2)."""
+    import json
+
+    from drillstring.cli.main import main
+
+    assert main(["campbell", "academic-2", "--out", str(tmp_path / "tr"), "--contact-model", "transient",
+                 "--no-plots", "--speeds", "0:500:6"]) == 0
+    red = json.loads((tmp_path / "tr" / "campbell.json").read_text())["reduction"]
+    assert red["contact_model"] == "transient" and "friction" in red["K_b"]
+    assert main(["campbell", "academic-2", "--out", str(tmp_path / "is"), "--no-plots", "--speeds", "0:500:6"]) == 0
+    assert json.loads((tmp_path / "is" / "campbell.json").read_text())["reduction"]["contact_model"] == "isotropic"
+    with pytest.raises(SystemExit) as e:
+        main(["campbell", "academic-2", "--out", str(tmp_path / "x"), "--contact-model", "bilateral"])
+    assert e.value.code == 2
+    assert "--contact-model" in capsys.readouterr().err
