@@ -53,12 +53,17 @@ from drillstring.model.pipeline import case_linear_model  # noqa: E402
 from drillstring.report.campbell_report import run_campbell  # noqa: E402
 
 
-def variant(case, rpm: float, friction: bool):
-    """The case at ``rpm`` without torque; without wall friction unless ``friction``."""
+def variant(case, rpm: float, friction: bool, weakening: bool = True):
+    """The case at ``rpm`` without torque; without wall friction unless ``friction``; with
+    ``weakening=False`` mu_d = mu_s in every section (eq. 4 then rises to mu_s: mu(Omega R_e) is
+    mu_s to 0.1 % at 0.3 m/s, so the FMU's equilibrium is the quasi-static state)."""
     loads = case.loads.model_copy(update={"tob": 0.0, "rpm": rpm})
     upd = {"loads": loads}
     if not friction:
         secs = tuple(s.model_copy(update={"mu_s": 0.0, "mu_d": 0.0}) for s in case.well.sections)
+        upd["well"] = case.well.model_copy(update={"sections": secs})
+    elif not weakening:
+        secs = tuple(s.model_copy(update={"mu_d": s.mu_s}) for s in case.well.sections)
         upd["well"] = case.well.model_copy(update={"sections": secs})
     return case.model_copy(update=upd)
 
@@ -106,6 +111,7 @@ def main(argv=None) -> int:
     ap.add_argument("--growth-window", default="0.15:0.45")
     ap.add_argument("--skip-friction", action="store_true")
     ap.add_argument("--skip-dry", action="store_true")
+    ap.add_argument("--no-weakening", action="store_true", help="friction run with mu_d = mu_s (variant())")
     a = ap.parse_args(argv)
     base = load_case(a.case)
     if a.element_length:
@@ -156,7 +162,7 @@ def dry_table(a, base, rpm, tmp):
 
 def friction_table(a, base, rpm, tmp):
     """The run with the case's wall friction (module docstring)."""
-    fr = variant(base, rpm, friction=True)
+    fr = variant(base, rpm, friction=True, weakening=not a.no_weakening)
     r_f, b_f, s_f = campbell_at(fr, tmp / "cb_fr", rpm, a.modes, "transient")
     un = sorted((b for b in b_f if b["alpha"] > 0), key=lambda b: -b["alpha"])
     print(f"\nfriction Campbell (transient): {s_f:.1f} s; {len(un)} unstable roots at {rpm:g} rpm; the largest:")
