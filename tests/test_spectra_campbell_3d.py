@@ -94,3 +94,59 @@ def test_transient_campbell_of_the_dry_case_has_no_unstable_speed_and_records_it
     assert cd.contact_model == "transient"
     assert not cb.unstable_ranges
     assert np.all(cb.alpha[cb.f_hz > 0] < 0)
+
+
+def test_with_friction_the_bit_grows_at_the_fastest_unstable_root_of_the_transient_linearisation(tmp_path):
+    """The same well with the case's wall friction (mu_s 0.2 / 0.3) but mu_d = mu_s (no velocity
+    weakening: mu(Omega R_e) = mu_s to 0.1 % at 0.3 m/s, so the FMU's equilibrium is the
+    quasi-static state the Campbell linearises about). The steady rotation is then unstable
+    (friction flutter of the contact-node modes through the circulatory term mu k_n t n^T), and
+    the fair comparison is the growing mode: a 1e-9 m/s kick, 1 ms outputs, rtol 1e-6; over the
+    linear window (0.05 s until a contact changes or the bit has moved 1e-8 m) the bit's u
+    oscillates at the frequency of the fastest-growing root within 5 % of it among the roots of
+    the unreduced transient linearisation (``full_order_eigs`` of ``LinearModel.K/C(Omega)``,
+    wall term included), within 2 %, and grows at 0.5-1.0 of that root's rate (the other roots
+    in the response grow slower).
+
+    Measured: 152.32 Hz against 154.618 Hz (-1.5 %), envelope growth +8.8 Hz against alpha
+    +11.7 Hz. The window is 0.2 s (bin 4.7 Hz): the frequency is the parabola-refined peak of a
+    growing sinusoid (its spectrum is symmetric about the frequency, so the refinement holds);
+    the roots within 5 % grow at most at +0.4 Hz besides this one, so the growth-rate bound
+    tells it from its neighbours."""
+    from drillstring.model.modes import full_order_eigs
+    from drillstring.model.pipeline import case_linear_model
+
+    text = SHORT_3D.read_text()
+    for a, b in (('rpm = "60 rpm"', 'rpm = "40 rpm"'), ('tob = "1.5 kN*m"', 'tob = "0 kN*m"'),
+                 ("mu_s = 0.2", "mu_s = 0.2\nmu_d = 0.2"), ("mu_s = 0.3", "mu_s = 0.3\nmu_d = 0.3")):
+        assert a in text, a
+        text = text.replace(a, b)
+    case = tmp_path / "short-3d-mu.toml"
+    case.write_text(text)
+    fm, ts, prof = full_case(case)
+    s = open_slave(unzip(package_full_fmu(fm, tmp_path / "full.fmu", 2, profile=prof), tmp_path / "u"))
+    s.init(omega_td_set=RPM * np.pi / 30, kick_mode=int(fm.bit_dofs[0]) + 1, kick_qd=1e-9, mu_bs=0.0, mu_bd=0.0,
+           rtol=1e-6)
+    names = ("bit_u", "bit_v", "n_contacts")
+    y0 = np.array(s.get(*names))
+    t, y = s.run(0.5, 1e-3, names)
+    s.free()
+    du, dv = y[:, 0] - y0[0], y[:, 1] - y0[1]
+    big = np.flatnonzero((y[:, 2] != y0[2]) | (np.hypot(du, dv) > 1e-8))
+    assert big.size  # it does leave the equilibrium within 0.5 s
+    sel = (t >= 0.05) & (t <= t[big[0]])
+    xs, tw = du[sel], t[sel]
+    assert tw[-1] - tw[0] > 0.15
+    f, p = welch(xs, 1000.0, nperseg=xs.size)
+    fp = find_peaks(f, p, n_peaks=1, fmin=5.0, fmax=500.0)[0][0]
+    w = 20
+    env = np.array([np.abs(xs[k:k + 2 * w]).max() for k in range(0, xs.size - 2 * w, w)])
+    rate = np.polyfit(tw[w: xs.size - w: w][: env.size], np.log(env), 1)[0] / (2 * np.pi)  # [Hz]
+    lm = case_linear_model(case, contact_model="transient").linear
+    lam, _ = full_order_eigs(lm, RPM * np.pi / 30, 80, sigma=2j * np.pi * 1.05 * fp)
+    fl, al = lam.imag / (2 * np.pi), lam.real / (2 * np.pi)
+    near = np.flatnonzero(np.abs(fl - fp) <= 0.05 * fp)
+    j = near[np.argmax(al[near])]
+    assert al[j] > 0
+    assert abs(fp - fl[j]) <= 0.02 * fl[j], (fp, fl[j])
+    assert 0.5 * al[j] <= rate <= 1.0 * al[j], (rate, al[j])
