@@ -90,7 +90,7 @@ struct DSInstance {
         o_Y;
     int lda; /* leading dimension of the LU slots: round4(n + 1) */
     /* workspace (no allocation in doStep) */
-    double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B, *Yx, *xp;
+    double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *Yx, *xp;
     int *piv, *js; /* js, Dls: the candidates of a tangent update and their changes */
     double *Dls;
     int (*step)(DSInstance *, double, double *); /* try_step, baseline or AVX2/FMA compilation */
@@ -101,6 +101,7 @@ struct DSInstance {
                    const double *, const double *, const double *, const double *, const double *, const double *,
                    double *); /* law_loop_fd: forces and tangents */
     int simd;
+    int k_only; /* 1 inside the equilibrium Newton: tangent updates leave Ct alone (rebuilt before the first step) */
 };
 
 /* ------------------------------------------------------------------ logging */
@@ -661,33 +662,68 @@ static void consistent_accel(DSInstance *d) {
 
 /* ------------------------------------------------------------------ tangent (iteration matrix) */
 /* Kt -= P_j^T Dq_j P_j[u,v], Ct -= P_j^T Dv_j P_j for the changes Dl_j (first 15 of ND, at
-   Dls + 15 s) of the cnt candidates js[s]: B_j = D_j P_j (3 x n each), then column k of Kt/Ct gets
-   -sum_a B_j(a, k) P_j(a, :)^T for every candidate in turn, column by column (each column of Kt and
-   Ct is read and written once for all the candidates; the same operations, in the same order per
-   entry, as applying the candidates one after another). */
+   Dls + 15 s) of the cnt candidates js[s]: with B_j = D_j P_j (3 x n, the scalars of column k
+   computed when needed), column k of Kt/Ct gets -sum_a B_j(a, k) P_j(a, :)^T for every candidate
+   in turn. Blocked for the caches: columns in blocks of AC_KB (their Kt, Ct entries stay in L2),
+   candidates in blocks of AC_CB (their 3 AC_CB rows of P stay in L1 across the block of columns);
+   each entry is held in a register across a block of candidates. Every entry gets the same
+   operations in the same order (candidate by candidate) as applying the candidates one after
+   another: the result does not depend on the blocking. With d->k_only (equilibrium) Kt alone. */
+#define AC_CB 6
+#define AC_KB 32
 HOT void apply_contact_deltas(DSInstance *d, int cnt, const int *js, const double *Dls) {
     const DSModel *M = &d->M;
-    int n = M->n, ld = M->ld, a, k, c;
+    int n = M->n, ld = M->ld, k, c, kb, cb;
     double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
-    for (c = 0; c < cnt; c++) {
-        const double *Pu = M->Pe + (size_t)3 * js[c] * ld, *Pv = Pu + ld, *Pt = Pv + ld, *Dl = Dls + 15 * c;
-        double *Bq = d->B + (size_t)6 * ld * c, *Bv = Bq + 3 * ld;
-        for (a = 0; a < 3; a++)
-            for (k = 0; k < n; k++) {
-                Bq[a * ld + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
-                Bv[a * ld + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
+    for (kb = 0; kb < n; kb += AC_KB) {
+        int ke = kb + AC_KB < n ? kb + AC_KB : n;
+        for (cb = 0; cb < cnt; cb += AC_CB) {
+            int m = cnt - cb < AC_CB ? cnt - cb : AC_CB;
+            const double *Pu[AC_CB], *Pv[AC_CB], *Pt[AC_CB];
+            for (c = 0; c < m; c++) {
+                Pu[c] = M->Pe + (size_t)3 * js[cb + c] * ld; Pv[c] = Pu[c] + ld; Pt[c] = Pv[c] + ld;
             }
-    }
-    for (k = 0; k < n; k++) {
-        double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld;
-        for (c = 0; c < cnt; c++) {
-            const double *Pu = M->Pe + (size_t)3 * js[c] * ld, *Pv = Pu + ld, *Pt = Pv + ld;
-            const double *Bq = d->B + (size_t)6 * ld * c, *Bv = Bq + 3 * ld;
-            double q0 = Bq[k], q1 = Bq[ld + k], q2 = Bq[2 * ld + k], v0 = Bv[k], v1 = Bv[ld + k], v2 = Bv[2 * ld + k];
-            int i;
-            for (i = 0; i < ld; i++) {
-                kc[i] -= (Pu[i] * q0 + Pv[i] * q1) + Pt[i] * q2;
-                cc[i] -= (Pu[i] * v0 + Pv[i] * v1) + Pt[i] * v2;
+            for (k = kb; k < ke; k++) {
+                double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld, s[AC_CB][6];
+                int i, a;
+                for (c = 0; c < m; c++) {
+                    const double *Dl = Dls + 15 * (cb + c), pu = Pu[c][k], pv = Pv[c][k], pt = Pt[c][k];
+                    for (a = 0; a < 3; a++) {
+                        s[c][a] = Dl[2 * a] * pu + Dl[2 * a + 1] * pv;
+                        s[c][3 + a] = Dl[6 + 3 * a] * pu + Dl[6 + 3 * a + 1] * pv + Dl[6 + 3 * a + 2] * pt;
+                    }
+                }
+#if defined(__GNUC__)
+                if (d->k_only) /* equilibrium: Kt alone */
+                    for (i = 0; i < ld; i += 4) {
+                        v4d ak;
+                        memcpy(&ak, kc + i, sizeof ak);
+                        for (c = 0; c < m; c++) {
+                            v4d u, v, t;
+                            memcpy(&u, Pu[c] + i, sizeof u); memcpy(&v, Pv[c] + i, sizeof v); memcpy(&t, Pt[c] + i, sizeof t);
+                            ak -= (u * s[c][0] + v * s[c][1]) + t * s[c][2];
+                        }
+                        memcpy(kc + i, &ak, sizeof ak);
+                    }
+                else
+                for (i = 0; i < ld; i += 4) {
+                    v4d ak, ac;
+                    memcpy(&ak, kc + i, sizeof ak); memcpy(&ac, cc + i, sizeof ac);
+                    for (c = 0; c < m; c++) {
+                        v4d u, v, t;
+                        memcpy(&u, Pu[c] + i, sizeof u); memcpy(&v, Pv[c] + i, sizeof v); memcpy(&t, Pt[c] + i, sizeof t);
+                        ak -= (u * s[c][0] + v * s[c][1]) + t * s[c][2];
+                        ac -= (u * s[c][3] + v * s[c][4]) + t * s[c][5];
+                    }
+                    memcpy(kc + i, &ak, sizeof ak); memcpy(cc + i, &ac, sizeof ac);
+                }
+#else
+                for (c = 0; c < m; c++)
+                    for (i = 0; i < ld; i++) {
+                        kc[i] -= (Pu[c][i] * s[c][0] + Pv[c][i] * s[c][1]) + Pt[c][i] * s[c][2];
+                        if (!d->k_only) cc[i] -= (Pu[c][i] * s[c][3] + Pv[c][i] * s[c][4]) + Pt[c][i] * s[c][5];
+                    }
+#endif
             }
         }
     }
@@ -1224,7 +1260,9 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
         linear_part(d, q, zero, Om, d->tmp);
         for (i = 0; i < n; i++) { d->R[i] = d->tmp[i] - d->f[i]; nr += d->R[i] * d->R[i]; }
         nr = sqrt(nr);
+        d->k_only = 1; /* Ct is not used here, and ds_exit_init marks the tangents invalid */
         tangent_rebuild(d, q, zero, Om, 0.0);
+        d->k_only = 0;
         memcpy(A, d->S + d->o_Kt, sizeof(double) * n * d->M.ld);
         if (lu_factor(A, d->M.ld, d->piv, n) != 0) return 1;
         for (i = 0; i < n; i++) d->dx[i] = -d->R[i];
@@ -1432,12 +1470,11 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->v1 = (double *)calloc(nw, sizeof(double));
     d->tmp = (double *)calloc(nw, sizeof(double));
     d->kq = (double *)calloc(nw, sizeof(double));
-    d->B = (double *)calloc(6 * (size_t)nw * (nc + 1), sizeof(double));
     d->js = (int *)calloc((size_t)nc + 1, sizeof(int));
     d->Dls = (double *)calloc(15 * ((size_t)nc + 1), sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
     if (!d->S || !d->S0 || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
-        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->B || !d->js || !d->Dls || !d->piv) {
+        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->js || !d->Dls || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1469,7 +1506,7 @@ void ds_free(DSInstance *d) {
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv);
     free(d->S); free(d->S0); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);
 }
