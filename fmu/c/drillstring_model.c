@@ -45,6 +45,12 @@
 #define DS_NB 100 /* bins of the stick-slip window */
 #define DS_STATE_MAGIC 0x44534655u /* "DSFU" (state layout 3: padded tangents, cached projections) */
 #define N_AUX 12
+/* Candidate skipping (docs/fmu.md, "Integrator"): a candidate more than 2 FZ_GAP off its wall at a
+   synchronisation keeps the force of that instant while a rigorous bound shows it stays more than
+   FZ_GAP off (and its lateral velocity changes by less than FZ_DV); DS_NG coordinate groups */
+#define FZ_GAP 1e-3
+#define FZ_DV 1.0
+#define DS_NG 16
 
 typedef struct {
     int n, nc, nout, m_identity, k0_diagonal;
@@ -72,6 +78,9 @@ typedef struct {
     double *pn;            /* |P_j|_F^2: scale of candidate j's rank-3 term in A */
     double pn_bit;         /* |P_w|^2 + |P_theta|^2 at the bit */
     double *dblk;          /* one block for the derived doubles */
+    int ng;                /* coordinate groups of the skip bound: group g = coordinates gs[g] .. gs[g + 1] - 1 */
+    int *gs;
+    double *Sg;            /* nc x ng: |P_j[u, v] restricted to group g|_F (candidate skipping) */
     uint64_t resource_id;  /* FNV-1a checksum of drillstring.bin (its last 8 bytes) */
 } DSModel;
 
@@ -87,7 +96,7 @@ struct DSInstance {
     size_t L;
     size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_ap, o_hp, o_jvalid, o_jstale, o_eta,
         o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux,
-        o_Y;
+        o_Y, o_fz, o_fzF, o_fzm, o_fzq, o_fzv, o_fzf, o_nfz;
     int lda; /* leading dimension of the LU slots: round4(n + 1) */
     /* workspace (no allocation in doStep) */
     double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *Yx, *xp;
@@ -102,6 +111,8 @@ struct DSInstance {
                    double *); /* law_loop_fd: forces and tangents */
     int simd;
     int k_only; /* 1 inside the equilibrium Newton: tangent updates leave Ct alone (rebuilt before the first step) */
+    int skip;   /* candidate skipping on (DS_SKIP=0 in the environment turns it off) */
+    double *dg; /* 2 ng: group norms of q1 - q_E, v1 - v_E */
 };
 
 /* ------------------------------------------------------------------ logging */
@@ -339,6 +350,20 @@ static int derive_model(DSModel *M) {
         M->pn[j] = dot(3 * n, Pj, Pj);
     }
     M->pn_bit = dot(n, M->P_bit + 2 * n, M->P_bit + 2 * n) + dot(n, M->P_bit + 3 * n, M->P_bit + 3 * n);
+    /* skip bound: ng contiguous groups of coordinates, per candidate the Frobenius norm of its u, v
+       rows over each group (|P_j[u,v] dq| <= sum_g Sg(j, g) |dq_g|) */
+    M->ng = n < DS_NG ? n : DS_NG;
+    M->gs = (int *)calloc((size_t)M->ng + 1, sizeof(int));
+    M->Sg = (double *)calloc((size_t)nc * M->ng + 1, sizeof(double));
+    if (!M->gs || !M->Sg) return 1;
+    for (i = 0; i <= M->ng; i++) M->gs[i] = (int)(((long)i * n) / M->ng);
+    for (j = 0; j < nc; j++)
+        for (i = 0; i < M->ng; i++) {
+            const double *pu = M->P_c + (size_t)3 * j * n, *pv = pu + n;
+            double t = 0.0;
+            for (r = M->gs[i]; r < M->gs[i + 1]; r++) t += pu[r] * pu[r] + pv[r] * pv[r];
+            M->Sg[(size_t)j * M->ng + i] = sqrt(t);
+        }
     return 0;
 }
 
@@ -486,16 +511,19 @@ static void bit_tangent(const DSInstance *d, const double bq[4], const double bv
  * transposed product in one pass over Pe (each candidate's three rows are read once). */
 /* f += P_j^T F_j for the candidates b .. b + m - 1, with the forces laws_block left in W; the
    largest normal force and the number in contact are carried in *Nmax, *ncont */
-HOT void backproject_block(DSInstance *d, int b, int m, double *f, double *Nmax, double *ncont) {
+HOT void backproject_block(DSInstance *d, int b, int m, double *f, double *Nmax, double *ncont, const double *frozen) {
     const DSModel *M = &d->M;
     int ld = M->ld, i, j;
     const double *W = d->W;
     for (j = b; j < b + m; j++) {
+        if (frozen && frozen[j] != 0.0) continue; /* its force is in the frozen sum */
+        {
         const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
         double fu = W[LW(LW_FX, j)], fv = W[LW(LW_FY, j)], ft = W[LW(LW_TZ, j)], N = W[LW(LW_N, j)];
         if (N > *Nmax) *Nmax = N;
         if (W[LW(LW_G, j)] > 0.0) *ncont += 1.0;
         for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+        }
     }
 }
 
@@ -523,7 +551,7 @@ HOT void forces(DSInstance *d, const double *q, const double *qd, double Om, dou
     project2(M->PeT, M->R4, n, q, qd, d->y, d->yd);
     f_init(M, f);
     laws_all(d, Om, 0);
-    backproject_block(d, 0, M->nc, f, &Nmax, &ncont);
+    backproject_block(d, 0, M->nc, f, &Nmax, &ncont, NULL);
     bit_apply(d, Om, f, Nmax, ncont);
 }
 
@@ -559,27 +587,115 @@ HOT void dot3_acc(const double *p0, int ld, const double *x, double *out) {
 #endif
 }
 
-/* f at the trapezoidal iterate of step h. dx (!= NULL): the last Newton increment (ld entries),
-   Yx += Pe dx; then y, yd from the cached projections, the laws and f += sum_j P_j^T F_j, in
-   blocks of FB candidates: a block's 3 FB rows of Pe are read for its projections and read again,
-   from the L1 cache, for its back-projection (Pe as a whole does not fit in L1). */
+/* ------------------------------------------------------------------ candidate skipping
+ * At every synchronisation of the projections (fz_refresh, every SYNC_EVERY accepted steps and
+ * after every change of the state outside the step) a candidate whose gap to its wall exceeds
+ * 2 FZ_GAP and whose lateral speed is below FZ_DV is frozen: its force F_j of that instant is
+ * kept, P_j^T F_j summed once into f_frz, and its rows of P are no longer read (no projection of
+ * the Newton increments, no law, no back-projection, no tangent update). At every force
+ * evaluation the bound
+ *   |P_j[u,v] (q1 - q_E)| <= sum_g Sg(j, g) |q1_g - q_E,g|   (Cauchy-Schwarz per group of coordinates)
+ * (q_E: q at the synchronisation; likewise for v1) releases the candidate before its gap could
+ * fall below FZ_GAP or its lateral velocity change by FZ_DV: its cached projections are
+ * recomputed from the state at the step start, its term leaves f_frz, and it is evaluated
+ * exactly from then on. While frozen a candidate stays more than FZ_GAP off its wall, where the
+ * law is its smooth tail: N = K_c G + C_c G' with K_c G = -k_c/(pi^2 lam_k) (1 + O(1e-9)) and
+ * |C_c G'| <= c_c |G'|/(pi^2 lam_c FZ_GAP) (|G'| <= 2 FZ_DV); the force kept differs from the exact
+ * one by at most 2 |N|max sqrt(1 + mu_s^2) per candidate (docs/fmu.md gives the numbers). */
+
+/* candidate j leaves the frozen set during a step: exact cached projections of the step start
+   (q0, v0, a0, a_prev) and of the iterate x, its term out of f_frz */
+HOT void fz_release(DSInstance *d, int j, const double *x) {
+    const DSModel *M = &d->M;
+    int ld = M->ld, R = M->R, a, i;
+    const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld, *Fj = d->S + d->o_fzF + 3 * j;
+    const double *src[4];
+    double *Y = d->S + d->o_Y, *ff = d->S + d->o_fzf, t[3];
+    src[0] = d->S + d->o_q; src[1] = d->S + d->o_v; src[2] = d->S + d->o_a; src[3] = d->S + d->o_ap;
+    for (a = 0; a < 4; a++) {
+        t[0] = t[1] = t[2] = 0.0;
+        dot3_acc(pu, ld, src[a], t);
+        for (i = 0; i < 3; i++) Y[(size_t)a * R + 3 * j + i] = t[i];
+    }
+    t[0] = t[1] = t[2] = 0.0;
+    dot3_acc(pu, ld, x, t);
+    for (i = 0; i < 3; i++) d->Yx[3 * j + i] = t[i];
+    for (i = 0; i < ld; i++) ff[i] -= (pu[i] * Fj[0] + pv[i] * Fj[1]) + pt[i] * Fj[2];
+    d->S[d->o_fz + j] = 0.0;
+    d->S[d->o_nfz] -= 1.0;
+    d->S[d->o_aux + 11] += 1.0;
+}
+
+/* the bound at the iterate (q1, v1, x): releases the frozen candidates it no longer covers */
+HOT void fz_check(DSInstance *d, const double *q1, const double *v1, const double *x) {
+    const DSModel *M = &d->M;
+    int ng = M->ng, nc = M->nc, g, i, j;
+    const double *qE = d->S + d->o_fzq, *vE = d->S + d->o_fzv, *fl = d->S + d->o_fz, *mg = d->S + d->o_fzm;
+    double *dq = d->dg, *dv = d->dg + ng;
+    for (g = 0; g < ng; g++) {
+        double sq = 0.0, sv = 0.0;
+        for (i = M->gs[g]; i < M->gs[g + 1]; i++) {
+            double a = q1[i] - qE[i], b = v1[i] - vE[i];
+            sq += a * a; sv += b * b;
+        }
+        /* rounding: relative 1e-9 on the norms, 1e-12 m (m/s) absolute on the bounds below */
+        dq[g] = sqrt(sq) * (1.0 + 1e-9); dv[g] = sqrt(sv) * (1.0 + 1e-9);
+    }
+    for (j = 0; j < nc; j++)
+        if (fl[j] != 0.0) {
+            const double *sg = M->Sg + (size_t)j * ng;
+            double bq = 1e-12, bv = 1e-12;
+            for (g = 0; g < ng; g++) { bq += sg[g] * dq[g]; bv += sg[g] * dv[g]; }
+            if (bq >= mg[j] || bv >= FZ_DV) fz_release(d, j, x);
+        }
+}
+
+/* Yx += Pe dx on the rows of the candidates not frozen and of the bit (an accepted step) */
+HOT void project_active(DSInstance *d, const double *dx) {
+    const DSModel *M = &d->M;
+    int nc = M->nc, ld = M->ld, j;
+    const double *fl = d->S + d->o_fz;
+    double t[3] = {0.0, 0.0, 0.0};
+    for (j = 0; j < nc; j++) if (fl[j] == 0.0) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, d->Yx + 3 * j);
+    dot3_acc(M->Pe + (size_t)3 * nc * ld, ld, dx, d->Yx + 3 * nc);
+    dot3_acc(M->Pe + (size_t)(3 * nc + 1) * ld, ld, dx, t);
+    d->Yx[3 * nc + 3] += t[2];
+}
+
+/* f at the trapezoidal iterate (q1, v1, x) of step h. dx (!= NULL): the last Newton increment (ld
+   entries), Yx += Pe dx; then y, yd from the cached projections, the laws and f += sum_j P_j^T F_j,
+   in blocks of FB candidates: a block's 3 FB rows of Pe are read for its projections and read
+   again, from the L1 cache, for its back-projection (Pe as a whole does not fit in L1). Frozen
+   candidates (above) contribute f_frz; a block of frozen candidates is skipped. */
 #define FB 8 /* LW_B is a multiple of FB: a block lies within one LW_B block of W */
-HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, double *f) {
+HOT void forces_step(DSInstance *d, const double *q1, const double *v1, const double *x, const double *dx, double h,
+                     double Om, double *f) {
     DSModel *M = &d->M;
-    int k, b, j, nc = M->nc, ld = M->ld, R = M->R;
-    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R;
+    int k, b, j, i, nc = M->nc, ld = M->ld, R = M->R;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R, *fl = NULL;
     double *Yx = d->Yx, *y = d->y, *yd = d->yd, h2 = 0.5 * h, h4 = 0.25 * h * h, Nmax = 0.0, ncont = 0.0;
     f_init(M, f);
+    if (d->S[d->o_nfz] > 0.0) fz_check(d, q1, v1, x);
+    if (d->S[d->o_nfz] > 0.0) {
+        const double *ff = d->S + d->o_fzf;
+        fl = d->S + d->o_fz;
+        for (i = 0; i < ld; i++) f[i] += ff[i];
+    }
     for (b = 0; b < nc; b += FB) {
         int m = nc - b < FB ? nc - b : FB;
-        if (dx) for (j = b; j < b + m; j++) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        if (fl) {
+            int act = 0;
+            for (j = b; j < b + m; j++) act += fl[j] == 0.0;
+            if (act == 0) continue;
+            if (dx) for (j = b; j < b + m; j++) if (fl[j] == 0.0) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        } else if (dx) for (j = b; j < b + m; j++) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
         for (k = 3 * b; k < 3 * (b + m); k++) {
             double s = Ya[k] + Yx[k];
             y[k] = Yq[k] + h * Yv[k] + h4 * s;
             yd[k] = Yv[k] + h2 * s;
         }
         laws_block(d, Om, 0, b, m);
-        backproject_block(d, b, m, f, &Nmax, &ncont);
+        backproject_block(d, b, m, f, &Nmax, &ncont, fl);
     }
     /* the bit's four rows */
     if (dx) {
@@ -596,6 +712,34 @@ HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, doubl
     bit_apply(d, Om, f, Nmax, ncont);
 }
 
+/* the frozen set at the current state, right after the cached projections were recomputed
+   (skipping section above) */
+static void fz_refresh(DSInstance *d) {
+    DSModel *M = &d->M;
+    int nc = M->nc, ld = M->ld, R = M->R, n = M->n, i, j, nf = 0;
+    double *fl = d->S + d->o_fz, *Ff = d->S + d->o_fzF, *mg = d->S + d->o_fzm, *ff = d->S + d->o_fzf;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, Om = d->S[d->o_om];
+    memset(ff, 0, sizeof(double) * ld);
+    memset(fl, 0, sizeof(double) * nc);
+    if (d->skip)
+        for (j = 0; j < nc; j++) {
+            double u = M->c_s[3 * j] + Yq[3 * j], v = M->c_s[3 * j + 1] + Yq[3 * j + 1], ud = Yv[3 * j], vd = Yv[3 * j + 1];
+            double gap = M->j0[j] - sqrt(u * u + v * v);
+            if (gap > 2.0 * FZ_GAP && sqrt(ud * ud + vd * vd) < FZ_DV) {
+                const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
+                double *F = Ff + 3 * j, N, G;
+                contact_law(d, j, u, v, ud, vd, Yv[3 * j + 2], Om, F, &N, &G, NULL);
+                for (i = 0; i < ld; i++) ff[i] += (pu[i] * F[0] + pv[i] * F[1]) + pt[i] * F[2];
+                fl[j] = 1.0;
+                mg[j] = gap - FZ_GAP;
+                nf++;
+            }
+        }
+    memcpy(d->S + d->o_fzq, d->S + d->o_q, sizeof(double) * n);
+    memcpy(d->S + d->o_fzv, d->S + d->o_v, sizeof(double) * n);
+    d->S[d->o_nfz] = (double)nf;
+}
+
 /* Yq, Yv, Ya, Yap of the current state by full projections. Called after every change of the
    state outside try_step and every SYNC_EVERY accepted steps: the predictor extrapolates Ya and
    Yap (Yx = Ya + rho (Ya - Yap)), a marginally stable recurrence for their round-off, which would
@@ -609,6 +753,7 @@ static void sync_projections(DSInstance *d) {
     memcpy(Y, d->y, sizeof(double) * R); memcpy(Y + R, d->yd, sizeof(double) * R);
     project2(M->PeT, M->R4, n, d->S + d->o_a, d->S + d->o_ap, d->y, d->yd);
     memcpy(Y + 2 * R, d->y, sizeof(double) * R); memcpy(Y + 3 * R, d->yd, sizeof(double) * R);
+    fz_refresh(d);
 }
 
 /* top-drive equation dOmega/dt = phi(q, Om) */
@@ -775,6 +920,7 @@ HOT int tangent_update(DSInstance *d, const double *q1, const double *v1, double
         double *Do = d->S + d->o_Dc + (size_t)ND * j, eff;
         const double *Pj = M->Pe + (size_t)3 * j * ld;
         double Dn[ND];
+        if (d->S[d->o_fz + j] != 0.0) continue; /* frozen: its force does not depend on the iterate */
         for (k = 0; k < ND; k++) Dn[k] = d->W[LW(LW_D + k, j)];
         for (k = 0; k < 15; k++) Dl[k] = Dn[k] - Do[k];
         eff = M->pn[j] * (h4 * maxabs(Dl, 6) + h2 * maxabs(Dl + 6, 9));
@@ -894,7 +1040,7 @@ HOT void residual(DSInstance *d, const double *x, const double *dx, double h, co
                   double Om1, double *R) {
     DSModel *M = &d->M;
     int n = M->n, i;
-    forces_step(d, dx, h, Om1, d->f);
+    forces_step(d, q1, v1, x, dx, h, Om1, d->f);
     linear_part(d, q1, v1, Om1, d->tmp);
     if (M->m_identity) memcpy(R, x, sizeof(double) * n);
     else { memset(R, 0, sizeof(double) * n); for (i = 0; i < n; i++) axpy(n, x[i], M->mc + (size_t)i * M->ld, R); }
@@ -996,7 +1142,8 @@ HOT int try_step(DSInstance *d, double h, double *err) {
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
     /* accepted: the cached projections follow the same recurrences as q, v, a */
-    project(M->PeT, M->R4, n, dx, Yx, 1);
+    if (d->S[d->o_nfz] > 0.0) project_active(d, dx);
+    else project(M->PeT, M->R4, n, dx, Yx, 1);
     {
         double h2 = 0.5 * h, h4 = 0.25 * h * h;
         for (i = 0; i < RR; i++) {
@@ -1216,10 +1363,14 @@ static void layout(DSInstance *d) {
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
     /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
-       rejected steps, failed Newton solves, LU factorisations, tangent rank-3 updates, rebuilds */
+       rejected steps, failed Newton solves, LU factorisations, tangent rank-3 updates, rebuilds,
+       candidates released from the frozen set */
     d->o_aux = o; o += N_AUX;
     /* cached projections of the state: Yq = Pe q, Yv = Pe qd, Ya = Pe qdd, Yap = Pe (previous qdd) */
     d->o_Y = o; o += 4 * (size_t)d->M.R;
+    /* candidate skipping: flags, frozen forces, margins, q_E, v_E, f_frz, count */
+    d->o_fz = o; o += d->M.nc; d->o_fzF = o; o += 3 * (size_t)d->M.nc; d->o_fzm = o; o += d->M.nc;
+    d->o_fzq = o; o += ld; d->o_fzv = o; o += ld; d->o_fzf = o; o += ld; d->o_nfz = o++;
     d->L = o;
 }
 
@@ -1249,6 +1400,7 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
    below 1e-6 |f_bias|: on the vertical well of the tests the residual falls to 3e-7 |f_bias|
    while the full steps grow, a nearly singular Jacobian, and the step criterion is never met
    although the forces balance), 1: not converged. */
+#define EQ_THR 1e-9
 static int equilibrium_at(DSInstance *d, double Om, int maxit) {
     DSModel *M = &d->M;
     int n = M->n, i, it;
@@ -1260,8 +1412,15 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
         linear_part(d, q, zero, Om, d->tmp);
         for (i = 0; i < n; i++) { d->R[i] = d->tmp[i] - d->f[i]; nr += d->R[i] * d->R[i]; }
         nr = sqrt(nr);
-        d->k_only = 1; /* Ct is not used here, and ds_exit_init marks the tangents invalid */
-        tangent_rebuild(d, q, zero, Om, 0.0);
+        /* Kt at q: rebuilt at the first iteration, then updated for the candidates whose local
+           tangent changed by more than EQ_THR in its effect |P_j|^2 |dD| (h = 2 in tangent_update:
+           weights 1) -- the far candidates, whose tangents barely change, are not re-applied;
+           Kt differs from a rebuild by at most nc EQ_THR (a Jacobian: the equilibrium it
+           converges to is defined by the residual). Ct is not used here (k_only), and
+           ds_exit_init marks the tangents invalid. */
+        d->k_only = 1;
+        if (it == 0) tangent_rebuild(d, q, zero, Om, 0.0);
+        else tangent_update(d, q, zero, Om, 2.0, EQ_THR);
         d->k_only = 0;
         memcpy(A, d->S + d->o_Kt, sizeof(double) * n * d->M.ld);
         if (lu_factor(A, d->M.ld, d->piv, n) != 0) return 1;
@@ -1331,6 +1490,8 @@ int ds_exit_init(DSInstance *d) {
     d->S[1] = d->S[2];
     memset(d->S + d->o_q, 0, sizeof(double) * 3 * n);
     d->S[d->o_om] = VAL(d, VR_OMEGA_TD_SET);
+    memset(d->S + d->o_fz, 0, sizeof(double) * d->M.nc); /* nothing frozen (set by consistent_accel) */
+    d->S[d->o_nfz] = 0.0;
     if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1 && equilibrium(d) != 0) {
         memset(d->S + d->o_q, 0, sizeof(double) * n);
         ds_log(d, DS_WARNING, "logStatusWarning", "initial equilibrium not found; starting from the quasi-static state q = 0");
@@ -1453,6 +1614,8 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     n = d->M.n; nc = d->M.nc; N1 = n + 1; nw = d->M.ld + 4; /* >= N1, padded vectors */
     layout(d);
     select_kernels(d);
+    { const char *e = getenv("DS_SKIP"); d->skip = !(e && e[0] == '0'); }
+    d->dg = (double *)calloc(2 * (size_t)d->M.ng + 2, sizeof(double));
     d->S = (double *)calloc(d->L, sizeof(double));
     d->S0 = (double *)calloc(d->L, sizeof(double));
     d->y = (double *)calloc(d->M.R4, sizeof(double));
@@ -1474,7 +1637,7 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->Dls = (double *)calloc(15 * ((size_t)nc + 1), sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
     if (!d->S || !d->S0 || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
-        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->js || !d->Dls || !d->piv) {
+        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->dg || !d->js || !d->Dls || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1492,6 +1655,7 @@ void ds_free(DSInstance *d) {
           project(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_a, d->xp, 0);
           for (i = 0; i < R; i++) {
               double *Y = d->S + d->o_Y;
+              if (i < 3 * d->M.nc && d->S[d->o_fz + i / 3] != 0.0) continue; /* frozen: not kept */
               if (fabs(Y[i] - d->y[i]) > e[0]) e[0] = fabs(Y[i] - d->y[i]);
               if (fabs(Y[R + i] - d->yd[i]) > e[1]) e[1] = fabs(Y[R + i] - d->yd[i]);
               if (fabs(Y[2 * R + i] - d->xp[i]) > e[2]) e[2] = fabs(Y[2 * R + i] - d->xp[i]);
@@ -1501,12 +1665,12 @@ void ds_free(DSInstance *d) {
           }
           fprintf(stderr, "ds: cache error q %.3g of %.3g, v %.3g of %.3g, a %.3g of %.3g\n", e[0], mx[0], e[1], mx[1], e[2], mx[2]); }
         fprintf(stderr, "ds: steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f lu %.0f "
-                "tangent_updates %.0f rebuilds %.0f simd %d\n", d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8], a[9],
-                a[10], d->simd);
+                "tangent_updates %.0f rebuilds %.0f simd %d released %.0f frozen %.0f\n", d->S[d->o_nsteps], a[4], a[5], a[6],
+                a[7], a[8], a[9], a[10], d->simd, a[11], d->S[d->o_nfz]);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv);
     free(d->S); free(d->S0); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->dg); free(d->js); free(d->M.gs); free(d->M.Sg); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);
 }
