@@ -49,7 +49,8 @@
    synchronisation keeps the force of that instant while a rigorous bound shows it stays more than
    FZ_GAP off (and its lateral velocity changes by less than FZ_DV); DS_NG coordinate groups */
 #define FZ_GAP 1e-3
-#define FZ_DV 1.0
+#define FZ_DV 0.1
+#define FZ_REL 0.005
 #define DS_NG 16
 
 typedef struct {
@@ -81,6 +82,8 @@ typedef struct {
     int ng;                /* coordinate groups of the skip bound: group g = coordinates gs[g] .. gs[g + 1] - 1 */
     int *gs;
     double *Sg;            /* nc x ng: |P_j[u, v] restricted to group g|_F (candidate skipping) */
+    float *Pf;             /* nc x 2 x ld: float copy of the u, v rows of P_c (the skip test) */
+    double *puv;           /* |P_j[u, v]|_F */
     uint64_t resource_id;  /* FNV-1a checksum of drillstring.bin (its last 8 bytes) */
 } DSModel;
 
@@ -96,7 +99,7 @@ struct DSInstance {
     size_t L;
     size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_ap, o_hp, o_jvalid, o_jstale, o_eta,
         o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux,
-        o_Y, o_fz, o_fzF, o_fzm, o_fzq, o_fzv, o_fzf, o_nfz;
+        o_Y, o_fz, o_fzF, o_fzm, o_fzq, o_fzv, o_fzf, o_nfz, o_pend, o_dxp;
     int lda; /* leading dimension of the LU slots: round4(n + 1) */
     /* workspace (no allocation in doStep) */
     double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *Yx, *xp;
@@ -112,7 +115,9 @@ struct DSInstance {
     int simd;
     int k_only; /* 1 inside the equilibrium Newton: tangent updates leave Ct alone (rebuilt before the first step) */
     int skip;   /* candidate skipping on (DS_SKIP=0 in the environment turns it off) */
-    double *dg; /* 2 ng: group norms of q1 - q_E, v1 - v_E */
+    double *dg; /* 2 ng + 2 ld: group norms of q1 - q_E, v1 - v_E, then q1 - q_E, v1 - v_E */
+    double rho; /* predictor ratio h/h_prev of the current step */
+    unsigned char *rel; int *relj, nrel; /* candidates released in the current force evaluation */
 };
 
 /* ------------------------------------------------------------------ logging */
@@ -355,7 +360,19 @@ static int derive_model(DSModel *M) {
     M->ng = n < DS_NG ? n : DS_NG;
     M->gs = (int *)calloc((size_t)M->ng + 1, sizeof(int));
     M->Sg = (double *)calloc((size_t)nc * M->ng + 1, sizeof(double));
-    if (!M->gs || !M->Sg) return 1;
+    M->Pf = (float *)calloc((size_t)2 * nc * ld + 1, sizeof(float));
+    M->puv = (double *)calloc((size_t)nc + 1, sizeof(double));
+    if (!M->gs || !M->Sg || !M->Pf || !M->puv) return 1;
+    for (j = 0; j < nc; j++) {
+        const double *pu = M->P_c + (size_t)3 * j * n, *pv = pu + n;
+        double t = 0.0;
+        for (r = 0; r < n; r++) {
+            M->Pf[(size_t)2 * j * ld + r] = (float)pu[r];
+            M->Pf[(size_t)(2 * j + 1) * ld + r] = (float)pv[r];
+            t += pu[r] * pu[r] + pv[r] * pv[r];
+        }
+        M->puv[j] = sqrt(t);
+    }
     for (i = 0; i <= M->ng; i++) M->gs[i] = (int)(((long)i * n) / M->ng);
     for (j = 0; j < nc; j++)
         for (i = 0; i < M->ng; i++) {
@@ -624,6 +641,7 @@ HOT void fz_release(DSInstance *d, int j, const double *x) {
     d->S[d->o_fz + j] = 0.0;
     d->S[d->o_nfz] -= 1.0;
     d->S[d->o_aux + 11] += 1.0;
+    d->relj[d->nrel++] = j;
 }
 
 /* the bound at the iterate (q1, v1, x): releases the frozen candidates it no longer covers */
@@ -631,35 +649,41 @@ HOT void fz_check(DSInstance *d, const double *q1, const double *v1, const doubl
     const DSModel *M = &d->M;
     int ng = M->ng, nc = M->nc, g, i, j;
     const double *qE = d->S + d->o_fzq, *vE = d->S + d->o_fzv, *fl = d->S + d->o_fz, *mg = d->S + d->o_fzm;
-    double *dq = d->dg, *dv = d->dg + ng;
+    double *dq = d->dg, *dv = d->dg + ng, *wq = d->dg + 2 * ng, *wv_ = wq + M->ld, nq = 0.0, nv = 0.0;
+    int n = M->n;
     for (g = 0; g < ng; g++) {
         double sq = 0.0, sv = 0.0;
         for (i = M->gs[g]; i < M->gs[g + 1]; i++) {
             double a = q1[i] - qE[i], b = v1[i] - vE[i];
+            wq[i] = a; wv_[i] = b;
             sq += a * a; sv += b * b;
         }
+        nq += sq; nv += sv;
         /* rounding: relative 1e-9 on the norms, 1e-12 m (m/s) absolute on the bounds below */
         dq[g] = sqrt(sq) * (1.0 + 1e-9); dv[g] = sqrt(sv) * (1.0 + 1e-9);
     }
+    nq = sqrt(nq); nv = sqrt(nv);
     for (j = 0; j < nc; j++)
         if (fl[j] != 0.0) {
             const double *sg = M->Sg + (size_t)j * ng;
             double bq = 1e-12, bv = 1e-12;
             for (g = 0; g < ng; g++) { bq += sg[g] * dq[g]; bv += sg[g] * dv[g]; }
-            if (bq >= mg[j] || bv >= FZ_DV) fz_release(d, j, x);
+            if (bq < mg[j] && bv < FZ_DV) continue;
+            /* the group bound does not cover it: the displacement itself, from the float copy of
+               P_j[u,v] (products and sums in double), plus the rounding of the copy,
+               |P - fl(P)|_F <= 2^-24 |P|_F, times |dq| */
+            {
+                const float *pu = M->Pf + (size_t)2 * j * M->ld, *pv = pu + M->ld;
+                double su = 0.0, sv = 0.0, wu = 0.0, wv = 0.0, eq, ev;
+                for (i = 0; i < n; i++) {
+                    su += (double)pu[i] * wq[i]; sv += (double)pv[i] * wq[i];
+                    wu += (double)pu[i] * wv_[i]; wv += (double)pv[i] * wv_[i];
+                }
+                eq = (sqrt(su * su + sv * sv) + 6e-8 * M->puv[j] * nq) * (1.0 + 1e-9) + 1e-12;
+                ev = (sqrt(wu * wu + wv * wv) + 6e-8 * M->puv[j] * nv) * (1.0 + 1e-9) + 1e-12;
+                if (eq >= mg[j] || ev >= FZ_DV) fz_release(d, j, x);
+            }
         }
-}
-
-/* Yx += Pe dx on the rows of the candidates not frozen and of the bit (an accepted step) */
-HOT void project_active(DSInstance *d, const double *dx) {
-    const DSModel *M = &d->M;
-    int nc = M->nc, ld = M->ld, j;
-    const double *fl = d->S + d->o_fz;
-    double t[3] = {0.0, 0.0, 0.0};
-    for (j = 0; j < nc; j++) if (fl[j] == 0.0) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, d->Yx + 3 * j);
-    dot3_acc(M->Pe + (size_t)3 * nc * ld, ld, dx, d->Yx + 3 * nc);
-    dot3_acc(M->Pe + (size_t)(3 * nc + 1) * ld, ld, dx, t);
-    d->Yx[3 * nc + 3] += t[2];
 }
 
 /* f at the trapezoidal iterate (q1, v1, x) of step h. dx (!= NULL): the last Newton increment (ld
@@ -674,8 +698,14 @@ HOT void forces_step(DSInstance *d, const double *q1, const double *v1, const do
     int k, b, j, i, nc = M->nc, ld = M->ld, R = M->R;
     const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R, *fl = NULL;
     double *Yx = d->Yx, *y = d->y, *yd = d->yd, h2 = 0.5 * h, h4 = 0.25 * h * h, Nmax = 0.0, ncont = 0.0;
+    double hp = d->S[d->o_pend], *Yqw = d->S + d->o_Y, *Yvw = Yqw + R, *Yaw = Yvw + R;
+    const double *dxp = d->S + d->o_dxp;
+    int pend = dx == NULL && hp > 0.0, nrel = 0;
     f_init(M, f);
+    d->nrel = 0;
     if (d->S[d->o_nfz] > 0.0) fz_check(d, q1, v1, x);
+    nrel = d->nrel;
+    for (j = 0; j < nrel; j++) d->rel[d->relj[j]] = 1; /* released now: exact, no pending share */
     if (d->S[d->o_nfz] > 0.0) {
         const double *ff = d->S + d->o_fzf;
         fl = d->S + d->o_fz;
@@ -689,6 +719,17 @@ HOT void forces_step(DSInstance *d, const double *q1, const double *v1, const do
             if (act == 0) continue;
             if (dx) for (j = b; j < b + m; j++) if (fl[j] == 0.0) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
         } else if (dx) for (j = b; j < b + m; j++) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        if (pend) /* the share e = P_j dx_prev of the last accepted step: Yq += h^2/4 e, Yv += h/2 e,
+                     Ya += e, and the predictor Yx = Ya + rho (Ya - Yap) += (1 + rho) e */
+            for (j = b; j < b + m; j++) {
+                double e[3] = {0.0, 0.0, 0.0}, hp2 = 0.5 * hp, hp4 = 0.25 * hp * hp, r1 = 1.0 + d->rho;
+                if ((fl && fl[j] != 0.0) || d->rel[j]) continue;
+                dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dxp, e);
+                for (k = 0; k < 3; k++) {
+                    int r = 3 * j + k;
+                    Yqw[r] += hp4 * e[k]; Yvw[r] += hp2 * e[k]; Yaw[r] += e[k]; Yx[r] += r1 * e[k];
+                }
+            }
         for (k = 3 * b; k < 3 * (b + m); k++) {
             double s = Ya[k] + Yx[k];
             y[k] = Yq[k] + h * Yv[k] + h4 * s;
@@ -710,6 +751,8 @@ HOT void forces_step(DSInstance *d, const double *q1, const double *v1, const do
         yd[k] = Yv[k] + h2 * s;
     }
     bit_apply(d, Om, f, Nmax, ncont);
+    for (j = 0; j < nrel; j++) d->rel[d->relj[j]] = 0;
+    if (pend) d->S[d->o_pend] = 0.0;
 }
 
 /* the frozen set at the current state, right after the cached projections were recomputed
@@ -731,7 +774,7 @@ static void fz_refresh(DSInstance *d) {
                 contact_law(d, j, u, v, ud, vd, Yv[3 * j + 2], Om, F, &N, &G, NULL);
                 for (i = 0; i < ld; i++) ff[i] += (pu[i] * F[0] + pv[i] * F[1]) + pt[i] * F[2];
                 fl[j] = 1.0;
-                mg[j] = gap - FZ_GAP;
+                mg[j] = gap - FZ_GAP < FZ_REL * (M->j0[j] - gap) ? gap - FZ_GAP : FZ_REL * (M->j0[j] - gap);
                 nf++;
             }
         }
@@ -753,6 +796,7 @@ static void sync_projections(DSInstance *d) {
     memcpy(Y, d->y, sizeof(double) * R); memcpy(Y + R, d->yd, sizeof(double) * R);
     project2(M->PeT, M->R4, n, d->S + d->o_a, d->S + d->o_ap, d->y, d->yd);
     memcpy(Y + 2 * R, d->y, sizeof(double) * R); memcpy(Y + 3 * R, d->yd, sizeof(double) * R);
+    d->S[d->o_pend] = 0.0; /* exact: no pending increment */
     fz_refresh(d);
 }
 
@@ -1075,6 +1119,7 @@ HOT int try_step(DSInstance *d, double h, double *err) {
     const double *a0 = d->S + d->o_a, *ap = d->S + d->o_ap;
     double omd0 = d->S[d->o_omd], e, s, hp = d->S[d->o_hp], rho = hp > 0.0 ? h / hp : 0.0, eta = 0.0, theta = 0.0;
     if (rho > 2.0) rho = 2.0;
+    d->rho = rho;
     for (attempt = 0; attempt < 2 && !converged; attempt++) {
         int fresh = 0;
         double prev = 0.0;
@@ -1142,8 +1187,17 @@ HOT int try_step(DSInstance *d, double h, double *err) {
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
     /* accepted: the cached projections follow the same recurrences as q, v, a */
-    if (d->S[d->o_nfz] > 0.0) project_active(d, dx);
-    else project(M->PeT, M->R4, n, dx, Yx, 1);
+    /* the candidates' share of Pe dx is deferred to the first force evaluation of the next step
+       (pending increment, forces_step), which reads their rows of Pe anyway; the bit's now */
+    {
+        double t[3] = {0.0, 0.0, 0.0};
+        int nc = M->nc, ld = M->ld;
+        dot3_acc(M->Pe + (size_t)3 * nc * ld, ld, dx, Yx + 3 * nc);
+        dot3_acc(M->Pe + (size_t)(3 * nc + 1) * ld, ld, dx, t);
+        Yx[3 * nc + 3] += t[2];
+        memcpy(d->S + d->o_dxp, dx, sizeof(double) * ld);
+        d->S[d->o_pend] = h;
+    }
     {
         double h2 = 0.5 * h, h4 = 0.25 * h * h;
         for (i = 0; i < RR; i++) {
@@ -1371,6 +1425,8 @@ static void layout(DSInstance *d) {
     /* candidate skipping: flags, frozen forces, margins, q_E, v_E, f_frz, count */
     d->o_fz = o; o += d->M.nc; d->o_fzF = o; o += 3 * (size_t)d->M.nc; d->o_fzm = o; o += d->M.nc;
     d->o_fzq = o; o += ld; d->o_fzv = o; o += ld; d->o_fzf = o; o += ld; d->o_nfz = o++;
+    /* pending increment of the last accepted step (forces_step): its step size (0: none), dx */
+    d->o_pend = o++; d->o_dxp = o; o += ld;
     d->L = o;
 }
 
@@ -1615,7 +1671,9 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     layout(d);
     select_kernels(d);
     { const char *e = getenv("DS_SKIP"); d->skip = !(e && e[0] == '0'); }
-    d->dg = (double *)calloc(2 * (size_t)d->M.ng + 2, sizeof(double));
+    d->dg = (double *)calloc(2 * (size_t)d->M.ng + 2 * (size_t)d->M.ld + 2, sizeof(double));
+    d->rel = (unsigned char *)calloc((size_t)nc + 1, 1);
+    d->relj = (int *)calloc((size_t)nc + 1, sizeof(int));
     d->S = (double *)calloc(d->L, sizeof(double));
     d->S0 = (double *)calloc(d->L, sizeof(double));
     d->y = (double *)calloc(d->M.R4, sizeof(double));
@@ -1637,7 +1695,7 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->Dls = (double *)calloc(15 * ((size_t)nc + 1), sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
     if (!d->S || !d->S0 || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
-        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->dg || !d->js || !d->Dls || !d->piv) {
+        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->dg || !d->rel || !d->relj || !d->js || !d->Dls || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1650,7 +1708,14 @@ void ds_free(DSInstance *d) {
     if (!d) return;
     if (d->S && getenv("DS_DEBUG")) {
         const double *a = d->S + d->o_aux;
-        { int i, R = d->M.R; double e[3] = {0, 0, 0}, mx[3] = {0, 0, 0};
+        { int i, R = d->M.R; double e[3] = {0, 0, 0}, mx[3] = {0, 0, 0}, hp = d->S[d->o_pend];
+          if (hp > 0.0) /* the pending increment's share (forces_step) */
+              for (i = 0; i < d->M.nc; i++) {
+                  double t[3] = {0, 0, 0}, *Y = d->S + d->o_Y; int k;
+                  if (d->S[d->o_fz + i] != 0.0) continue;
+                  dot3_acc(d->M.Pe + (size_t)3 * i * d->M.ld, d->M.ld, d->S + d->o_dxp, t);
+                  for (k = 0; k < 3; k++) { Y[3 * i + k] += 0.25 * hp * hp * t[k]; Y[R + 3 * i + k] += 0.5 * hp * t[k]; Y[2 * R + 3 * i + k] += t[k]; }
+              }
           project2(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_q, d->S + d->o_v, d->y, d->yd);
           project(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_a, d->xp, 0);
           for (i = 0; i < R; i++) {
@@ -1670,7 +1735,7 @@ void ds_free(DSInstance *d) {
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv);
     free(d->S); free(d->S0); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->dg); free(d->js); free(d->M.gs); free(d->M.Sg); free(d->Dls); free(d->Yx); free(d->xp);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->dg); free(d->rel); free(d->relj); free(d->js); free(d->M.gs); free(d->M.Sg); free(d->M.Pf); free(d->M.puv); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);
 }
