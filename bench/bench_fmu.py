@@ -35,12 +35,24 @@ opening and closing and impacts up to ~2 MN develops.
    the bit speed exceeded 10x the set-point: the master's guard). The CPU time of the C host
    includes the initial equilibrium (a few hundred ms on paper-3d).
 
-Usage: ``python bench/bench_fmu.py [CASE] [SIM_SECONDS] [--points]`` (``--points``: item 5 only).
+6. ``--speed`` (alone): the C core of this tree against the core of another git revision
+   (``--old-ref=REF``, default ``main``: fmu/c/drillstring_model.c, ds_laws.h, model_core.h of REF
+   compiled into a copy of the same FMU, same resources, same flags), measured back to back in one
+   run (``SPEED_REPEAT`` alternating runs of each, medians; the machine is shared: the load average
+   is printed with every figure): the steady phase from the case point (string at rest on the wall,
+   until the contact set changes) and ``SIM_SECONDS`` at each operating point of item 5 (stick-slip
+   and whirl), wall time per doStep of the C host's stepping loop, CPU time per doStep of the whole
+   process (the initial equilibrium included: what a user of ``drillstring run`` waits for) and
+   the ratio old/new of both.
+
+Usage: ``python bench/bench_fmu.py [CASE] [SIM_SECONDS] [--points | --speed [--old-ref=REF]]``
+(``--points``: item 5 only).
 """
 from __future__ import annotations
 
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -53,6 +65,7 @@ from scipy.integrate import solve_ivp
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from drillstring.fmu.build import CFLAGS  # noqa: E402
 from drillstring.fmu.export import DEFAULT_MODES, package_fmu  # noqa: E402
 from drillstring.fmu.reduce import reduce_case  # noqa: E402
 from drillstring.fmu.validation.reference import default_params, rhs  # noqa: E402
@@ -159,6 +172,61 @@ def operating_points(d: Path, exe: Path, sim: float, clearance: float) -> None:
               f"diverged: {st['diverged'] or 'no'}")
 
 
+SPEED_REPEAT = 3
+OLD_CORE_FILES = ("drillstring_model.c", "ds_laws.h", "model_core.h")
+
+
+def old_core_fmu(d: Path, tmp: Path, ref: str) -> Path:
+    """A copy of the unzipped FMU ``d`` whose binary is compiled from the core files of git ``ref``
+    (OLD_CORE_FILES from fmu/c at ``ref``; the FMI layer, generated headers and resources of ``d``)."""
+    old = tmp / "old-core"
+    shutil.copytree(d, old)
+    for name in OLD_CORE_FILES:
+        text = subprocess.run(["git", "-C", str(ROOT), "show", f"{ref}:fmu/c/{name}"], capture_output=True,
+                              check=True).stdout
+        (old / "sources" / name).write_bytes(text)
+    src = old / "sources"
+    subprocess.run(["gcc", *CFLAGS, "-I", ".", *sorted(p.name for p in src.glob("*.c")), "-o",
+                    str(old / "binaries" / "linux64" / "drillstring.so"), "-lm"], cwd=src, check=True)
+    return old
+
+
+def steady_phase(d: Path, limit: float = 3.0) -> float:
+    """Seconds from the case point until the contact set or the largest contact force (1 %) changes."""
+    s = open_slave(d)
+    s.init()
+    _, rec = s.run(limit, H, ("n_contacts", "contact_force_max"))
+    s.free()
+    changed = (rec[:, 0] != rec[0, 0]) | (np.abs(rec[:, 1] - rec[0, 1]) > 0.01 * rec[0, 1])
+    return (int(np.argmax(changed)) if changed.any() else len(rec)) * H
+
+
+def speed_against(d: Path, exe: Path, sim: float, ref: str, tmp: Path) -> None:
+    """Item 6 of the module docstring."""
+    old = old_core_fmu(d, tmp, ref)
+    quiet = steady_phase(d)
+    print(f"speed: core of this tree (new) against the core of {ref} (old), C host, 1 ms steps, one core, "
+          f"medians of {SPEED_REPEAT} alternating runs; wall = stepping loop, CPU = whole process (initial "
+          f"equilibrium included)")
+    runs = [("steady contact, case point", quiet, ())] + [
+        (f"{rpm:.0f} rpm / {wob / 1e3:.0f} kN", sim, (f"omega_td_set={rpm * 2 * np.pi / 60!r}", f"wob_set={wob!r}"))
+        for rpm, wob in POINTS]
+    for label, t_end, args in runs:
+        res = {"old": [], "new": []}
+        for _ in range(SPEED_REPEAT):
+            for key, fmu_dir in (("old", old), ("new", d)):
+                per_step, cnt, _ = c_host(exe, fmu_dir, t_end, *args)
+                res[key].append((per_step, cnt["cpu_per_step"], cnt))
+        med = {k: (float(np.median([r[0] for r in v])), float(np.median([r[1] for r in v]))) for k, v in res.items()}
+        cn = res["new"][0][2]
+        print(f"  {label} ({t_end:g} s): old {med['old'][0] * 1e6:.0f} us/doStep wall ({H / med['old'][0]:.2f}x "
+              f"real time), {med['old'][1] * 1e6:.0f} us CPU; new {med['new'][0] * 1e6:.0f} us wall "
+              f"({H / med['new'][0]:.2f}x real time), {med['new'][1] * 1e6:.0f} us CPU; old/new = "
+              f"{med['old'][0] / med['new'][0]:.2f} (wall), {med['old'][1] / med['new'][1]:.2f} (CPU); new: "
+              f"{cn['force_evals'] / (t_end / H):.2f} force evaluations, {cn['lu'] / (t_end / H):.3f} LU per ms, "
+              f"{cn.get('frozen', 0):.0f} candidates frozen at the end; load {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     case = args[0] if args else "paper-3d"
@@ -175,6 +243,10 @@ def main() -> None:
     contact_nodes = int(np.sum(np.hypot(rm.c_static[:, 0], rm.c_static[:, 1]) >= rm.j0 * (1 - 1e-6)))
     print(f"case {case}: n = {rm.n} reduced coordinates ({DEFAULT_MODES} modes), {rm.nc} contact candidates "
           f"({contact_nodes} on the wall at the static state); reduce {t1 - t0:.2f} s, build+zip {t2 - t1:.2f} s")
+    if "--speed" in sys.argv:
+        ref = next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--old-ref=")), "main")
+        speed_against(d, build_host(tmp), sim, ref, tmp)
+        return
     if "--points" in sys.argv:
         operating_points(d, build_host(tmp), sim, float(profile["hole_radius"][-1] - profile["contact_radius"][-1]))
         return

@@ -674,14 +674,18 @@ HOT void fz_check(DSInstance *d, const double *q1, const double *v1, const doubl
                |P - fl(P)|_F <= 2^-24 |P|_F, times |dq| */
             {
                 const float *pu = M->Pf + (size_t)2 * j * M->ld, *pv = pu + M->ld;
-                double su = 0.0, sv = 0.0, wu = 0.0, wv = 0.0, eq, ev;
-                for (i = 0; i < n; i++) {
-                    su += (double)pu[i] * wq[i]; sv += (double)pv[i] * wq[i];
-                    wu += (double)pu[i] * wv_[i]; wv += (double)pv[i] * wv_[i];
+                double su = 0.0, sv = 0.0, wu = 0.0, wv = 0.0;
+                if (bq >= mg[j]) {
+                    for (i = 0; i < n; i++) { su += (double)pu[i] * wq[i]; sv += (double)pv[i] * wq[i]; }
+                    if ((sqrt(su * su + sv * sv) + 6e-8 * M->puv[j] * nq) * (1.0 + 1e-9) + 1e-12 >= mg[j]) {
+                        fz_release(d, j, x);
+                        continue;
+                    }
                 }
-                eq = (sqrt(su * su + sv * sv) + 6e-8 * M->puv[j] * nq) * (1.0 + 1e-9) + 1e-12;
-                ev = (sqrt(wu * wu + wv * wv) + 6e-8 * M->puv[j] * nv) * (1.0 + 1e-9) + 1e-12;
-                if (eq >= mg[j] || ev >= FZ_DV) fz_release(d, j, x);
+                if (bv >= FZ_DV) {
+                    for (i = 0; i < n; i++) { wu += (double)pu[i] * wv_[i]; wv += (double)pv[i] * wv_[i]; }
+                    if ((sqrt(wu * wu + wv * wv) + 6e-8 * M->puv[j] * nv) * (1.0 + 1e-9) + 1e-12 >= FZ_DV) fz_release(d, j, x);
+                }
             }
         }
 }
