@@ -23,6 +23,8 @@
  * tangents were updated. Newton stops on the Hairer contraction estimate (eta |dx| < kappa, eta =
  * theta/(1-theta)); the starting guess extrapolates the accelerations of the last two steps.
  * Adaptive sub-steps inside each communication step (local error h^2/12 (a1 - a0), Zienkiewicz-Xie).
+ * Candidates far from their wall keep their (tail) force while a rigorous bound shows they stay
+ * far ("candidate skipping" below; DS_SKIP=0 in the environment turns it off).
  *
  * Dense kernels are written as column-oriented axpy loops (contiguous, fixed summation order:
  * the compiler vectorises them and results do not depend on the vector width).
@@ -43,7 +45,7 @@
 #define DS_N_SCALARS 16
 #define DS_N_INT_FIXED 8
 #define DS_NB 100 /* bins of the stick-slip window */
-#define DS_STATE_MAGIC 0x44534655u /* "DSFU" (state layout 3: padded tangents, cached projections) */
+#define DS_STATE_MAGIC 0x44534655u /* "DSFU" (state layout 4: padded tangents, cached projections, frozen candidates, pending increment; L differs from layout 3) */
 #define N_AUX 12
 /* Candidate skipping (docs/fmu.md, "Integrator"): a candidate more than 2 FZ_GAP off its wall at a
    synchronisation keeps the force of that instant while a rigorous bound shows it stays more than
