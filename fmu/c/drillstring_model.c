@@ -793,7 +793,7 @@ static void fz_refresh(DSInstance *d) {
    state outside try_step and every SYNC_EVERY accepted steps: the predictor extrapolates Ya and
    Yap (Yx = Ya + rho (Ya - Yap)), a marginally stable recurrence for their round-off, which would
    otherwise grow like (steps)^1.5 eps; re-projecting bounds it to ~SYNC_EVERY^1.5 eps. */
-#define SYNC_EVERY 64
+#define SYNC_EVERY 32
 static void sync_projections(DSInstance *d) {
     DSModel *M = &d->M;
     int n = M->n, R = M->R;
