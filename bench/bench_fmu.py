@@ -43,7 +43,9 @@ opening and closing and impacts up to ~2 MN develops.
    until the contact set changes) and ``SIM_SECONDS`` at each operating point of item 5 (stick-slip
    and whirl), wall time per doStep of the C host's stepping loop, CPU time per doStep of the whole
    process (the initial equilibrium included: what a user of ``drillstring run`` waits for) and
-   the ratio old/new of both.
+   the ratio old/new of both, and the CPU time per force evaluation (with its share of the LU,
+   tangent updates and solves; the chaotic runs of the two cores follow different trajectories,
+   whose cost differs by about +-20 %).
 
 Usage: ``python bench/bench_fmu.py [CASE] [SIM_SECONDS] [--points | --speed [--old-ref=REF]]``
 (``--points``: item 5 only).
@@ -218,13 +220,19 @@ def speed_against(d: Path, exe: Path, sim: float, ref: str, tmp: Path) -> None:
                 per_step, cnt, _ = c_host(exe, fmu_dir, t_end, *args)
                 res[key].append((per_step, cnt["cpu_per_step"], cnt))
         med = {k: (float(np.median([r[0] for r in v])), float(np.median([r[1] for r in v]))) for k, v in res.items()}
-        cn = res["new"][0][2]
+        cn, co = res["new"][0][2], res["old"][0][2]
+        # the trajectories of stick-slip and whirl are chaotic: the two cores follow different ones
+        # (round-off), whose cost differs by +-20 % (ensemble spread): hence also the CPU time per
+        # force evaluation (with its share of LU, tangent updates and solves)
+        pe = {k: med[k][1] * (t_end / H) / c["force_evals"] for k, c in (("old", co), ("new", cn))}
         print(f"  {label} ({t_end:g} s): old {med['old'][0] * 1e6:.0f} us/doStep wall ({H / med['old'][0]:.2f}x "
               f"real time), {med['old'][1] * 1e6:.0f} us CPU; new {med['new'][0] * 1e6:.0f} us wall "
               f"({H / med['new'][0]:.2f}x real time), {med['new'][1] * 1e6:.0f} us CPU; old/new = "
               f"{med['old'][0] / med['new'][0]:.2f} (wall), {med['old'][1] / med['new'][1]:.2f} (CPU); new: "
               f"{cn['force_evals'] / (t_end / H):.2f} force evaluations, {cn['lu'] / (t_end / H):.3f} LU per ms, "
-              f"{cn.get('frozen', 0):.0f} candidates frozen at the end; load {os.getloadavg()[0]:.2f}")
+              f"{cn.get('frozen', 0):.0f} candidates frozen at the end; CPU per force evaluation old "
+              f"{pe['old'] * 1e6:.0f} us, new {pe['new'] * 1e6:.0f} us, old/new {pe['old'] / pe['new']:.2f}; "
+              f"load {os.getloadavg()[0]:.2f}")
 
 
 def main() -> None:
