@@ -23,6 +23,8 @@
  * tangents were updated. Newton stops on the Hairer contraction estimate (eta |dx| < kappa, eta =
  * theta/(1-theta)); the starting guess extrapolates the accelerations of the last two steps.
  * Adaptive sub-steps inside each communication step (local error h^2/12 (a1 - a0), Zienkiewicz-Xie).
+ * Candidates far from their wall keep their (tail) force while a rigorous bound shows they stay
+ * far ("candidate skipping" below; DS_SKIP=0 in the environment turns it off).
  *
  * Dense kernels are written as column-oriented axpy loops (contiguous, fixed summation order:
  * the compiler vectorises them and results do not depend on the vector width).
@@ -43,8 +45,15 @@
 #define DS_N_SCALARS 16
 #define DS_N_INT_FIXED 8
 #define DS_NB 100 /* bins of the stick-slip window */
-#define DS_STATE_MAGIC 0x44534655u /* "DSFU" (state layout 3: padded tangents, cached projections) */
+#define DS_STATE_MAGIC 0x44534655u /* "DSFU" (state layout 4: padded tangents, cached projections, frozen candidates, pending increment; L differs from layout 3) */
 #define N_AUX 12
+/* Candidate skipping (docs/fmu.md, "Integrator"): a candidate more than 2 FZ_GAP off its wall at a
+   synchronisation keeps the force of that instant while a rigorous bound shows it stays more than
+   FZ_GAP off (and its lateral velocity changes by less than FZ_DV); DS_NG coordinate groups */
+#define FZ_GAP 1e-3
+#define FZ_DV 0.1
+#define FZ_REL 0.005
+#define DS_NG 16
 
 typedef struct {
     int n, nc, nout, m_identity, k0_diagonal;
@@ -72,6 +81,11 @@ typedef struct {
     double *pn;            /* |P_j|_F^2: scale of candidate j's rank-3 term in A */
     double pn_bit;         /* |P_w|^2 + |P_theta|^2 at the bit */
     double *dblk;          /* one block for the derived doubles */
+    int ng;                /* coordinate groups of the skip bound: group g = coordinates gs[g] .. gs[g + 1] - 1 */
+    int *gs;
+    double *Sg;            /* nc x ng: |P_j[u, v] restricted to group g|_F (candidate skipping) */
+    float *Pf;             /* nc x 2 x ld: float copy of the u, v rows of P_c (the skip test) */
+    double *puv;           /* |P_j[u, v]|_F */
     uint64_t resource_id;  /* FNV-1a checksum of drillstring.bin (its last 8 bytes) */
 } DSModel;
 
@@ -87,10 +101,10 @@ struct DSInstance {
     size_t L;
     size_t o_val, o_q, o_v, o_a, o_om, o_omd, o_h, o_nsteps, o_ap, o_hp, o_jvalid, o_jstale, o_eta,
         o_dirty, o_cstale, o_Kt, o_Ct, o_cO, o_OmJ, o_sdJ, o_Dc, o_Db, o_lu, o_piv, o_gen, o_cur, o_slot, o_ssi, o_dyn, o_aux,
-        o_Y;
+        o_Y, o_fz, o_fzF, o_fzm, o_fzq, o_fzv, o_fzf, o_nfz, o_pend, o_dxp;
     int lda; /* leading dimension of the LU slots: round4(n + 1) */
     /* workspace (no allocation in doStep) */
-    double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *B, *Yx, *xp;
+    double *y, *yd, *F, *W, *f, *R, *x, *x0, *dx, *q1, *v1, *tmp, *kq, *Yx, *xp;
     int *piv, *js; /* js, Dls: the candidates of a tangent update and their changes */
     double *Dls;
     int (*step)(DSInstance *, double, double *); /* try_step, baseline or AVX2/FMA compilation */
@@ -101,6 +115,11 @@ struct DSInstance {
                    const double *, const double *, const double *, const double *, const double *, const double *,
                    double *); /* law_loop_fd: forces and tangents */
     int simd;
+    int k_only; /* 1 inside the equilibrium Newton: tangent updates leave Ct alone (rebuilt before the first step) */
+    int skip;   /* candidate skipping on (DS_SKIP=0 in the environment turns it off) */
+    double *dg; /* 2 ng + 2 ld: group norms of q1 - q_E, v1 - v_E, then q1 - q_E, v1 - v_E */
+    double rho; /* predictor ratio h/h_prev of the current step */
+    unsigned char *rel; int *relj, nrel; /* candidates released in the current force evaluation */
 };
 
 /* ------------------------------------------------------------------ logging */
@@ -338,6 +357,32 @@ static int derive_model(DSModel *M) {
         M->pn[j] = dot(3 * n, Pj, Pj);
     }
     M->pn_bit = dot(n, M->P_bit + 2 * n, M->P_bit + 2 * n) + dot(n, M->P_bit + 3 * n, M->P_bit + 3 * n);
+    /* skip bound: ng contiguous groups of coordinates, per candidate the Frobenius norm of its u, v
+       rows over each group (|P_j[u,v] dq| <= sum_g Sg(j, g) |dq_g|) */
+    M->ng = n < DS_NG ? n : DS_NG;
+    M->gs = (int *)calloc((size_t)M->ng + 1, sizeof(int));
+    M->Sg = (double *)calloc((size_t)nc * M->ng + 1, sizeof(double));
+    M->Pf = (float *)calloc((size_t)2 * nc * ld + 1, sizeof(float));
+    M->puv = (double *)calloc((size_t)nc + 1, sizeof(double));
+    if (!M->gs || !M->Sg || !M->Pf || !M->puv) return 1;
+    for (j = 0; j < nc; j++) {
+        const double *pu = M->P_c + (size_t)3 * j * n, *pv = pu + n;
+        double t = 0.0;
+        for (r = 0; r < n; r++) {
+            M->Pf[(size_t)2 * j * ld + r] = (float)pu[r];
+            M->Pf[(size_t)(2 * j + 1) * ld + r] = (float)pv[r];
+            t += pu[r] * pu[r] + pv[r] * pv[r];
+        }
+        M->puv[j] = sqrt(t);
+    }
+    for (i = 0; i <= M->ng; i++) M->gs[i] = (int)(((long)i * n) / M->ng);
+    for (j = 0; j < nc; j++)
+        for (i = 0; i < M->ng; i++) {
+            const double *pu = M->P_c + (size_t)3 * j * n, *pv = pu + n;
+            double t = 0.0;
+            for (r = M->gs[i]; r < M->gs[i + 1]; r++) t += pu[r] * pu[r] + pv[r] * pv[r];
+            M->Sg[(size_t)j * M->ng + i] = sqrt(t);
+        }
     return 0;
 }
 
@@ -485,16 +530,19 @@ static void bit_tangent(const DSInstance *d, const double bq[4], const double bv
  * transposed product in one pass over Pe (each candidate's three rows are read once). */
 /* f += P_j^T F_j for the candidates b .. b + m - 1, with the forces laws_block left in W; the
    largest normal force and the number in contact are carried in *Nmax, *ncont */
-HOT void backproject_block(DSInstance *d, int b, int m, double *f, double *Nmax, double *ncont) {
+HOT void backproject_block(DSInstance *d, int b, int m, double *f, double *Nmax, double *ncont, const double *frozen) {
     const DSModel *M = &d->M;
     int ld = M->ld, i, j;
     const double *W = d->W;
     for (j = b; j < b + m; j++) {
+        if (frozen && frozen[j] != 0.0) continue; /* its force is in the frozen sum */
+        {
         const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
         double fu = W[LW(LW_FX, j)], fv = W[LW(LW_FY, j)], ft = W[LW(LW_TZ, j)], N = W[LW(LW_N, j)];
         if (N > *Nmax) *Nmax = N;
         if (W[LW(LW_G, j)] > 0.0) *ncont += 1.0;
         for (i = 0; i < ld; i++) f[i] += (pu[i] * fu + pv[i] * fv) + pt[i] * ft;
+        }
     }
 }
 
@@ -522,7 +570,7 @@ HOT void forces(DSInstance *d, const double *q, const double *qd, double Om, dou
     project2(M->PeT, M->R4, n, q, qd, d->y, d->yd);
     f_init(M, f);
     laws_all(d, Om, 0);
-    backproject_block(d, 0, M->nc, f, &Nmax, &ncont);
+    backproject_block(d, 0, M->nc, f, &Nmax, &ncont, NULL);
     bit_apply(d, Om, f, Nmax, ncont);
 }
 
@@ -558,27 +606,143 @@ HOT void dot3_acc(const double *p0, int ld, const double *x, double *out) {
 #endif
 }
 
-/* f at the trapezoidal iterate of step h. dx (!= NULL): the last Newton increment (ld entries),
-   Yx += Pe dx; then y, yd from the cached projections, the laws and f += sum_j P_j^T F_j, in
-   blocks of FB candidates: a block's 3 FB rows of Pe are read for its projections and read again,
-   from the L1 cache, for its back-projection (Pe as a whole does not fit in L1). */
+/* ------------------------------------------------------------------ candidate skipping
+ * At every synchronisation of the projections (fz_refresh, every SYNC_EVERY accepted steps and
+ * after every change of the state outside the step) a candidate whose gap to its wall exceeds
+ * 2 FZ_GAP and whose lateral speed is below FZ_DV is frozen: its force F_j of that instant is
+ * kept, P_j^T F_j summed once into f_frz, and its rows of P are no longer read (no projection of
+ * the Newton increments, no law, no back-projection, no tangent update). At every force
+ * evaluation the bound
+ *   |P_j[u,v] (q1 - q_E)| <= sum_g Sg(j, g) |q1_g - q_E,g|   (Cauchy-Schwarz per group of coordinates)
+ * (q_E: q at the synchronisation; likewise for v1) releases the candidate before its gap could
+ * fall below FZ_GAP or its lateral velocity change by FZ_DV: its cached projections are
+ * recomputed from the state at the step start, its term leaves f_frz, and it is evaluated
+ * exactly from then on. While frozen a candidate stays more than FZ_GAP off its wall, where the
+ * law is its smooth tail: N = K_c G + C_c G' with K_c G = -k_c/(pi^2 lam_k) (1 + O(1e-9)) and
+ * |C_c G'| <= c_c |G'|/(pi^2 lam_c FZ_GAP) (|G'| <= 2 FZ_DV); the force kept differs from the exact
+ * one by at most 2 |N|max sqrt(1 + mu_s^2) per candidate (docs/fmu.md gives the numbers). */
+
+/* candidate j leaves the frozen set during a step: exact cached projections of the step start
+   (q0, v0, a0, a_prev) and of the iterate x, its term out of f_frz */
+HOT void fz_release(DSInstance *d, int j, const double *x) {
+    const DSModel *M = &d->M;
+    int ld = M->ld, R = M->R, a, i;
+    const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld, *Fj = d->S + d->o_fzF + 3 * j;
+    const double *src[4];
+    double *Y = d->S + d->o_Y, *ff = d->S + d->o_fzf, t[3];
+    src[0] = d->S + d->o_q; src[1] = d->S + d->o_v; src[2] = d->S + d->o_a; src[3] = d->S + d->o_ap;
+    for (a = 0; a < 4; a++) {
+        t[0] = t[1] = t[2] = 0.0;
+        dot3_acc(pu, ld, src[a], t);
+        for (i = 0; i < 3; i++) Y[(size_t)a * R + 3 * j + i] = t[i];
+    }
+    t[0] = t[1] = t[2] = 0.0;
+    dot3_acc(pu, ld, x, t);
+    for (i = 0; i < 3; i++) d->Yx[3 * j + i] = t[i];
+    for (i = 0; i < ld; i++) ff[i] -= (pu[i] * Fj[0] + pv[i] * Fj[1]) + pt[i] * Fj[2];
+    d->S[d->o_fz + j] = 0.0;
+    d->S[d->o_nfz] -= 1.0;
+    d->S[d->o_aux + 11] += 1.0;
+    d->relj[d->nrel++] = j;
+}
+
+/* the bound at the iterate (q1, v1, x): releases the frozen candidates it no longer covers */
+HOT void fz_check(DSInstance *d, const double *q1, const double *v1, const double *x) {
+    const DSModel *M = &d->M;
+    int ng = M->ng, nc = M->nc, g, i, j;
+    const double *qE = d->S + d->o_fzq, *vE = d->S + d->o_fzv, *fl = d->S + d->o_fz, *mg = d->S + d->o_fzm;
+    double *dq = d->dg, *dv = d->dg + ng, *wq = d->dg + 2 * ng, *wv_ = wq + M->ld, nq = 0.0, nv = 0.0;
+    int n = M->n;
+    for (g = 0; g < ng; g++) {
+        double sq = 0.0, sv = 0.0;
+        for (i = M->gs[g]; i < M->gs[g + 1]; i++) {
+            double a = q1[i] - qE[i], b = v1[i] - vE[i];
+            wq[i] = a; wv_[i] = b;
+            sq += a * a; sv += b * b;
+        }
+        nq += sq; nv += sv;
+        /* rounding: relative 1e-9 on the norms, 1e-12 m (m/s) absolute on the bounds below */
+        dq[g] = sqrt(sq) * (1.0 + 1e-9); dv[g] = sqrt(sv) * (1.0 + 1e-9);
+    }
+    nq = sqrt(nq); nv = sqrt(nv);
+    for (j = 0; j < nc; j++)
+        if (fl[j] != 0.0) {
+            const double *sg = M->Sg + (size_t)j * ng;
+            double bq = 1e-12, bv = 1e-12;
+            for (g = 0; g < ng; g++) { bq += sg[g] * dq[g]; bv += sg[g] * dv[g]; }
+            if (bq < mg[j] && bv < FZ_DV) continue;
+            /* the group bound does not cover it: the displacement itself, from the float copy of
+               P_j[u,v] (products and sums in double), plus the rounding of the copy,
+               |P - fl(P)|_F <= 2^-24 |P|_F, times |dq| */
+            {
+                const float *pu = M->Pf + (size_t)2 * j * M->ld, *pv = pu + M->ld;
+                double su = 0.0, sv = 0.0, wu = 0.0, wv = 0.0;
+                if (bq >= mg[j]) {
+                    for (i = 0; i < n; i++) { su += (double)pu[i] * wq[i]; sv += (double)pv[i] * wq[i]; }
+                    if ((sqrt(su * su + sv * sv) + 6e-8 * M->puv[j] * nq) * (1.0 + 1e-9) + 1e-12 >= mg[j]) {
+                        fz_release(d, j, x);
+                        continue;
+                    }
+                }
+                if (bv >= FZ_DV) {
+                    for (i = 0; i < n; i++) { wu += (double)pu[i] * wv_[i]; wv += (double)pv[i] * wv_[i]; }
+                    if ((sqrt(wu * wu + wv * wv) + 6e-8 * M->puv[j] * nv) * (1.0 + 1e-9) + 1e-12 >= FZ_DV) fz_release(d, j, x);
+                }
+            }
+        }
+}
+
+/* f at the trapezoidal iterate (q1, v1, x) of step h. dx (!= NULL): the last Newton increment (ld
+   entries), Yx += Pe dx; then y, yd from the cached projections, the laws and f += sum_j P_j^T F_j,
+   in blocks of FB candidates: a block's 3 FB rows of Pe are read for its projections and read
+   again, from the L1 cache, for its back-projection (Pe as a whole does not fit in L1). Frozen
+   candidates (above) contribute f_frz; a block of frozen candidates is skipped. */
 #define FB 8 /* LW_B is a multiple of FB: a block lies within one LW_B block of W */
-HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, double *f) {
+HOT void forces_step(DSInstance *d, const double *q1, const double *v1, const double *x, const double *dx, double h,
+                     double Om, double *f) {
     DSModel *M = &d->M;
-    int k, b, j, nc = M->nc, ld = M->ld, R = M->R;
-    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R;
+    int k, b, j, i, nc = M->nc, ld = M->ld, R = M->R;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, *Ya = Yv + R, *fl = NULL;
     double *Yx = d->Yx, *y = d->y, *yd = d->yd, h2 = 0.5 * h, h4 = 0.25 * h * h, Nmax = 0.0, ncont = 0.0;
+    double hp = d->S[d->o_pend], *Yqw = d->S + d->o_Y, *Yvw = Yqw + R, *Yaw = Yvw + R;
+    const double *dxp = d->S + d->o_dxp;
+    int pend = dx == NULL && hp > 0.0, nrel = 0;
     f_init(M, f);
+    d->nrel = 0;
+    if (d->S[d->o_nfz] > 0.0) fz_check(d, q1, v1, x);
+    nrel = d->nrel;
+    for (j = 0; j < nrel; j++) d->rel[d->relj[j]] = 1; /* released now: exact, no pending share */
+    if (d->S[d->o_nfz] > 0.0) {
+        const double *ff = d->S + d->o_fzf;
+        fl = d->S + d->o_fz;
+        for (i = 0; i < ld; i++) f[i] += ff[i];
+    }
     for (b = 0; b < nc; b += FB) {
         int m = nc - b < FB ? nc - b : FB;
-        if (dx) for (j = b; j < b + m; j++) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        if (fl) {
+            int act = 0;
+            for (j = b; j < b + m; j++) act += fl[j] == 0.0;
+            if (act == 0) continue;
+            if (dx) for (j = b; j < b + m; j++) if (fl[j] == 0.0) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        } else if (dx) for (j = b; j < b + m; j++) dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dx, Yx + 3 * j);
+        if (pend) /* the share e = P_j dx_prev of the last accepted step: Yq += h^2/4 e, Yv += h/2 e,
+                     Ya += e, and the predictor Yx = Ya + rho (Ya - Yap) += (1 + rho) e */
+            for (j = b; j < b + m; j++) {
+                double e[3] = {0.0, 0.0, 0.0}, hp2 = 0.5 * hp, hp4 = 0.25 * hp * hp, r1 = 1.0 + d->rho;
+                if ((fl && fl[j] != 0.0) || d->rel[j]) continue;
+                dot3_acc(M->Pe + (size_t)3 * j * ld, ld, dxp, e);
+                for (k = 0; k < 3; k++) {
+                    int r = 3 * j + k;
+                    Yqw[r] += hp4 * e[k]; Yvw[r] += hp2 * e[k]; Yaw[r] += e[k]; Yx[r] += r1 * e[k];
+                }
+            }
         for (k = 3 * b; k < 3 * (b + m); k++) {
             double s = Ya[k] + Yx[k];
             y[k] = Yq[k] + h * Yv[k] + h4 * s;
             yd[k] = Yv[k] + h2 * s;
         }
         laws_block(d, Om, 0, b, m);
-        backproject_block(d, b, m, f, &Nmax, &ncont);
+        backproject_block(d, b, m, f, &Nmax, &ncont, fl);
     }
     /* the bit's four rows */
     if (dx) {
@@ -593,13 +757,43 @@ HOT void forces_step(DSInstance *d, const double *dx, double h, double Om, doubl
         yd[k] = Yv[k] + h2 * s;
     }
     bit_apply(d, Om, f, Nmax, ncont);
+    for (j = 0; j < nrel; j++) d->rel[d->relj[j]] = 0;
+    if (pend) d->S[d->o_pend] = 0.0;
+}
+
+/* the frozen set at the current state, right after the cached projections were recomputed
+   (skipping section above) */
+static void fz_refresh(DSInstance *d) {
+    DSModel *M = &d->M;
+    int nc = M->nc, ld = M->ld, R = M->R, n = M->n, i, j, nf = 0;
+    double *fl = d->S + d->o_fz, *Ff = d->S + d->o_fzF, *mg = d->S + d->o_fzm, *ff = d->S + d->o_fzf;
+    const double *Yq = d->S + d->o_Y, *Yv = Yq + R, Om = d->S[d->o_om];
+    memset(ff, 0, sizeof(double) * ld);
+    memset(fl, 0, sizeof(double) * nc);
+    if (d->skip)
+        for (j = 0; j < nc; j++) {
+            double u = M->c_s[3 * j] + Yq[3 * j], v = M->c_s[3 * j + 1] + Yq[3 * j + 1], ud = Yv[3 * j], vd = Yv[3 * j + 1];
+            double gap = M->j0[j] - sqrt(u * u + v * v);
+            if (gap > 2.0 * FZ_GAP && sqrt(ud * ud + vd * vd) < FZ_DV) {
+                const double *pu = M->Pe + (size_t)3 * j * ld, *pv = pu + ld, *pt = pv + ld;
+                double *F = Ff + 3 * j, N, G;
+                contact_law(d, j, u, v, ud, vd, Yv[3 * j + 2], Om, F, &N, &G, NULL);
+                for (i = 0; i < ld; i++) ff[i] += (pu[i] * F[0] + pv[i] * F[1]) + pt[i] * F[2];
+                fl[j] = 1.0;
+                mg[j] = gap - FZ_GAP < FZ_REL * (M->j0[j] - gap) ? gap - FZ_GAP : FZ_REL * (M->j0[j] - gap);
+                nf++;
+            }
+        }
+    memcpy(d->S + d->o_fzq, d->S + d->o_q, sizeof(double) * n);
+    memcpy(d->S + d->o_fzv, d->S + d->o_v, sizeof(double) * n);
+    d->S[d->o_nfz] = (double)nf;
 }
 
 /* Yq, Yv, Ya, Yap of the current state by full projections. Called after every change of the
    state outside try_step and every SYNC_EVERY accepted steps: the predictor extrapolates Ya and
    Yap (Yx = Ya + rho (Ya - Yap)), a marginally stable recurrence for their round-off, which would
    otherwise grow like (steps)^1.5 eps; re-projecting bounds it to ~SYNC_EVERY^1.5 eps. */
-#define SYNC_EVERY 64
+#define SYNC_EVERY 32
 static void sync_projections(DSInstance *d) {
     DSModel *M = &d->M;
     int n = M->n, R = M->R;
@@ -608,6 +802,8 @@ static void sync_projections(DSInstance *d) {
     memcpy(Y, d->y, sizeof(double) * R); memcpy(Y + R, d->yd, sizeof(double) * R);
     project2(M->PeT, M->R4, n, d->S + d->o_a, d->S + d->o_ap, d->y, d->yd);
     memcpy(Y + 2 * R, d->y, sizeof(double) * R); memcpy(Y + 3 * R, d->yd, sizeof(double) * R);
+    d->S[d->o_pend] = 0.0; /* exact: no pending increment */
+    fz_refresh(d);
 }
 
 /* top-drive equation dOmega/dt = phi(q, Om) */
@@ -661,33 +857,68 @@ static void consistent_accel(DSInstance *d) {
 
 /* ------------------------------------------------------------------ tangent (iteration matrix) */
 /* Kt -= P_j^T Dq_j P_j[u,v], Ct -= P_j^T Dv_j P_j for the changes Dl_j (first 15 of ND, at
-   Dls + 15 s) of the cnt candidates js[s]: B_j = D_j P_j (3 x n each), then column k of Kt/Ct gets
-   -sum_a B_j(a, k) P_j(a, :)^T for every candidate in turn, column by column (each column of Kt and
-   Ct is read and written once for all the candidates; the same operations, in the same order per
-   entry, as applying the candidates one after another). */
+   Dls + 15 s) of the cnt candidates js[s]: with B_j = D_j P_j (3 x n, the scalars of column k
+   computed when needed), column k of Kt/Ct gets -sum_a B_j(a, k) P_j(a, :)^T for every candidate
+   in turn. Blocked for the caches: columns in blocks of AC_KB (their Kt, Ct entries stay in L2),
+   candidates in blocks of AC_CB (their 3 AC_CB rows of P stay in L1 across the block of columns);
+   each entry is held in a register across a block of candidates. Every entry gets the same
+   operations in the same order (candidate by candidate) as applying the candidates one after
+   another: the result does not depend on the blocking. With d->k_only (equilibrium) Kt alone. */
+#define AC_CB 6
+#define AC_KB 32
 HOT void apply_contact_deltas(DSInstance *d, int cnt, const int *js, const double *Dls) {
     const DSModel *M = &d->M;
-    int n = M->n, ld = M->ld, a, k, c;
+    int n = M->n, ld = M->ld, k, c, kb, cb;
     double *Kt = d->S + d->o_Kt, *Ct = d->S + d->o_Ct;
-    for (c = 0; c < cnt; c++) {
-        const double *Pu = M->Pe + (size_t)3 * js[c] * ld, *Pv = Pu + ld, *Pt = Pv + ld, *Dl = Dls + 15 * c;
-        double *Bq = d->B + (size_t)6 * ld * c, *Bv = Bq + 3 * ld;
-        for (a = 0; a < 3; a++)
-            for (k = 0; k < n; k++) {
-                Bq[a * ld + k] = Dl[2 * a] * Pu[k] + Dl[2 * a + 1] * Pv[k];
-                Bv[a * ld + k] = Dl[6 + 3 * a] * Pu[k] + Dl[6 + 3 * a + 1] * Pv[k] + Dl[6 + 3 * a + 2] * Pt[k];
+    for (kb = 0; kb < n; kb += AC_KB) {
+        int ke = kb + AC_KB < n ? kb + AC_KB : n;
+        for (cb = 0; cb < cnt; cb += AC_CB) {
+            int m = cnt - cb < AC_CB ? cnt - cb : AC_CB;
+            const double *Pu[AC_CB], *Pv[AC_CB], *Pt[AC_CB];
+            for (c = 0; c < m; c++) {
+                Pu[c] = M->Pe + (size_t)3 * js[cb + c] * ld; Pv[c] = Pu[c] + ld; Pt[c] = Pv[c] + ld;
             }
-    }
-    for (k = 0; k < n; k++) {
-        double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld;
-        for (c = 0; c < cnt; c++) {
-            const double *Pu = M->Pe + (size_t)3 * js[c] * ld, *Pv = Pu + ld, *Pt = Pv + ld;
-            const double *Bq = d->B + (size_t)6 * ld * c, *Bv = Bq + 3 * ld;
-            double q0 = Bq[k], q1 = Bq[ld + k], q2 = Bq[2 * ld + k], v0 = Bv[k], v1 = Bv[ld + k], v2 = Bv[2 * ld + k];
-            int i;
-            for (i = 0; i < ld; i++) {
-                kc[i] -= (Pu[i] * q0 + Pv[i] * q1) + Pt[i] * q2;
-                cc[i] -= (Pu[i] * v0 + Pv[i] * v1) + Pt[i] * v2;
+            for (k = kb; k < ke; k++) {
+                double *kc = Kt + (size_t)k * ld, *cc = Ct + (size_t)k * ld, s[AC_CB][6];
+                int i, a;
+                for (c = 0; c < m; c++) {
+                    const double *Dl = Dls + 15 * (cb + c), pu = Pu[c][k], pv = Pv[c][k], pt = Pt[c][k];
+                    for (a = 0; a < 3; a++) {
+                        s[c][a] = Dl[2 * a] * pu + Dl[2 * a + 1] * pv;
+                        s[c][3 + a] = Dl[6 + 3 * a] * pu + Dl[6 + 3 * a + 1] * pv + Dl[6 + 3 * a + 2] * pt;
+                    }
+                }
+#if defined(__GNUC__)
+                if (d->k_only) /* equilibrium: Kt alone */
+                    for (i = 0; i < ld; i += 4) {
+                        v4d ak;
+                        memcpy(&ak, kc + i, sizeof ak);
+                        for (c = 0; c < m; c++) {
+                            v4d u, v, t;
+                            memcpy(&u, Pu[c] + i, sizeof u); memcpy(&v, Pv[c] + i, sizeof v); memcpy(&t, Pt[c] + i, sizeof t);
+                            ak -= (u * s[c][0] + v * s[c][1]) + t * s[c][2];
+                        }
+                        memcpy(kc + i, &ak, sizeof ak);
+                    }
+                else
+                for (i = 0; i < ld; i += 4) {
+                    v4d ak, ac;
+                    memcpy(&ak, kc + i, sizeof ak); memcpy(&ac, cc + i, sizeof ac);
+                    for (c = 0; c < m; c++) {
+                        v4d u, v, t;
+                        memcpy(&u, Pu[c] + i, sizeof u); memcpy(&v, Pv[c] + i, sizeof v); memcpy(&t, Pt[c] + i, sizeof t);
+                        ak -= (u * s[c][0] + v * s[c][1]) + t * s[c][2];
+                        ac -= (u * s[c][3] + v * s[c][4]) + t * s[c][5];
+                    }
+                    memcpy(kc + i, &ak, sizeof ak); memcpy(cc + i, &ac, sizeof ac);
+                }
+#else
+                for (c = 0; c < m; c++)
+                    for (i = 0; i < ld; i++) {
+                        kc[i] -= (Pu[c][i] * s[c][0] + Pv[c][i] * s[c][1]) + Pt[c][i] * s[c][2];
+                        if (!d->k_only) cc[i] -= (Pu[c][i] * s[c][3] + Pv[c][i] * s[c][4]) + Pt[c][i] * s[c][5];
+                    }
+#endif
             }
         }
     }
@@ -739,6 +970,7 @@ HOT int tangent_update(DSInstance *d, const double *q1, const double *v1, double
         double *Do = d->S + d->o_Dc + (size_t)ND * j, eff;
         const double *Pj = M->Pe + (size_t)3 * j * ld;
         double Dn[ND];
+        if (d->S[d->o_fz + j] != 0.0) continue; /* frozen: its force does not depend on the iterate */
         for (k = 0; k < ND; k++) Dn[k] = d->W[LW(LW_D + k, j)];
         for (k = 0; k < 15; k++) Dl[k] = Dn[k] - Do[k];
         eff = M->pn[j] * (h4 * maxabs(Dl, 6) + h2 * maxabs(Dl + 6, 9));
@@ -858,7 +1090,7 @@ HOT void residual(DSInstance *d, const double *x, const double *dx, double h, co
                   double Om1, double *R) {
     DSModel *M = &d->M;
     int n = M->n, i;
-    forces_step(d, dx, h, Om1, d->f);
+    forces_step(d, q1, v1, x, dx, h, Om1, d->f);
     linear_part(d, q1, v1, Om1, d->tmp);
     if (M->m_identity) memcpy(R, x, sizeof(double) * n);
     else { memset(R, 0, sizeof(double) * n); for (i = 0; i < n; i++) axpy(n, x[i], M->mc + (size_t)i * M->ld, R); }
@@ -893,6 +1125,7 @@ HOT int try_step(DSInstance *d, double h, double *err) {
     const double *a0 = d->S + d->o_a, *ap = d->S + d->o_ap;
     double omd0 = d->S[d->o_omd], e, s, hp = d->S[d->o_hp], rho = hp > 0.0 ? h / hp : 0.0, eta = 0.0, theta = 0.0;
     if (rho > 2.0) rho = 2.0;
+    d->rho = rho;
     for (attempt = 0; attempt < 2 && !converged; attempt++) {
         int fresh = 0;
         double prev = 0.0;
@@ -960,7 +1193,17 @@ HOT int try_step(DSInstance *d, double h, double *err) {
     if (!isfinite(*err)) return 2;
     if (*err > 1.0) return 1;
     /* accepted: the cached projections follow the same recurrences as q, v, a */
-    project(M->PeT, M->R4, n, dx, Yx, 1);
+    /* the candidates' share of Pe dx is deferred to the first force evaluation of the next step
+       (pending increment, forces_step), which reads their rows of Pe anyway; the bit's now */
+    {
+        double t[3] = {0.0, 0.0, 0.0};
+        int nc = M->nc, ld = M->ld;
+        dot3_acc(M->Pe + (size_t)3 * nc * ld, ld, dx, Yx + 3 * nc);
+        dot3_acc(M->Pe + (size_t)(3 * nc + 1) * ld, ld, dx, t);
+        Yx[3 * nc + 3] += t[2];
+        memcpy(d->S + d->o_dxp, dx, sizeof(double) * ld);
+        d->S[d->o_pend] = h;
+    }
     {
         double h2 = 0.5 * h, h4 = 0.25 * h * h;
         for (i = 0; i < RR; i++) {
@@ -1180,10 +1423,16 @@ static void layout(DSInstance *d) {
     d->o_ssi = o; o += 3 + 5 * DS_NB;
     d->o_dyn = o; o += 2 * d->M.nout;
     /* aux: WOB, TOB, N_max, n_contacts, then counters: force evaluations, Newton iterations,
-       rejected steps, failed Newton solves, LU factorisations, tangent rank-3 updates, rebuilds */
+       rejected steps, failed Newton solves, LU factorisations, tangent rank-3 updates, rebuilds,
+       candidates released from the frozen set */
     d->o_aux = o; o += N_AUX;
     /* cached projections of the state: Yq = Pe q, Yv = Pe qd, Ya = Pe qdd, Yap = Pe (previous qdd) */
     d->o_Y = o; o += 4 * (size_t)d->M.R;
+    /* candidate skipping: flags, frozen forces, margins, q_E, v_E, f_frz, count */
+    d->o_fz = o; o += d->M.nc; d->o_fzF = o; o += 3 * (size_t)d->M.nc; d->o_fzm = o; o += d->M.nc;
+    d->o_fzq = o; o += ld; d->o_fzv = o; o += ld; d->o_fzf = o; o += ld; d->o_nfz = o++;
+    /* pending increment of the last accepted step (forces_step): its step size (0: none), dx */
+    d->o_pend = o++; d->o_dxp = o; o += ld;
     d->L = o;
 }
 
@@ -1213,6 +1462,7 @@ void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double to
    below 1e-6 |f_bias|: on the vertical well of the tests the residual falls to 3e-7 |f_bias|
    while the full steps grow, a nearly singular Jacobian, and the step criterion is never met
    although the forces balance), 1: not converged. */
+#define EQ_THR 1e-9
 static int equilibrium_at(DSInstance *d, double Om, int maxit) {
     DSModel *M = &d->M;
     int n = M->n, i, it;
@@ -1224,7 +1474,16 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
         linear_part(d, q, zero, Om, d->tmp);
         for (i = 0; i < n; i++) { d->R[i] = d->tmp[i] - d->f[i]; nr += d->R[i] * d->R[i]; }
         nr = sqrt(nr);
-        tangent_rebuild(d, q, zero, Om, 0.0);
+        /* Kt at q: rebuilt at the first iteration, then updated for the candidates whose local
+           tangent changed by more than EQ_THR in its effect |P_j|^2 |dD| (h = 2 in tangent_update:
+           weights 1) -- the far candidates, whose tangents barely change, are not re-applied;
+           Kt differs from a rebuild by at most nc EQ_THR (a Jacobian: the equilibrium it
+           converges to is defined by the residual). Ct is not used here (k_only), and
+           ds_exit_init marks the tangents invalid. */
+        d->k_only = 1;
+        if (it == 0) tangent_rebuild(d, q, zero, Om, 0.0);
+        else tangent_update(d, q, zero, Om, 2.0, EQ_THR);
+        d->k_only = 0;
         memcpy(A, d->S + d->o_Kt, sizeof(double) * n * d->M.ld);
         if (lu_factor(A, d->M.ld, d->piv, n) != 0) return 1;
         for (i = 0; i < n; i++) d->dx[i] = -d->R[i];
@@ -1293,6 +1552,8 @@ int ds_exit_init(DSInstance *d) {
     d->S[1] = d->S[2];
     memset(d->S + d->o_q, 0, sizeof(double) * 3 * n);
     d->S[d->o_om] = VAL(d, VR_OMEGA_TD_SET);
+    memset(d->S + d->o_fz, 0, sizeof(double) * d->M.nc); /* nothing frozen (set by consistent_accel) */
+    d->S[d->o_nfz] = 0.0;
     if ((int)VAL(d, VR_INIT_EQUILIBRIUM) == 1 && equilibrium(d) != 0) {
         memset(d->S + d->o_q, 0, sizeof(double) * n);
         ds_log(d, DS_WARNING, "logStatusWarning", "initial equilibrium not found; starting from the quasi-static state q = 0");
@@ -1415,6 +1676,10 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     n = d->M.n; nc = d->M.nc; N1 = n + 1; nw = d->M.ld + 4; /* >= N1, padded vectors */
     layout(d);
     select_kernels(d);
+    { const char *e = getenv("DS_SKIP"); d->skip = !(e && e[0] == '0'); }
+    d->dg = (double *)calloc(2 * (size_t)d->M.ng + 2 * (size_t)d->M.ld + 2, sizeof(double));
+    d->rel = (unsigned char *)calloc((size_t)nc + 1, 1);
+    d->relj = (int *)calloc((size_t)nc + 1, sizeof(int));
     d->S = (double *)calloc(d->L, sizeof(double));
     d->S0 = (double *)calloc(d->L, sizeof(double));
     d->y = (double *)calloc(d->M.R4, sizeof(double));
@@ -1432,12 +1697,11 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     d->v1 = (double *)calloc(nw, sizeof(double));
     d->tmp = (double *)calloc(nw, sizeof(double));
     d->kq = (double *)calloc(nw, sizeof(double));
-    d->B = (double *)calloc(6 * (size_t)nw * (nc + 1), sizeof(double));
     d->js = (int *)calloc((size_t)nc + 1, sizeof(int));
     d->Dls = (double *)calloc(15 * ((size_t)nc + 1), sizeof(double));
     d->piv = (int *)calloc(2 * (size_t)N1, sizeof(int));
     if (!d->S || !d->S0 || !d->y || !d->yd || !d->Yx || !d->F || !d->W || !d->f || !d->R || !d->x || !d->x0 || !d->dx || !d->xp ||
-        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->B || !d->js || !d->Dls || !d->piv) {
+        !d->q1 || !d->v1 || !d->tmp || !d->kq || !d->dg || !d->rel || !d->relj || !d->js || !d->Dls || !d->piv) {
         ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
         ds_free(d);
         return NULL;
@@ -1450,11 +1714,19 @@ void ds_free(DSInstance *d) {
     if (!d) return;
     if (d->S && getenv("DS_DEBUG")) {
         const double *a = d->S + d->o_aux;
-        { int i, R = d->M.R; double e[3] = {0, 0, 0}, mx[3] = {0, 0, 0};
+        { int i, R = d->M.R; double e[3] = {0, 0, 0}, mx[3] = {0, 0, 0}, hp = d->S[d->o_pend];
+          if (hp > 0.0) /* the pending increment's share (forces_step) */
+              for (i = 0; i < d->M.nc; i++) {
+                  double t[3] = {0, 0, 0}, *Y = d->S + d->o_Y; int k;
+                  if (d->S[d->o_fz + i] != 0.0) continue;
+                  dot3_acc(d->M.Pe + (size_t)3 * i * d->M.ld, d->M.ld, d->S + d->o_dxp, t);
+                  for (k = 0; k < 3; k++) { Y[3 * i + k] += 0.25 * hp * hp * t[k]; Y[R + 3 * i + k] += 0.5 * hp * t[k]; Y[2 * R + 3 * i + k] += t[k]; }
+              }
           project2(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_q, d->S + d->o_v, d->y, d->yd);
           project(d->M.PeT, d->M.R4, d->M.n, d->S + d->o_a, d->xp, 0);
           for (i = 0; i < R; i++) {
               double *Y = d->S + d->o_Y;
+              if (i < 3 * d->M.nc && d->S[d->o_fz + i / 3] != 0.0) continue; /* frozen: not kept */
               if (fabs(Y[i] - d->y[i]) > e[0]) e[0] = fabs(Y[i] - d->y[i]);
               if (fabs(Y[R + i] - d->yd[i]) > e[1]) e[1] = fabs(Y[R + i] - d->yd[i]);
               if (fabs(Y[2 * R + i] - d->xp[i]) > e[2]) e[2] = fabs(Y[2 * R + i] - d->xp[i]);
@@ -1464,12 +1736,12 @@ void ds_free(DSInstance *d) {
           }
           fprintf(stderr, "ds: cache error q %.3g of %.3g, v %.3g of %.3g, a %.3g of %.3g\n", e[0], mx[0], e[1], mx[1], e[2], mx[2]); }
         fprintf(stderr, "ds: steps %.0f force_evals %.0f newton %.0f rejected %.0f failed %.0f lu %.0f "
-                "tangent_updates %.0f rebuilds %.0f simd %d\n", d->S[d->o_nsteps], a[4], a[5], a[6], a[7], a[8], a[9],
-                a[10], d->simd);
+                "tangent_updates %.0f rebuilds %.0f simd %d released %.0f frozen %.0f\n", d->S[d->o_nsteps], a[4], a[5], a[6],
+                a[7], a[8], a[9], a[10], d->simd, a[11], d->S[d->o_nfz]);
     }
     free(d->M.blob); free(d->M.iblob); free(d->M.dblk); free(d->M.m_piv);
     free(d->S); free(d->S0); free(d->y); free(d->yd); free(d->F); free(d->W); free(d->f); free(d->R); free(d->x); free(d->x0);
-    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->B); free(d->js); free(d->Dls); free(d->Yx); free(d->xp);
+    free(d->dx); free(d->q1); free(d->v1); free(d->tmp); free(d->kq); free(d->dg); free(d->rel); free(d->relj); free(d->js); free(d->M.gs); free(d->M.Sg); free(d->M.Pf); free(d->M.puv); free(d->Dls); free(d->Yx); free(d->xp);
     free(d->piv); free(d->name);
     free(d);
 }
