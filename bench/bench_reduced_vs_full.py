@@ -12,8 +12,10 @@ targets (:data:`~drillstring.cosim.run_stats.TARGETS`: bit speed, torque and SSI
 contact force within 30 %, the same regime) and the wall time of each run.
 
 Usage: ``python bench/bench_reduced_vs_full.py [CASE] [--element-length M] [--duration S]
-[--points 60:40,120:20] [--modes N] [--jobs 2]``. ``--jobs 2`` runs the full-order points in
-parallel processes (one core each).
+[--points 60:40,120:20] [--modes N] [--jobs 2] [--yardstick-rtol 1e-5]``. ``--jobs 2`` runs the
+points in parallel processes (one core each). ``--yardstick-rtol R`` runs the full order a second
+time with the integrator tolerance ``rtol = R`` (default 1e-4) and prints it against the first:
+in a chaotic regime two full-order runs differ by as much as that, the fair yardstick of a target.
 """
 from __future__ import annotations
 
@@ -49,9 +51,8 @@ def scenario(rpm: float, wob_kn: float, duration: float):
 
 
 def one_run(args):
-    fmu_dir, rpm, wob, duration = args
-    rec = record_run(fmu_dir, scenario(rpm, wob, duration))
-    return rec
+    fmu_dir, rpm, wob, duration, params = args
+    return record_run(fmu_dir, scenario(rpm, wob, duration), parameters=params or None)
 
 
 def fmt(v) -> str:
@@ -69,6 +70,8 @@ def main(argv=None) -> int:
     ap.add_argument("--points", default="60:40,120:20,200:10")
     ap.add_argument("--modes", type=int, default=DEFAULT_MODES)
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--yardstick-rtol", type=float, default=None,
+                    help="also run the full order at this rtol (default rtol 1e-4) and print full against full")
     a = ap.parse_args(argv)
     points = [tuple(float(x) for x in p.split(":")) for p in a.points.split(",")]
     case = load_case(a.case)
@@ -83,7 +86,8 @@ def main(argv=None) -> int:
             fmu = export_fmu(case, tmp / f"{model}.fmu", 2, **kw)
             dirs[model] = unzip(fmu, tmp / model)
         clear = bit_clearance((tmp / "full.fmu").read_bytes())
-        jobs = [(dirs[m], rpm, wob, a.duration) for rpm, wob in points for m in ("reduced", "full")]
+        runs = [("reduced", {}), ("full", {})] + ([("full", {"rtol": a.yardstick_rtol})] if a.yardstick_rtol else [])
+        jobs = [(dirs[m], rpm, wob, a.duration, prm) for rpm, wob in points for m, prm in runs]
         if a.jobs > 1:
             with ProcessPoolExecutor(a.jobs) as ex:
                 recs = list(ex.map(one_run, jobs))
@@ -94,31 +98,41 @@ def main(argv=None) -> int:
           f"bit clearance {clear * 1e3:.2f} mm")
     all_ok = True
     for i, (rpm, wob) in enumerate(points):
-        red, full = recs[2 * i], recs[2 * i + 1]
+        nr = 3 if a.yardstick_rtol else 2
+        red, full = recs[nr * i], recs[nr * i + 1]
+        full2 = recs[nr * i + 2] if a.yardstick_rtol else None
         print(f"\n== {rpm:g} rpm / {wob:g} kN: reduced {red.wall_time:.1f} s wall, full {full.wall_time:.1f} s wall"
               f" ({a.duration / max(red.wall_time, 1e-9):.1f}x / {a.duration / max(full.wall_time, 1e-9):.3f}x real time)")
-        for name, rec in (("reduced", red), ("full", full)):
-            if rec.error:
+        for name, rec in (("reduced", red), ("full", full), ("full2", full2)):
+            if rec is not None and rec.error:
                 print(f"   {name}: {rec.error}")
         try:
             sr, sf = (run_statistics(r, a.duration / 2, clear) for r in (red, full))
+            s2 = run_statistics(full2, a.duration / 2, clear) if full2 is not None else None
         except ValueError as err:
             print(f"   no statistics: {err}")
             all_ok = False
             continue
         cmp = compare_statistics(sr, sf)
-        print(f"   {'statistic':<20} {'unit':<6} {'reduced':>12} {'full':>12}  target")
+        cmp2 = compare_statistics(s2, sf) if s2 is not None else {}
+        y2 = f"  {'full rtol ' + format(a.yardstick_rtol, 'g'):>14}  full vs full" if s2 is not None else ""
+        print(f"   {'statistic':<20} {'unit':<6} {'reduced':>12} {'full':>12}  {'target (reduced vs full)':<28}{y2}")
+
+        def verdict(c, name):
+            if name not in c:
+                return ""
+            err, tol, ok = c[name]
+            kind = TARGETS[name][0]
+            return (("ok " if ok else "MISS ") + ("" if kind == "same" else f"{err:.3g} vs {tol:g}" + (
+                " rel" if kind == "rel" else " abs" if kind == "abs" else " of mean")))
+
         for name, (unit, _) in STATS.items():
-            verdict = ""
             if name in cmp:
-                err, tol, ok = cmp[name]
-                all_ok &= ok
-                kind = TARGETS[name][0]
-                verdict = (("ok " if ok else "MISS ") + ("" if kind == "same" else
-                           f"{err:.3g} vs {tol:g}" + (" rel" if kind == "rel" else
-                                                      " abs" if kind == "abs" else " of mean")))
-            print(f"   {name:<20} {unit:<6} {fmt(sr[name]):>12} {fmt(sf[name]):>12}  {verdict}")
-        print(f"   {'lateral_peaks_hz':<20} {'Hz':<6} {fmt(sr['lateral_peaks_hz']):>12} / {fmt(sf['lateral_peaks_hz'])}")
+                all_ok &= cmp[name][2]
+            more = f"  {fmt(s2[name]):>14}  {verdict(cmp2, name)}" if s2 is not None else ""
+            print(f"   {name:<20} {unit:<6} {fmt(sr[name]):>12} {fmt(sf[name]):>12}  {verdict(cmp, name):<28}{more}")
+        print(f"   {'lateral_peaks_hz':<20} {'Hz':<6} {fmt(sr['lateral_peaks_hz']):>12} / {fmt(sf['lateral_peaks_hz'])}"
+              + (f" / {fmt(s2['lateral_peaks_hz'])}" if s2 is not None else ""))
     print("\nall targets met" if all_ok else "\ntargets missed (MISS above)")
     return 0
 

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .reduce import transient_system
+from .reduce import transient_system, wall_stiffness
 from .reduced import TransientData
 from .transient import TransientSystem
 
@@ -132,31 +132,6 @@ def full_system(case, lm, *, static_problem=None, K_a_full=None, n_out: int = 5,
     if bit_w.any():
         c_ax = float(bit_w @ spla.splu((ts.K0 + wall_stiffness(ts)).tocsc()).solve(bit_w))
     return replace(ts, c_ax=c_ax)
-
-
-def wall_stiffness(ts: TransientSystem) -> sp.csr_matrix:
-    """Frictionless stiffness of the wall law (eq. 2) at the static positions ``c_static`` of the
-    candidates, on the free dofs: per node ``dN/dG n n^T + (N/r) (I - n n^T)`` on (u, v), with
-    ``N = K_c(G) G``, ``dN/dG = K_c + G dK_c/dG``, ``K_c = k_c/2 [(2/pi) atan(pi lam_k G) + 1]``
-    [N/m]."""
-    uv = np.asarray(ts.c_static)[:, :2]
-    r = np.maximum(np.linalg.norm(uv, axis=1), 1e-15)
-    nrm = uv / r[:, None]
-    G = r - ts.j0
-    x = np.pi * ts.lam_k * G
-    Kc = 0.5 * ts.k_c * ((2 / np.pi) * np.arctan(x) + 1)
-    kn = Kc + G * ts.k_c * ts.lam_k / (1 + x**2)
-    N = Kc * G
-    blocks = kn[:, None, None] * nrm[:, :, None] * nrm[:, None, :] + (N / r)[:, None, None] * (
-        np.eye(2)[None] - nrm[:, :, None] * nrm[:, None, :])
-    S = sp.csr_matrix(ts.P_c)
-    Suv = sp.vstack([S[0::3], S[1::3]], format="csr")  # rows: u of every candidate, then v
-    nc = ts.nc
-    rows = np.concatenate([np.arange(nc), np.arange(nc), nc + np.arange(nc), nc + np.arange(nc)])
-    cols = np.concatenate([np.arange(nc), nc + np.arange(nc), np.arange(nc), nc + np.arange(nc)])
-    vals = np.concatenate([blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 0], blocks[:, 1, 1]])
-    B = sp.csr_matrix((vals, (rows, cols)), shape=(2 * nc, 2 * nc))
-    return (Suv.T @ B @ Suv).tocsr()
 
 
 def full_model(ts: TransientSystem, cand_md, *, alpha: float = DEFAULT_ALPHA, name: str = "drillstring") -> FullModel:

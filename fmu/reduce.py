@@ -4,7 +4,8 @@ The transient is written in ``delta = delta_s + T q`` about the quasi-static sta
 ``T (n_free, n)`` is built from
 
 1. the ``n_modes`` lowest modes of ``(K_a + K_geo + K_b, M)`` (contacts closed, as in Campbell;
-   as shapes only: ``K_b`` is not in the transient),
+   as shapes only: ``K_b`` is not in the transient; ``shape_stiffness="wall"`` takes the wall law's
+   frictionless tangent ``K_w`` instead of ``K_b`` here and in 2, 5 and ``c_ax``, :data:`SHAPE_STIFFNESS`),
 2. the ``n_torsion`` lowest torsional modes (theta_z dofs only) and ``n_axial`` axial modes
    (w dofs only), so that the top drive, stick-slip and bit bounce are represented whatever the
    lateral mode count,
@@ -49,13 +50,20 @@ from .reduced import ReducedModel
 from .transient import TransientSystem
 
 __all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "contact_zones",
-           "zone_loads", "transient_system", "transient_basis", "project", "MARGIN", "ZONE_LENGTH"]
+           "zone_loads", "transient_system", "transient_basis", "wall_stiffness", "project", "MARGIN", "ZONE_LENGTH"]
 
 #: Candidate margin: a node with a stop is a contact candidate when its static gap
 #: ``G_s > -MARGIN j0`` (docs/fmu.md, "Contact candidates and zones").
 MARGIN = 0.3
 #: Largest MD extent of a contact zone [m] (two basis vectors per zone; docs/fmu.md).
 ZONE_LENGTH = 30.0
+#: Stiffness of the basis shapes (lowest modes, torsional/axial modes, zone vectors, the axial
+#: compliance ``c_ax``): ``"wall"`` = ``K_a + K_geo + K_w``, ``K_w`` the frictionless tangent of the
+#: wall law at the static state (:func:`wall_stiffness`: the normal stiffness ``dN/dG`` of the stops
+#: in contact, ``N/r`` around the wall), what the transient laws linearise to; ``"K_b"`` the
+#: permanent-contact stiffness of the Campbell model (isotropic: it also holds the string around
+#: the wall, so the low modes of pipe rolling on the wall are missing; docs/fmu-validation.md §7).
+SHAPE_STIFFNESS = "K_b"
 #: Frequency shift of the zone vectors [Hz]: ``(K_a + K_geo + K_b + (2 pi f_z)^2 M)^-1 w_z`` (docs/fmu.md:
 #: the unshifted static response swings the soft pipe spans between tool joints, 1e2-1e4 times the
 #: zone's effective mass; the shift confines it to the zone).
@@ -282,11 +290,36 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
     )
 
 
+def wall_stiffness(ts: TransientSystem) -> sp.csr_matrix:
+    """Frictionless stiffness of the wall law (eq. 2) at the static positions ``c_static`` of the
+    candidates, on the free dofs: per node ``dN/dG n n^T + (N/r) (I - n n^T)`` on (u, v), with
+    ``N = K_c(G) G``, ``dN/dG = K_c + G dK_c/dG``, ``K_c = k_c/2 [(2/pi) atan(pi lam_k G) + 1]``
+    [N/m]."""
+    uv = np.asarray(ts.c_static)[:, :2]
+    r = np.maximum(np.linalg.norm(uv, axis=1), 1e-15)
+    nrm = uv / r[:, None]
+    G = r - ts.j0
+    x = np.pi * ts.lam_k * G
+    Kc = 0.5 * ts.k_c * ((2 / np.pi) * np.arctan(x) + 1)
+    kn = Kc + G * ts.k_c * ts.lam_k / (1 + x**2)
+    N = Kc * G
+    blocks = kn[:, None, None] * nrm[:, :, None] * nrm[:, None, :] + (N / r)[:, None, None] * (
+        np.eye(2)[None] - nrm[:, :, None] * nrm[:, None, :])
+    S = sp.csr_matrix(ts.P_c)
+    Suv = sp.vstack([S[0::3], S[1::3]], format="csr")  # rows: u of every candidate, then v
+    nc = ts.nc
+    rows = np.concatenate([np.arange(nc), np.arange(nc), nc + np.arange(nc), nc + np.arange(nc)])
+    cols = np.concatenate([np.arange(nc), nc + np.arange(nc), np.arange(nc), nc + np.arange(nc)])
+    vals = np.concatenate([blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 0], blocks[:, 1, 1]])
+    B = sp.csr_matrix((vals, (rows, cols)), shape=(2 * nc, 2 * nc))
+    return (Suv.T @ B @ Suv).tocsr()
+
+
 def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_a_full=None,
                          zone_length: float = ZONE_LENGTH, zone_frequency: float = ZONE_FREQUENCY,
                          n_static: int = 16, n_torsion: int = 3, n_axial: int = 2,
                          margin: float = MARGIN, max_candidates: int | None = None, n_out: int = 5,
-                         k_bit: float = 1e8, c_bit: float = 1e5,
+                         k_bit: float = 1e8, c_bit: float = 1e5, shape_stiffness: str = SHAPE_STIFFNESS,
                          full_order: bool = False):
     """Reduce a LinearModel to a :class:`ReducedModel` and the profile data.
 
@@ -310,6 +343,7 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
         every node within the margin, the default)
     n_out : int, output nodes equally spaced along MD (added to the candidates)
     k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
+    shape_stiffness : ``"wall"`` or ``"K_b"``, the stiffness of the basis shapes (:data:`SHAPE_STIFFNESS`)
     full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
         the same transient equations unreduced, to measure the reduction error (the sparse
         full-order integrator of ``fmu/validation/full_order.py`` is the fast way to do this)
@@ -321,7 +355,8 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     ts = transient_system(case, lm, static_problem=static_problem, K_a_full=K_a_full, margin=margin,
                           max_candidates=max_candidates, n_out=n_out, k_bit=k_bit, c_bit=c_bit)
     T, w2, c_ax = transient_basis(lm, ts, n_modes, zone_length=zone_length, zone_frequency=zone_frequency,
-                                  n_static=n_static, n_torsion=n_torsion, n_axial=n_axial, margin=margin)
+                                  n_static=n_static, n_torsion=n_torsion, n_axial=n_axial, margin=margin,
+                                  shape_stiffness=shape_stiffness)
     if full_order:  # identity basis on the free dofs: the same equations unreduced (validation)
         T = np.eye(ts.n)
         w2 = np.zeros(ts.n)
@@ -361,7 +396,7 @@ def profile_data(mesh, static, shapes: np.ndarray, ts, rm: ReducedModel, w2: np.
 
 def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
                     zone_frequency: float = ZONE_FREQUENCY, n_static: int = 16, n_torsion: int = 3,
-                    n_axial: int = 2, margin: float = MARGIN):
+                    n_axial: int = 2, margin: float = MARGIN, shape_stiffness: str = SHAPE_STIFFNESS):
     """The basis ``T (n_free, n)`` of the module docstring for the system ``ts``.
 
     Returns
@@ -376,16 +411,22 @@ def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
     nf = free.size
     pos = free_index(mesh.n_dofs, free)
     M = ts.M
-    Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
     Kt = ts.K0
-    basis = modal_basis(lm, min(n_modes, nf - 1))
+    if shape_stiffness == "wall":
+        Kb = (Kt + wall_stiffness(ts)).tocsr()
+    elif shape_stiffness == "K_b":
+        Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
+    else:
+        raise ValueError(f"shape_stiffness: got {shape_stiffness!r}; expected 'wall' or 'K_b'")
+    Phi = (_lowest_modes(Kb, M, min(n_modes, nf - 1)) if shape_stiffness == "wall"
+           else modal_basis(lm, min(n_modes, nf - 1)).Phi)
 
     def free_pos(nodes, name):  # positions in the free dofs of dof ``name`` at the nodes not held
         p = pos[dof(nodes, name)]
         return p[p >= 0]
 
     all_nodes = np.arange(mesh.n_nodes)
-    parts = [basis.Phi,
+    parts = [Phi,
              _subspace_modes(Kb, M, free_pos(all_nodes, "theta_z"), n_torsion),
              _subspace_modes(Kb, M, free_pos(all_nodes, "w"), n_axial)]
     solve = _factor(Kt, Kb)
@@ -430,6 +471,17 @@ def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
         e_w[bit_w] = 1.0
         c_ax = float(spla.splu(Kb.tocsc()).solve(e_w)[bit_w])
     return T, w2, c_ax
+
+
+def _lowest_modes(K, M, k: int) -> np.ndarray:
+    """The ``k`` lowest modes of ``(sym(K), M)`` (shift-invert about -1, as ``model.modes.modal_basis``)."""
+    Ks = (0.5 * (K + K.T)).tocsc()
+    if K.shape[0] <= 200:
+        _, V = sla.eigh(Ks.toarray(), sp.csc_matrix(M).toarray())
+        return V[:, :k]
+    v0 = np.random.default_rng(0).standard_normal(K.shape[0])  # reproducible exports
+    w, V = spla.eigsh(Ks, k=k, M=sp.csc_matrix(M), sigma=-1.0, which="LM", v0=v0)
+    return V[:, np.argsort(w)]
 
 
 def _factor(Kt, Kb):

@@ -403,3 +403,60 @@ def test_the_static_state_is_an_equilibrium_of_the_reduced_model_without_any_con
           f"motion {np.abs(y[:, :-1] - y0).max():.3g} m")
     assert np.abs(y[:, :-1] - y0).max() < 1e-8
     assert np.allclose(y[:, -1], rm.Omega0, rtol=1e-9)
+
+
+# ---------------------------------------------------------------- linear stability (issue 11 item 3)
+def _as_sparse(ts):
+    """The same dense system with every matrix sparse (exercises the shift-invert path)."""
+    from dataclasses import replace as _replace
+    return _replace(ts, **{k: sp.csr_matrix(np.atleast_2d(getattr(ts, k))) for k in ("M", "C0", "G", "K0", "K2",
+                                                                                      "P_c", "P_bit")})
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_spectrum_of_a_free_chain_equals_the_closed_form(sparse):
+    """Lumped chain without a wall (k_c = 0), Rayleigh damping c_M M, no gyroscopic or fluid
+    term: the lateral roots are ``-c_M/2 +- j sqrt(w_j^2 - c_M^2/4)``, ``w_j = 2 sqrt(k/m)
+    sin((2j - 1) pi / (2 (2n + 1)))`` of a fixed-free chain of n masses, each twice (u and v)."""
+    from drillstring.fmu.validation.lumped import lumped_string
+    from drillstring.fmu.validation.stability import spectrum
+    n, m, k, cM = 5, 200.0, 2e5, 0.05
+    rm = lumped_string(n_nodes=n, m_node=m, k_lat=k, contact_nodes=(), k_c=0.0, c_c=0.0, c_M=cM, c_K=0.0, gyro=0.0,
+                       m_fluid=0.0)
+    ts = reduced_system(rm)
+    ts = _as_sparse(ts) if sparse else ts
+    p = default_params(rm)
+    x = equilibrium(ts, p, rm.Omega0)
+    s = spectrum(ts, p, x, rm.Omega0, f_max=12.0, k=12)
+    w = 2 * np.sqrt(k / m) * np.sin((2 * np.arange(1, n + 1) - 1) * np.pi / (2 * (2 * n + 1)))
+    exact = -cM / 2 + 1j * np.sqrt(w**2 - cM**2 / 4)
+    assert exact.imag.max() / (2 * np.pi) < 12.0
+    for lam in exact:
+        d = np.sort(np.abs(s.lam - lam))
+        assert d[1] <= 1e-9 * abs(lam), (lam, d[:2])  # found twice: the u and the v mode
+    if sparse:
+        assert s.complete[0] < -cM / 2 / (2 * np.pi) and s.complete[1] > 0
+
+
+def test_spectrum_of_a_node_on_the_wall_has_the_contact_tangent_roots():
+    """One mass on its spring pressed on the wall by N (no friction): normal root of
+    ``m l^2 + (c_M m + C_c) l + k + dN/dG = 0`` (``dN/dG = K_c + G k_c lam_k / (1 + (pi lam_k G)^2)``,
+    ``C_c`` the contact damping at G) and tangential root of ``m l^2 + c_M m l + k + N/r = 0``."""
+    from drillstring.fmu.validation.lumped import lumped_string
+    from drillstring.fmu.validation.reference import reg_step
+    from drillstring.fmu.validation.stability import spectrum
+    m, k, cM, N, kc, lam_k, cc, lam_c, j0 = 200.0, 2e5, 0.05, 2e3, 1e7, 1e7, 500.0, 1e7, 0.02
+    rm = lumped_string(n_nodes=1, m_node=m, k_lat=k, contact_nodes=(0,), N_static=N, c_M=cM, c_K=0.0, gyro=0.0,
+                       m_fluid=0.0, mu_s=0.0, k_c=kc, lam_k=lam_k, c_c=cc, lam_c=lam_c, j0=j0)
+    ts = reduced_system(rm)
+    p = default_params(rm)
+    x = equilibrium(ts, p, rm.Omega0)
+    s = spectrum(ts, p, x, rm.Omega0, f_max=200.0)
+    G = N / kc
+    kn = reg_step(kc, lam_k, G) + G * kc * lam_k / (1 + (np.pi * lam_k * G) ** 2)
+    Cc = reg_step(cc, lam_c, G)
+    r = j0 + G
+    for c, kk in ((cM * m + Cc, k + kn), (cM * m, k + reg_step(kc, lam_k, G) * G / r)):
+        lam = np.roots([m, c, kk])
+        lam = lam[np.argmax(lam.imag)]
+        assert np.min(np.abs(s.lam - lam)) <= 1e-5 * abs(lam), (lam, s.lam)

@@ -1131,6 +1131,7 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit, double tol, doubl
    Converged when the residual |g| is below 1e-9 |f_bias| + 1e-6 N (or the full Newton step is
    negligible). *res the final residual [N], *iters the Newton iterations, *start the first
    continuation factor (0: plain Newton). 0: converged, 1: not. */
+#define PLAIN_ITERS 300
 static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out) {
     FModel *M = &d->M;
     int n = M->n, nc = M->nc, j, r = 1;
@@ -1143,7 +1144,12 @@ static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out
     if (!kc0 || !ipiv) { free(kc0); free(ipiv); *res = -1.0; return 1; }
     xs = kc0 + nc;
     AB = xs + n;
-    if (equilibrium_at(d, Om, 60, tol, res, iters, AB, ipiv) == 0) { free(kc0); free(ipiv); return 0; }
+    /* plain Newton first, with up to PLAIN_ITERS iterations: where the string has several equilibria
+       (above the speed at which K0 + Om^2 K2 turns indefinite, e.g. a vertical top section that can
+       rest centred or on the casing) Newton from x = 0 reaches the one nearest the quasi-static
+       state, the one the reduced core's Newton from q = 0 reaches; the continuation from soft stops
+       may land on another (docs/fmu-validation.md §7). short-3d at 60 rpm: 170 iterations. */
+    if (equilibrium_at(d, Om, PLAIN_ITERS, tol, res, iters, AB, ipiv) == 0) { free(kc0); free(ipiv); return 0; }
     memcpy(kc0, M->kc, sizeof(double) * nc);
     for (start = 1e-4; r != 0 && start < 0.5; start *= 10.0) {
         double scale = start, fac = 30.0;

@@ -300,16 +300,8 @@ def integrate(ts: TransientSystem, p: Params, t_end: float, dt_out: float, *, x0
                      n_reject=counts["reject"])
 
 
-def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: float = 1e-12, max_iter: int = 60):
-    """Equilibrium ``x`` of ``(K0 + Omega^2 K2) x = f_nl(x, 0, Omega)`` at constant speed (the
-    FMU's ``init_equilibrium``), by Newton with backtracking on the residual norm.
-
-    Raises
-    ------
-    RuntimeError
-        when Newton does not converge (with the residual).
-    """
-    Om = float(p.omega_td_set if Om is None else Om)
+def _newton(ts: TransientSystem, p: Params, Om: float, x0, tol: float, max_iter: int):
+    """Newton with backtracking on ``|R|`` from ``x0``: ``(x, converged, |R|, iterations)``."""
     P = np.vstack([ts.P_c, ts.P_bit]) if not ts.sparse else sp.vstack([ts.P_c, ts.P_bit], format="csr")
     K = ts.K0 + Om**2 * ts.K2
     z = np.zeros(ts.n)
@@ -318,11 +310,15 @@ def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: fl
         loc = _local_forces(ts, p, P @ np.column_stack([x, z]), Om)[0]
         return K @ x - ts.f_bias - P.T @ loc
 
-    x = z.copy()
+    x = z.copy() if x0 is None else np.array(x0, float)
     R = res(x)
     r0 = np.linalg.norm(ts.f_bias) + 1e-300
-    for _ in range(max_iter):
-        Jx, _ = _local_jacobians(ts, p, x, z, Om)
+    for it in range(max_iter):
+        if np.linalg.norm(R) <= tol * r0:
+            return x, True, float(np.linalg.norm(R)), it
+        # du = 1e-12 m resolves the wall law's switch from 0 to k_c over 1/(pi lam_k) ~ 5e-11 m
+        # (the integrator's 1e-9 m does not: Newton then stalls on the nodes at the switch)
+        Jx, _ = _local_jacobians(ts, p, x, z, Om, du=1e-12)
         dx = -_factor(K - Jx)(R)
         lam = 1.0
         while True:
@@ -331,6 +327,48 @@ def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: fl
                 break
             lam /= 2
         x, R = x + lam * dx, Rt
-        if np.linalg.norm(R) <= tol * r0 or np.linalg.norm(lam * dx) <= tol * (np.linalg.norm(x) + ts.q_ref):
+        if lam == 1.0 and np.linalg.norm(dx) <= tol * (np.linalg.norm(x) + ts.q_ref):
+            return x, True, float(np.linalg.norm(R)), it + 1
+    return x, bool(np.linalg.norm(R) <= tol * r0), float(np.linalg.norm(R)), max_iter
+
+
+def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: float = 1e-12, max_iter: int = 60,
+                continuation: bool = True, plain_iter: int = 300):
+    """Equilibrium ``x`` of ``(K0 + Omega^2 K2) x = f_nl(x, 0, Omega)`` at constant speed (the
+    FMU's ``init_equilibrium``), by Newton with backtracking on the residual norm, converged when
+    ``|R| <= tol |f_bias|`` (or the full Newton step is below ``tol (|x| + q_ref)``).
+
+    Newton from ``x = 0`` first, up to ``plain_iter`` iterations (as the full-order core: where
+    the string has several equilibria, the one nearest the quasi-static state, docs/fmu-validation.md
+    §7). When it fails and ``continuation``: continuation in the stop stiffness as
+    the full-order core (``fmu/c/full_model.c``): ``k_c`` scaled by ``s = 1e-4, 30 s, ..., 1``, each
+    stage from the equilibrium of the softer one (a failed stage retried with the square root of
+    the factor; a failed first stage with ``s = 1e-3, 1e-2, 0.1``).
+
+    Raises
+    ------
+    RuntimeError
+        when Newton does not converge (with the residual).
+    """
+    Om = float(p.omega_td_set if Om is None else Om)
+    x, ok, r, _ = _newton(ts, p, Om, None, tol, plain_iter)
+    if ok or not continuation:
+        if ok:
             return x
-    raise RuntimeError(f"equilibrium: Newton did not converge; residual {np.linalg.norm(R):.3g} N")
+        raise RuntimeError(f"equilibrium: Newton did not converge; residual {r:.3g} N")
+    kc0 = np.asarray(ts.k_c, float)
+    start = 1e-4
+    while start < 0.5:
+        scale, fac = start, 30.0
+        x, ok, r, _ = _newton(replace(ts, k_c=kc0 * scale), p, Om, None, tol, max_iter)
+        while ok and scale < 1.0:
+            nxt = min(1.0, scale * fac)
+            xt, okt, r, _ = _newton(replace(ts, k_c=kc0 * nxt), p, Om, x, tol, max_iter)
+            if okt:
+                x, scale = xt, nxt
+            elif (fac := np.sqrt(fac)) < 1.1:
+                ok = False
+        if ok:
+            return x
+        start *= 10.0
+    raise RuntimeError(f"equilibrium: Newton did not converge with k_c continuation; residual {r:.3g} N")
