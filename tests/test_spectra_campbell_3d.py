@@ -26,16 +26,22 @@ KICK = 1e-6  # [m/s]
 T_END, DT = 40.0, 1e-2  # record [s] and output interval [s]
 
 
-def dry_short_3d(tmp: Path) -> Path:
-    """short-3d at 40 rpm, no torque, no wall friction (test-local TOML)."""
+def short_3d_variant(tmp: Path, name: str, casing: str, hole: str) -> Path:
+    """short-3d at 40 rpm without torque, the wall friction lines of the casing and the open hole
+    replaced by ``casing`` and ``hole`` (test-local TOML ``tmp/name``)."""
     text = SHORT_3D.read_text()
     for a, b in (('rpm = "60 rpm"', 'rpm = "40 rpm"'), ('tob = "1.5 kN*m"', 'tob = "0 kN*m"'),
-                 ("mu_s = 0.2", "mu_s = 0.0"), ("mu_s = 0.3", "mu_s = 0.0")):
+                 ("mu_s = 0.2", casing), ("mu_s = 0.3", hole)):
         assert a in text, a
         text = text.replace(a, b)
-    p = tmp / "short-3d-dry.toml"
+    p = tmp / name
     p.write_text(text)
     return p
+
+
+def dry_short_3d(tmp: Path) -> Path:
+    """short-3d at 40 rpm, no torque, no wall friction."""
+    return short_3d_variant(tmp, "short-3d-dry.toml", "mu_s = 0.0", "mu_s = 0.0")
 
 
 @pytest.fixture(scope="module")
@@ -116,13 +122,7 @@ def test_with_friction_the_bit_grows_at_the_fastest_unstable_root_of_the_transie
     from drillstring.model.modes import full_order_eigs
     from drillstring.model.pipeline import case_linear_model
 
-    text = SHORT_3D.read_text()
-    for a, b in (('rpm = "60 rpm"', 'rpm = "40 rpm"'), ('tob = "1.5 kN*m"', 'tob = "0 kN*m"'),
-                 ("mu_s = 0.2", "mu_s = 0.2\nmu_d = 0.2"), ("mu_s = 0.3", "mu_s = 0.3\nmu_d = 0.3")):
-        assert a in text, a
-        text = text.replace(a, b)
-    case = tmp_path / "short-3d-mu.toml"
-    case.write_text(text)
+    case = short_3d_variant(tmp_path, "short-3d-mu.toml", "mu_s = 0.2\nmu_d = 0.2", "mu_s = 0.3\nmu_d = 0.3")
     fm, ts, prof = full_case(case)
     s = open_slave(unzip(package_full_fmu(fm, tmp_path / "full.fmu", 2, profile=prof), tmp_path / "u"))
     s.init(omega_td_set=RPM * np.pi / 30, kick_mode=int(fm.bit_dofs[0]) + 1, kick_qd=1e-9, mu_bs=0.0, mu_bd=0.0,
