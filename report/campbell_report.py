@@ -401,7 +401,7 @@ def _compute_write_and_plot(case, out, speeds_rpm, n_modes, orders, full_order, 
     r = campbell(lm, speeds, basis.n, orders=orders, full_order_speeds=full_speeds, basis=basis, settings=settings)
     clock("campbell")
     if workers is not None:
-        title = f"({case.name})"
+        title = f"({case.name})" if contact_model == "isotropic" else f"({case.name}, {contact_model} contact reading)"
         shapes = mode_shapes(lm, r, lm.Omega0 / RAD_PER_S_PER_RPM if mode_rpm is None else mode_rpm)
         workers.submit(draw_modes, shapes)
         for name in CAMPBELL_FIGURES:
