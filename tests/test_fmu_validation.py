@@ -167,6 +167,43 @@ top = ["u", "v", "w", "theta_x", "theta_y", "theta_z"]
 bottom = []
 
 """
+def _string(collars: int, pipes: int, pup_length: float) -> str:
+    """The [[string]] blocks of the test wells: bit, ``collars`` 10 m collars, ``pipes`` 9.5 m drill
+    pipes and a pup joint of ``pup_length`` [m]."""
+    return f"""[[string]]
+kind = "bit"
+name = "bit"
+length = 0.5
+outer_diameter = 0.159
+inner_diameter = 0.071
+blade_diameter = 0.214
+
+[[string]]
+kind = "collar"
+name = "drill collars"
+length = 10.0
+outer_diameter = 0.159
+inner_diameter = 0.071
+count = {collars}
+
+[[string]]
+kind = "pipe"
+name = "drill pipe"
+length = 9.5
+outer_diameter = 0.127
+inner_diameter = 0.108
+count = {pipes}
+
+[[string]]
+kind = "pipe"
+name = "pup joint"
+length = {pup_length}
+outer_diameter = 0.127
+inner_diameter = 0.108
+
+"""
+
+
 VERTICAL_CASE = """
 name = "vertical-1000"
 description = "1000 m vertical well, dry: bit, 100 m of collars, drill pipe (torsional stick-slip)"
@@ -181,38 +218,7 @@ bottom_md = 1000.0
 inner_diameter = 0.216
 mu_s = 0.3
 
-[[string]]
-kind = "bit"
-name = "bit"
-length = 0.5
-outer_diameter = 0.159
-inner_diameter = 0.071
-blade_diameter = 0.214
-
-[[string]]
-kind = "collar"
-name = "drill collars"
-length = 10.0
-outer_diameter = 0.159
-inner_diameter = 0.071
-count = 10
-
-[[string]]
-kind = "pipe"
-name = "drill pipe"
-length = 9.5
-outer_diameter = 0.127
-inner_diameter = 0.108
-count = 94
-
-[[string]]
-kind = "pipe"
-name = "pup joint"
-length = 6.5
-outer_diameter = 0.127
-inner_diameter = 0.108
-
-""" + _STEEL_STOPS_DAMPING + """[loads]
+""" + _string(collars=10, pipes=94, pup_length=6.5) + """""" + _STEEL_STOPS_DAMPING + """[loads]
 gravity = 9.81
 wob = "40 kN"
 tob = "2.2 kN*m"
@@ -322,38 +328,7 @@ bottom_md = 300.0
 inner_diameter = 0.216
 mu_s = 0.3
 
-[[string]]
-kind = "bit"
-name = "bit"
-length = 0.5
-outer_diameter = 0.159
-inner_diameter = 0.071
-blade_diameter = 0.214
-
-[[string]]
-kind = "collar"
-name = "drill collars"
-length = 10.0
-outer_diameter = 0.159
-inner_diameter = 0.071
-count = 5
-
-[[string]]
-kind = "pipe"
-name = "drill pipe"
-length = 9.5
-outer_diameter = 0.127
-inner_diameter = 0.108
-count = 26
-
-[[string]]
-kind = "pipe"
-name = "pup joint"
-length = 2.5
-outer_diameter = 0.127
-inner_diameter = 0.108
-
-""" + _STEEL_STOPS_DAMPING + """[loads]
+""" + _string(collars=5, pipes=26, pup_length=2.5) + """""" + _STEEL_STOPS_DAMPING + """[loads]
 gravity = 9.81
 wob = "20 kN"
 tob = "0 kN*m"
