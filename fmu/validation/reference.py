@@ -17,6 +17,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from drillstring.model.contact import mu_and_slope
+
 from ..export import defaults_of
 from ..reduced import ReducedModel
 from ..variables import variable_table
@@ -59,16 +61,10 @@ def default_params(rm: ReducedModel, **changes) -> Params:
 
 
 def mu_law(v, mu_s, mu_d, v_r):
-    """Eq. (4): regularised Coulomb coefficient, odd in v, peak mu_s, limit mu_d."""
-    v = np.asarray(v, float)
-    mu_s = np.asarray(mu_s, float)
-    mu_d = np.minimum(np.asarray(mu_d, float), mu_s)
-    ok = (mu_s > 0) & (v_r > 0) & (mu_d > 0)
-    xi = np.sqrt(np.where(ok, 1.0 - mu_d / np.where(ok, mu_s, 1.0), 0.0))
-    a = np.where(ok, (1 - xi) / (2 * np.where(ok, v_r * mu_d, 1.0)), 0.0)
-    den = 1 + a * np.abs(v)
-    out = v / (2 * np.where(ok, v_r, 1.0)) * ((1 - xi) / den + (1 + xi) / den**2)
-    return np.where(ok, out, 0.0)
+    """Eq. (4): regularised Coulomb coefficient, odd in v, peak mu_s, limit mu_d; ``mu_d`` clipped
+    to ``mu_s`` and 0 without friction, as in the C cores (:func:`drillstring.model.contact.mu_and_slope`)."""
+    v, mu_s, mu_d, v_r = np.broadcast_arrays(*(np.asarray(x, float) for x in (v, mu_s, mu_d, v_r)))
+    return mu_and_slope(v, mu_s, mu_d, v_r)[0]
 
 
 def reg_step(c, lam, G):
