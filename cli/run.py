@@ -64,6 +64,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--modes", type=int, default=None, help="modes of the exported FMU")
     p.add_argument("--campbell", default=None,
                    help="folder with campbell.json (computed there if missing); enables compare")
+    p.add_argument("--contact-model", default=None, choices=("isotropic", "tangent", "transient"),
+                   help="with --campbell: the reading of the static contacts (drillstring campbell --contact-model): "
+                        "a missing Campbell is computed with it (default isotropic), a given one must have it "
+                        "(default: any), as drillstring compare --contact-model")
     p.add_argument("--compare-from", type=float, default=None,
                    help="start of the spectral window [s] after the start (default: half the run, as "
                         "`drillstring compare`; 6 peaks per signal, band up to 1.5 x the highest branch)")
@@ -87,7 +91,7 @@ def run(args) -> int:
     from drillstring.cosim.run import RunError, run_cosim
     from drillstring.cosim.scenario import load_scenario
     from drillstring.cosim.compare import summary_line, write_comparison
-    from drillstring.cosim.spectra import load_campbell
+    from drillstring.cosim.spectra import load_campbell, require_contact_model
     from drillstring.cosim.ssp import write_ssp
     from drillstring.fmu.cache import cached_fmu
     from drillstring.report.campbell_report import run_campbell
@@ -97,14 +101,19 @@ def run(args) -> int:
     if out.suffix != ".mcap":
         raise RunError(f"--out: got {str(out)!r}; expected a file name ending in .mcap")
     _check_live(args)
+    if args.contact_model and not args.campbell:
+        raise RunError(f"--contact-model: got {args.contact_model!r} without --campbell; expected "
+                       f"--campbell DIR --contact-model {args.contact_model}")
+    cdir = Path(args.campbell) if args.campbell else None
+    if cdir is not None and (cdir / "campbell.json").is_file():  # refused before any export
+        require_contact_model(load_campbell(cdir), args.contact_model)
     fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
                                                           args.fmi, args.modes)
     campbell = None
-    if args.campbell:
-        cdir = Path(args.campbell)
+    if cdir is not None:
         if not (cdir / "campbell.json").is_file():
-            run_campbell(args.case, cdir, n_modes=args.modes)
-        campbell = load_campbell(cdir)
+            run_campbell(args.case, cdir, n_modes=args.modes, contact_model=args.contact_model or "isotropic")
+        campbell = require_contact_model(load_campbell(cdir), args.contact_model)
     params = _parse_set(args.set)
     sinks = ()
     if args.live:

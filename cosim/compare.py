@@ -230,7 +230,8 @@ def plot_overlay(path, signals: dict, spectra: list[Spectrum], campbell: Campbel
     ax2.set(xlabel="frequency [Hz]", ylabel="PSD / max",
             title=f"Welch spectra (resolution {res:.3g} Hz); Campbell at the median speed dotted")
     ax2.title.set_fontsize(9)
-    ax2.legend(fontsize=6, ncol=2, loc="lower left")
+    if ax2.get_legend_handles_labels()[0]:  # a record with no spectrum has nothing to label
+        ax2.legend(fontsize=6, ncol=2, loc="lower left")
     fig.savefig(path, dpi=100, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return main.signal if main else ""

@@ -448,3 +448,37 @@ def test_cli_controller_fmu_gives_the_torques_of_the_python_unit(toy_fmu, tmp_pa
     np.testing.assert_allclose(logs["fmu"]["torque_motor"], logs["python"]["torque_motor"],
                                rtol=0, atol=1e-9 * 1e5)
     np.testing.assert_allclose(logs["fmu"]["omega"], logs["python"]["omega"], rtol=1e-12)
+
+
+def test_cli_run_contact_model_computes_a_missing_campbell_with_that_reading_and_refuses_another(toy_fmu, tmp_path):
+    """``run --campbell DIR --contact-model M``: a missing Campbell is computed with reading M (its
+    campbell.json and the run's compare.json record M); a Campbell of another reading is refused
+    with the one-line error of ``drillstring compare --contact-model`` before any step is taken;
+    ``--contact-model`` without ``--campbell`` is refused too."""
+    import argparse
+    import json
+    from drillstring.cli.run import add_parser as add_run_parser
+    from drillstring.cosim.spectra import CompareError
+    parser = argparse.ArgumentParser()
+    add_run_parser(parser.add_subparsers())
+    sc_file = tmp_path / "s.toml"
+    sc_file.write_text('name = "cli"\nduration = "0.5 s"\nstep = "1 ms"\n')
+    base = ["run", "academic-1", "--scenario", str(sc_file), "--fmu", str(toy_fmu), "--no-progress"]
+    camp = tmp_path / "camp"
+    args = parser.parse_args(base + ["--out", str(tmp_path / "t.mcap"), "--campbell", str(camp),
+                                     "--contact-model", "transient"])
+    assert args.func(args) == 0
+    assert json.loads((camp / "campbell.json").read_text())["reduction"]["contact_model"] == "transient"
+    assert json.loads((tmp_path / "t-compare" / "compare.json").read_text())["contact_model"] == "transient"
+    for cm in ("isotropic", "tangent"):
+        bad = parser.parse_args(base + ["--out", str(tmp_path / f"{cm}.mcap"), "--campbell", str(camp),
+                                        "--contact-model", cm])
+        with pytest.raises(CompareError, match=rf"contact_model: got 'transient'; expected '{cm}' "
+                                               rf"\(drillstring campbell CASE --contact-model {cm}\)"):
+            bad.func(bad)
+        assert not (tmp_path / f"{cm}.mcap").exists()
+    anyr = parser.parse_args(base + ["--out", str(tmp_path / "any.mcap"), "--campbell", str(camp)])
+    assert anyr.func(anyr) == 0  # no reading asked: the given Campbell is used as it is
+    lone = parser.parse_args(base + ["--out", str(tmp_path / "lone.mcap"), "--contact-model", "tangent"])
+    with pytest.raises(RunError, match="--contact-model: got 'tangent' without --campbell"):
+        lone.func(lone)
