@@ -237,10 +237,14 @@ def reduced_at(red: Reduced, rw: ReducedWall | None, Omega: float) -> tuple[np.n
     return m, c + cw, k + kw
 
 
-def _modes_at(red: Reduced, rw: ReducedWall | None = None):
+def _modes_at(red: Reduced, rw: ReducedWall | None = None, low_f: float = TrackSettings().low_f):
+    """``solve(Omega)`` for :func:`track`: one root per mode, and the roots near the real axis
+    (``Im r < low_f |r|``) a branch may continue on instead (:class:`ModeSet` ``n_sel``)."""
+    n = red.m.shape[0]
+
     def solve(Omega: float) -> ModeSet:
-        lam, Q = qep_modes(*reduced_at(red, rw, Omega), n_keep=red.m.shape[0])
-        return ModeSet(Omega, lam, Q)
+        lam, Q = qep_modes(*reduced_at(red, rw, Omega), n_keep=n, extra_low_f=low_f)
+        return ModeSet(Omega, lam, Q, n_sel=n)
     return solve
 
 
@@ -279,7 +283,7 @@ def campbell(
     rw = reduce_wall(lm, basis)
     n_b = basis.n
     with single_blas():
-        tr: Tracking = track(_modes_at(red, rw), speeds_rpm * RAD_PER_S_PER_RPM, red.m, settings)
+        tr: Tracking = track(_modes_at(red, rw, settings.low_f), speeds_rpm * RAD_PER_S_PER_RPM, red.m, settings)
     K = speeds_rpm.size
     lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(K)]).T  # (n_b, K)
     Q = np.array([tr.sets[k].Q[:, tr.order[k]] for k in range(K)]).transpose(2, 0, 1)  # (n_b, K, n)
@@ -287,7 +291,9 @@ def campbell(
     S = classify(red, flat).reshape(n_b, K, 3)
     wi = whirl_index(whirl_map(lm, basis), flat).reshape(n_b, K)
     types = np.array(CLASSES)[np.argmax(S, axis=2)]
-    f_hz, alpha = lam.imag / (2 * np.pi), lam.real / (2 * np.pi)
+    # a branch on the f < 0 member of a conjugate pair near the real axis (two branches' roots
+    # that met there) is reported by |f|, as its partner
+    f_hz, alpha = np.abs(lam.imag) / (2 * np.pi), lam.real / (2 * np.pi)
     checks = tuple(full_order_check(lm, basis, red, r) for r in full_order_speeds)
     return CampbellResult(
         speeds_rpm=speeds_rpm, f_hz=f_hz, alpha=alpha, S=S, type=types, whirl_index=wi, Q=Q,

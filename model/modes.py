@@ -136,7 +136,7 @@ def reduce(lm: LinearModel, basis: ModalBasis, Omega: float) -> tuple[np.ndarray
     return reduce_model(lm, basis).at(Omega)
 
 
-def qep_modes(m: np.ndarray, c: np.ndarray, k: np.ndarray, n_keep: int | None = None):
+def qep_modes(m: np.ndarray, c: np.ndarray, k: np.ndarray, n_keep: int | None = None, extra_low_f: float | None = None):
     """Eigenpairs of ``(r^2 m + r c + k) q = 0`` with ``Im r > 0``, as the linear 2n problem.
 
     ``A = [[0, I], [-m^-1 k, -m^-1 c]]``; eigenvalues ``r = 2 pi (alpha + j f)``. Returns
@@ -145,6 +145,15 @@ def qep_modes(m: np.ndarray, c: np.ndarray, k: np.ndarray, n_keep: int | None = 
     (``<= n``): exactly ``n_keep`` roots, those with ``f > 0`` completed by the least damped real
     roots (``f = 0``: a branch that has reached zero frequency, or a rigid-body mode), so that
     the count stays fixed across speeds; real roots come first in the order.
+
+    With ``n_keep`` and ``extra_low_f``, the ``n_keep`` roots are followed by the other roots a
+    branch near zero frequency may continue on (the mode tracker chooses among them,
+    :class:`drillstring.model.tracking.ModeSet` ``n_sel``): the real roots not kept, and the
+    conjugates (``f < 0``) of the kept roots with ``0 < Im r < extra_low_f |r|``. The per-speed rule
+    alone cannot tell which branches a root near the real axis belongs to: where two real roots of
+    two branches meet and leave the axis as a conjugate pair ``alpha +- j eps``, it keeps one of them
+    as one branch and drops a real root of another branch in exchange (a jump of that branch's
+    ``alpha``, e.g. short-3d in the transient reading at 182 rpm).
     """
     n = m.shape[0]
     A = np.zeros((2 * n, 2 * n))
@@ -154,10 +163,18 @@ def qep_modes(m: np.ndarray, c: np.ndarray, k: np.ndarray, n_keep: int | None = 
     lam, Z = sla.eig(A)
     cplx = np.flatnonzero(lam.imag > 0)
     cplx = cplx[np.argsort(lam[cplx].imag)]
+    extra = np.zeros(0, int)
     if n_keep is not None:
         real = np.flatnonzero(lam.imag == 0)
-        real = real[np.argsort(-lam[real].real)][: max(0, n_keep - cplx.size)]
-        cplx = np.concatenate([real, cplx])[:n_keep]
+        real = real[np.argsort(-lam[real].real, kind="stable")]
+        n_real = max(0, n_keep - cplx.size)
+        kept = np.concatenate([real[:n_real], cplx])[:n_keep]
+        if extra_low_f is not None:
+            low = kept[(lam[kept].imag > 0) & (lam[kept].imag < extra_low_f * np.abs(lam[kept]))]
+            conj = np.array([int(np.argmin(np.abs(lam - np.conj(lam[i])))) for i in low], int)
+            extra = np.concatenate([real[n_real:], conj])
+        cplx = kept
+    cplx = np.concatenate([cplx, extra])
     lam, Q = lam[cplx], Z[:n, cplx]
     Q = Q / np.sqrt(np.real(np.einsum("ij,ij->j", Q.conj(), m @ Q)))
     big = Q[np.argmax(np.abs(Q), axis=0), np.arange(Q.shape[1])]

@@ -25,6 +25,12 @@ reaches f = 0 continues as the conjugate root (shape compared with the conjugate
 ``degenerate_tol`` are followed as crossing (by the predictor); a veering with a larger gap is
 resolved by step refinement and each branch keeps its shape continuity (it does not jump to the
 other branch).
+
+A :class:`ModeSet` may hold more roots than branches (``n_sel``): the per-speed choice of one root
+per branch first, then roots near the real axis whose branch that choice cannot tell (two real
+roots of two branches that meet and leave the axis as one conjugate pair). The assignment is then
+rectangular: each branch takes the root continuity points to, a root outside the per-speed choice
+costing ``w_extra``.
 """
 from __future__ import annotations
 
@@ -37,12 +43,18 @@ import numpy as np
 
 @dataclass(frozen=True, eq=False)
 class ModeSet:
-    """Eigen-solution at one speed: ``lam (n_b,)`` complex eigenvalues [rad/s] sorted by
-    increasing imaginary part, ``Q (n, n_b)`` reduced mode shapes (columns)."""
+    """Eigen-solution at one speed: ``lam (p,)`` complex eigenvalues [rad/s], ``Q (n, p)`` reduced
+    mode shapes (columns). The first ``n_sel`` (None: all ``p``) are the per-speed choice of one
+    root per branch, sorted by increasing imaginary part; the others are candidates a branch may
+    continue on instead (:func:`drillstring.model.modes.qep_modes` ``extra_low_f``: roots near the
+    real axis, whose branch the per-speed rule cannot tell). :func:`track` starts on the per-speed
+    choice and then assigns every branch by continuity, a candidate outside the choice costing
+    :attr:`TrackSettings.w_extra` in the score."""
 
     Omega: float
     lam: np.ndarray
     Q: np.ndarray
+    n_sel: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,7 +64,10 @@ class TrackSettings:
     ``degenerate_tol``: relative eigenvalue gap under which modes form one subspace;
     ``w_pred``: weight of the predictor term (relative eigenvalue mismatch) in the score;
     ``low_f``: a branch with ``Im(lam) < low_f |lam|`` (near zero frequency) may continue as the
-    conjugate root."""
+    conjugate root; ``w_extra``: score cost of a root outside the per-speed choice
+    (:class:`ModeSet` ``n_sel``), below ``w_pred`` so that a predictor that points to it wins, and
+    the tie-break where nothing else decides (a conjugate pair splitting into two real roots of equal
+    shape: the per-speed choice, the least damped one, is kept)."""
 
     nco_min: float = 0.8
     margin: float = 0.2
@@ -60,6 +75,7 @@ class TrackSettings:
     degenerate_tol: float = 1e-4
     w_pred: float = 0.05
     low_f: float = 0.3
+    w_extra: float = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,7 +164,7 @@ def _subspace_nco(A: np.ndarray, B: np.ndarray, W: np.ndarray) -> np.ndarray:
 def _score(A, lam_a, B, lam_b, W, tol):
     """Shape score matrix (n_a, n_b) with degenerate groups on either side taken as subspaces."""
     S = nco(A, B, W)
-    ga, gb = degenerate_groups_unsorted(lam_a, tol), degenerate_groups(lam_b, tol)
+    ga, gb = degenerate_groups_unsorted(lam_a, tol), degenerate_groups_unsorted(lam_b, tol)
     for g in _shared(gb):
         cols = np.flatnonzero(gb == g)
         S[:, cols] = np.maximum(S[:, cols], _subspace_nco(A, B[:, cols], W)[:, None])
@@ -166,7 +182,7 @@ def _shared(labels: np.ndarray) -> np.ndarray:
 
 def degenerate_groups_unsorted(lam: np.ndarray, tol: float) -> np.ndarray:
     """:func:`degenerate_groups` for eigenvalues in any order (branch order)."""
-    idx = np.argsort(lam.imag)
+    idx = np.argsort(lam.imag, kind="stable")
     lab = np.empty(lam.size, int)
     lab[idx] = degenerate_groups(lam[idx], tol)
     return lab
@@ -220,6 +236,8 @@ def _match(state: _State, new: ModeSet, W, s: TrackSettings):
         lam_pred = np.where(low, lam_pred.real + 1j * np.abs(lam_pred.imag), lam_pred)
     pred = np.abs(new.lam[None, :] - lam_pred[:, None]) / np.maximum(np.abs(lam_pred)[:, None], 1e-300)
     score = S - s.w_pred * np.minimum(pred, 1.0)
+    if new.n_sel is not None:
+        score[:, new.n_sel:] -= s.w_extra
     rows, perm = linear_assignment(-score)
     perm = perm[np.argsort(rows)]
     best = S[np.arange(perm.size), perm]
@@ -228,7 +246,8 @@ def _match(state: _State, new: ModeSet, W, s: TrackSettings):
     thr = 1.0 - s.margin
     ga = _components(ga, _same_shape(state.Q, state.lam, W, thr, s.low_f))
     gb = _components(gb, _same_shape(new.Q, new.lam, W, thr, s.low_f))
-    row_group_of_col = ga[np.argsort(perm)]
+    row_group_of_col = np.full(new.lam.size, -1)  # group of the branch each column went to (-1: none)
+    row_group_of_col[perm] = ga
     # runner-ups in the same subspace (on either side) are not rivals: rival[b, j] for branch b
     rival = (gb[None, :] != gb[perm][:, None]) & (row_group_of_col[None, :] != ga[:, None])
     second = np.where(rival.any(axis=1), np.where(rival, S, -np.inf).max(axis=1), 0.0)
@@ -284,16 +303,17 @@ def track(
     if speeds.ndim != 1 or speeds.size < 1 or np.any(np.diff(speeds) <= 0):
         raise ValueError(f"speeds: got {speeds!r}; expected a strictly increasing 1-D array")
     sets = [solve(O) for O in speeds]
-    n_b = sets[0].lam.size
-    if any(m.lam.size != n_b for m in sets):
-        raise ValueError(f"solve: got mode counts {[m.lam.size for m in sets]}; expected the same count at every speed")
+    n_b = sets[0].lam.size if sets[0].n_sel is None else sets[0].n_sel
+    if any((m.lam.size if m.n_sel is None else m.n_sel) != n_b for m in sets):
+        raise ValueError(f"solve: got mode counts {[m.lam.size if m.n_sel is None else m.n_sel for m in sets]}; "
+                         f"expected the same count at every speed")
     K = speeds.size
     order = np.zeros((K, n_b), int)
     order[0] = np.arange(n_b)
     qual = np.ones((K, n_b))
     amb = np.zeros(K, bool)
     refined: list[float] = []
-    state = _State(speeds[0], sets[0].lam, sets[0].Q, None, None)
+    state = _State(speeds[0], sets[0].lam[:n_b], sets[0].Q[:, :n_b], None, None)
     for k in range(1, K):
         new = sets[k]
         state, order[k], qual[k], amb[k] = _step(state, new, solve, W, settings, 0, refined)

@@ -143,3 +143,66 @@ def test_tracking_does_not_import_scipy_optimize():
             "linear_assignment(np.eye(3)); print('scipy.optimize' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def _factored_qep(Om):
+    """``r^2 I + r C + K = (r I - S1)(r I - S2)`` (roots: eig S1 and eig S2, exactly):
+    ``S1 = diag(1 + 0.2 Omega, 0.6 + 0.1 Omega)``, two real roots that are the two branches (each
+    the least damped root of its mode); ``S2 = [[-p, 1], [-g, -p]]``, ``g = Omega - 0.5``, the
+    partner roots ``-p -/+ sqrt(-g)``: two real roots that meet at Omega = 0.5 and leave the
+    real axis as the conjugate pair ``-p +/- j sqrt(g)``."""
+    S1 = np.diag([1.0 + 0.2 * Om, 0.6 + 0.1 * Om])
+    S2 = np.array([[-0.8, 1.0], [-(Om - 0.5), -0.8]])
+    return np.eye(2), -(S1 + S2), S1 @ S2
+
+
+def test_branches_stay_on_their_real_roots_when_two_partner_roots_meet_and_leave_the_real_axis():
+    """The tracked branches are the closed-form roots 1 + 0.2 Omega and 0.6 + 0.1 Omega at every
+    speed, across the point where the two other (partner) real roots become a conjugate pair: the
+    per-speed choice alone (Im > 0 first, then the least damped real roots) would swap the second
+    branch onto the partner root -p + j sqrt(g) there, a jump of alpha from 0.65 to -0.8 (the
+    short-3d transient-reading Campbell at 182 rpm). The solver is the Campbell's own
+    (:func:`drillstring.model.campbell._modes_at`)."""
+    from types import SimpleNamespace
+
+    from drillstring.model.campbell import _modes_at
+
+    red = SimpleNamespace(m=np.eye(2), at=_factored_qep)
+    # precondition: past Omega = 0.5 the per-speed choice is not the two branches
+    lam1, _ = qep_modes(*_factored_qep(0.75), n_keep=2)
+    assert np.any(np.abs(lam1 - (-0.8 + 0.5j)) < 1e-12)
+    speeds = np.linspace(0.0, 1.0, 40)  # the coalescence at 0.5 falls between two grid points
+    tr = track(_modes_at(red), speeds, np.eye(2))
+    lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(speeds.size)])
+    np.testing.assert_allclose(lam[:, 0], 1.0 + 0.2 * speeds, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(lam[:, 1], 0.6 + 0.1 * speeds, rtol=1e-12, atol=1e-12)
+    assert not tr.ambiguous.any()
+
+
+def test_two_real_branch_roots_that_meet_continue_as_both_members_of_their_conjugate_pair():
+    """The converse: the two branches' own real roots ``-p + 1.5 -/+ sqrt(-g)`` (S2 shifted to be the
+    least damped, ``g = 0.05 (Omega - 0.5)``) meet at Omega = 0.5 and become ``0.7 +/- j sqrt(g)``;
+    the partner roots (eig S1 shifted below) stay real. Each branch continues on one member of the
+    pair (the per-speed choice keeps only the Im > 0 one and a partner root instead), reported as
+    alpha = 0.7 and |f| = sqrt(g) / 2 pi by both. (Within the tracker's near-zero-frequency band,
+    sqrt(g) < low_f |r|: here up to 0.16 < 0.3 x 0.72.)"""
+    from types import SimpleNamespace
+
+    from drillstring.model.campbell import _modes_at
+
+    def qep(Om):
+        S1 = np.diag([-1.0 - 0.2 * Om, -1.6 - 0.1 * Om])
+        S2 = np.array([[0.7, 1.0], [-0.05 * (Om - 0.5), 0.7]])
+        return np.eye(2), -(S1 + S2), S1 @ S2
+
+    speeds = np.linspace(0.0, 1.0, 40)
+    tr = track(_modes_at(SimpleNamespace(m=np.eye(2), at=qep)), speeds, np.eye(2))
+    lam = np.array([tr.sets[k].lam[tr.order[k]] for k in range(speeds.size)])
+    g = 0.05 * (speeds - 0.5)
+    root = np.sqrt(np.abs(g))
+    exact_hi = np.where(g < 0, 0.7 + root, 0.7 + 0j)
+    exact_lo = np.where(g < 0, 0.7 - root, 0.7 + 0j)
+    np.testing.assert_allclose(lam.real.max(1), exact_hi.real, atol=1e-9)
+    np.testing.assert_allclose(lam.real.min(1), exact_lo.real, atol=1e-9)
+    np.testing.assert_allclose(np.abs(lam.imag), np.where(g > 0, root, 0.0)[:, None] * np.ones(2), atol=1e-9)
+    assert np.all(np.sqrt(np.abs(g)) < TrackSettings().low_f * np.abs(lam).min(1))  # the band stated
