@@ -23,7 +23,7 @@ from drillstring.fmu.variables import Variable, c_tables
 
 MODEL_IDENTIFIER = "topdrive_controller"
 CORE_DIR = C_DIR / "controller"
-CORE_FILES = (CORE_DIR / "controller_model.c",)
+CORE_FILES = (CORE_DIR / "controller_model.c", C_DIR / "ds_log.h")
 
 _P = ControllerParams()
 # name, kind, causality, variability, unit, start, description

@@ -24,7 +24,7 @@ from .reduced import DEFAULT_MODES, ReducedModel, to_bytes
 from .variables import c_header, variable_table
 
 #: The drillstring model core (compiled with the generic FMI layer).
-CORE_FILES = (C_DIR / "drillstring_model.c", C_DIR / "ds_laws.h", C_DIR / "ds_resources.h", C_DIR / "ds_state.h", C_DIR / "ds_ssi.h")
+CORE_FILES = (C_DIR / "drillstring_model.c", C_DIR / "ds_core_common.h", C_DIR / "ds_log.h", C_DIR / "ds_laws.h", C_DIR / "ds_resources.h", C_DIR / "ds_state.h", C_DIR / "ds_ssi.h")
 #: DefaultExperiment of every export: 10 s at the integrator's default tolerance (rtol) and a
 #: 1 ms communication step (the step of the project's scenarios).
 EXPERIMENT = {"startTime": 0.0, "stopTime": 10.0, "tolerance": 1.0e-4, "stepSize": 1.0e-3}
@@ -161,7 +161,7 @@ def case_hash_of(case) -> str:
 #: full-order core (the FE model on its free dofs, banded matrices; docs/fmu.md).
 MODELS = ("reduced", "full")
 #: The full-order core: the same FMI layers, laws and variable table.
-FULL_CORE_FILES = (C_DIR / "full_model.c", C_DIR / "ds_laws.h", C_DIR / "ds_resources.h", C_DIR / "ds_state.h", C_DIR / "ds_ssi.h")
+FULL_CORE_FILES = (C_DIR / "full_model.c", C_DIR / "ds_core_common.h", C_DIR / "ds_log.h", C_DIR / "ds_laws.h", C_DIR / "ds_resources.h", C_DIR / "ds_state.h", C_DIR / "ds_ssi.h")
 
 FULL_EQUATIONS = """<p>Full-order nonlinear drillstring: the FE model on its free dofs x (displacements
 from the quasi-static state), in the frame turning at the top-drive speed &Omega;:</p>

@@ -123,4 +123,26 @@ static int ds_read_resources(DSInstance *d, const char *loc, const char *magic, 
     return DS_OK;
 }
 
+/* DS_OK when each of the nout output node indices idx is a candidate (0 <= idx < nc); else logged, DS_ERROR */
+static int ds_check_out_idx(DSInstance *d, const int *idx, int nout, int nc) {
+    int i;
+    for (i = 0; i < nout; i++)
+        if (idx[i] < 0 || idx[i] >= nc) {
+            ds_log(d, DS_ERROR, "logStatusError", "resources: output node index %d out of range", idx[i]);
+            return DS_ERROR;
+        }
+    return DS_OK;
+}
+
+/* DS_OK when the n doubles v are finite; else the first that is not is logged, DS_ERROR */
+static int ds_check_finite(DSInstance *d, const double *v, uint64_t n) {
+    uint64_t i;
+    for (i = 0; i < n; i++)
+        if (!isfinite(v[i])) {
+            ds_log(d, DS_ERROR, "logStatusError", "resources: non-finite value at double %d", (int)i);
+            return DS_ERROR;
+        }
+    return DS_OK;
+}
+
 #endif

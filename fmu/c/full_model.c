@@ -98,24 +98,11 @@ struct DSInstance {
     double *x1, *v1, *R, *da, *f, *tmp, *tmp2, *cO, *xp;
 };
 
-/* ------------------------------------------------------------------ logging */
-void ds_log(DSInstance *d, int status, const char *category, const char *fmt, ...) {
-    char buf[1024];
-    va_list ap;
-    if (!d || !d->log) return;
-    if (!d->logging_on && status == DS_OK) return;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    d->log(d->log_env, d->name, status, category, buf);
-}
+/* ------------------------------------------------------------------ shared boilerplate */
+#define DS_N_DYN(d) (2 * (d)->M.nout + N_FOUT)
+#define DS_KICK_NOTE " (a free dof)"
+#include "ds_core_common.h"
 
-void ds_set_logging(DSInstance *d, int on) { d->logging_on = on; }
-int ds_mode(const DSInstance *d) { return (int)d->S[0]; }
-void ds_set_mode(DSInstance *d, int mode) { d->S[0] = (double)mode; }
-double ds_time(const DSInstance *d) { return d->S[1]; }
-
-#define VAL(d, vr) ((d)->S[(d)->o_val + (vr) - 1])
 
 /* ------------------------------------------------------------------ resources */
 /* FNV-1a 64 over the little-endian 64-bit words of p (zero-padded to a multiple of 8): the
@@ -171,11 +158,7 @@ static int load_model(DSInstance *d, const char *loc) {
     M->out_idx = M->iblob + DF_N_INT_FIXED;
     M->cdof = M->out_idx + nout;
     M->bdof = M->cdof + 3 * nc;
-    for (i = 0; i < nout; i++)
-        if (M->out_idx[i] < 0 || M->out_idx[i] >= nc) {
-            ds_log(d, DS_ERROR, "logStatusError", "resources: output node index %d out of range", M->out_idx[i]);
-            return DS_ERROR;
-        }
+    if (ds_check_out_idx(d, M->out_idx, nout, nc) != DS_OK) return DS_ERROR;
     for (i = 0; i < 3 * nc + 4; i++)
         if (M->cdof[i] < -1 || M->cdof[i] >= n) {
             ds_log(d, DS_ERROR, "logStatusError", "resources: dof index %d out of range", M->cdof[i]);
@@ -201,11 +184,7 @@ static int load_model(DSInstance *d, const char *loc) {
     M->bit_s = p; p += 4; M->c_s = p; p += 3 * nc;
     M->j0 = p; p += nc; M->Re = p; p += nc; M->kc = p; p += nc; M->lk = p; p += nc; M->cc = p; p += nc;
     M->lc = p; p += nc; M->mus = p; p += nc; M->mud = p; p += nc; M->vr = p; p += nc; M->md = p; p += nc;
-    for (i = 0; i < (int)n_dbl; i++)
-        if (!isfinite(M->blob[i])) {
-            ds_log(d, DS_ERROR, "logStatusError", "resources: non-finite value at double %d", i);
-            return DS_ERROR;
-        }
+    if (ds_check_finite(d, M->blob, n_dbl) != DS_OK) return DS_ERROR;
     if (!(M->q_ref > 0.0) || !(M->R_b > 0.0) || !(M->alpha <= 0.0 && M->alpha >= -1.0 / 3.0)) {
         ds_log(d, DS_ERROR, "logStatusError", "resources: q_ref and R_b must be > 0, alpha in [-1/3, 0]");
         return DS_ERROR;
@@ -970,43 +949,7 @@ static void energy_output(DSInstance *d) {
     d->S[d->o_estale] = 0.0;
 }
 
-/* ------------------------------------------------------------------ parameters */
-static int check_params(DSInstance *d) {
-    struct { unsigned vr; const char *name; double lo; int strict; } lim[] = {
-        {VR_TAU_TD, "tau_td", 0.0, 1}, {VR_J_TD, "J_td", 0.0, 1}, {VR_MU_SCALE, "mu_scale", 0.0, 0},
-        {VR_DAMPING_SCALE, "damping_scale", 0.0, 0}, {VR_CONTACT_DAMPING_SCALE, "contact_damping_scale", 0.0, 0},
-        {VR_MU_BS, "mu_bs", 0.0, 0}, {VR_MU_BD, "mu_bd", 0.0, 0}, {VR_V_RB, "v_rb", 0.0, 1},
-        {VR_CUT_EPS, "cut_eps", 0.0, 0}, {VR_CUT_ZETA, "cut_zeta", 0.0, 1}, {VR_CUT_MU_GAMMA, "cut_mu_gamma", 0.0, 0},
-        {VR_ROP, "rop", 0.0, 0}, {VR_OMEGA_REG, "omega_reg", 0.0, 1}, {VR_K_BIT, "k_bit", 0.0, 0},
-        {VR_C_BIT, "c_bit", 0.0, 0}, {VR_RTOL, "rtol", 0.0, 1}, {VR_H_MAX, "h_max", 0.0, 1},
-        {VR_SSI_WINDOW, "ssi_window", 0.0, 1}};
-    size_t i;
-    for (i = 0; i < sizeof lim / sizeof lim[0]; i++) {
-        double v = VAL(d, lim[i].vr);
-        if (lim[i].strict ? !(v > lim[i].lo) : !(v >= lim[i].lo)) {
-            ds_log(d, DS_ERROR, "logStatusError", "%s: got %g; expected %s %g", lim[i].name, v,
-                   lim[i].strict ? ">" : ">=", lim[i].lo);
-            return DS_ERROR;
-        }
-    }
-    if (!(VAL(d, VR_RTOL) < 1.0)) { ds_log(d, DS_ERROR, "logStatusError", "rtol: got %g; expected < 1", VAL(d, VR_RTOL)); return DS_ERROR; }
-    if (VAL(d, VR_MU_BD) > VAL(d, VR_MU_BS)) { ds_log(d, DS_ERROR, "logStatusError", "mu_bd: got %g; expected <= mu_bs = %g", VAL(d, VR_MU_BD), VAL(d, VR_MU_BS)); return DS_ERROR; }
-    if (VAL(d, VR_DRIVE_MODE) != 0.0 && VAL(d, VR_DRIVE_MODE) != 1.0) { ds_log(d, DS_ERROR, "logStatusError", "drive_mode: got %g; expected 0 or 1", VAL(d, VR_DRIVE_MODE)); return DS_ERROR; }
-    if (VAL(d, VR_BIT_LAW) != 0.0 && VAL(d, VR_BIT_LAW) != 1.0) { ds_log(d, DS_ERROR, "logStatusError", "bit_law: got %g; expected 0 or 1", VAL(d, VR_BIT_LAW)); return DS_ERROR; }
-    if (VAL(d, VR_KICK_MODE) < 0.0 || VAL(d, VR_KICK_MODE) > d->M.n) { ds_log(d, DS_ERROR, "logStatusError", "kick_mode: got %g; expected 0..%d (a free dof)", VAL(d, VR_KICK_MODE), d->M.n); return DS_ERROR; }
-    return DS_OK;
-}
-
-int ds_is_valid_vr(const DSInstance *d, unsigned vr, int want_integer) {
-    if (vr >= 1 && vr <= VR_N_FIXED) return DS_IS_INT[vr - 1] == (want_integer ? 1 : 0);
-    if (want_integer) return 0;
-    return vr >= VR_DYN_BASE && vr < (unsigned)(VR_DYN_BASE + 2 * d->M.nout + N_FOUT);
-}
-
-static const DSVarTable VARS = {VR_N_FIXED, DS_MIN, DS_MAX, DS_IS_INT, DS_CAUSALITY, DS_VARIABILITY, DS_NAME};
-
-uint64_t ds_resource_id(const DSInstance *d) { return d->M.resource_id; }
-
+/* ------------------------------------------------------------------ variables */
 int ds_set(DSInstance *d, unsigned vr, double value) {
     int mode = ds_mode(d);
     if (ds_check_set(d, vr, value, &VARS) != DS_OK) return DS_ERROR;
@@ -1059,26 +1002,6 @@ static void layout(DSInstance *d) {
     d->o_sig = o; o += nc + 1;
     d->o_hJ = o++; d->o_OmJ = o++; d->o_sdJ = o++; d->o_schur = o++; d->o_gen = o++;
     d->L = o;
-}
-
-void ds_reset(DSInstance *d) {
-    int i;
-    memset(d->S, 0, sizeof(double) * d->L);
-    for (i = 0; i < VR_N_FIXED; i++) d->S[d->o_val + i] = DS_START[i];
-    VAL(d, VR_OMEGA_TD_SET) = d->M.Omega0;
-    VAL(d, VR_TORQUE_MOTOR) = d->M.T_s;
-    VAL(d, VR_WOB_SET) = d->M.WOB_s;
-    VAL(d, VR_K_BIT) = d->M.k_bit0;
-    VAL(d, VR_C_BIT) = d->M.c_bit0;
-    d->S[d->o_om] = d->M.Omega0;
-    for (i = 0; i < DS_NB; i++) d->S[d->o_ssi + 3 + 5 * i] = -1.0;
-    ds_set_mode(d, DS_MODE_INSTANTIATED);
-}
-
-void ds_setup(DSInstance *d, double start_time, int tolerance_defined, double tolerance) {
-    d->S[1] = start_time;
-    d->S[2] = start_time;
-    if (tolerance_defined && tolerance > 0.0 && tolerance < 1.0) VAL(d, VR_RTOL) = tolerance;
 }
 
 /* Newton on the equilibrium g(x) = (K0 + Om^2 K2) x - f(x, 0, Om) = 0 at the speed Om (the
@@ -1228,10 +1151,7 @@ static void save_step_start(DSInstance *d) { memcpy(d->S0, d->S, sizeof(double) 
    was accepted and the state is that of the step start already (a rejected or failed try changes
    only counters and the validity flags of the iteration matrix) */
 static int step_discarded(DSInstance *d, double t, double at_t, double ht, int saved) {
-    ds_log(d, DS_DISCARD, "logStatusDiscard",
-           "integrator failed at t = %.9g (step size %g, rtol %g, max_substeps %.0f): step from t = %.9g discarded, "
-           "state rolled back to it; retry with a shorter communication step", at_t, ht, VAL(d, VR_RTOL),
-           VAL(d, VR_MAX_SUBSTEPS), t);
+    ds_log_discarded(d, t, at_t, ht);
     if (saved) memcpy(d->S, d->S0, sizeof(double) * d->o_cache);
     d->S[d->o_jvalid] = 0.0; /* the iteration matrix is refactored by the next step */
     return DS_DISCARD;
@@ -1253,14 +1173,7 @@ static int do_step_body(DSInstance *d, double t, double H) {
     double rem = H, ht, hmax = VAL(d, VR_H_MAX), err = 0.0, elapsed = 0.0, max_sub = VAL(d, VR_MAX_SUBSTEPS);
     long nsub = 0;
     int saved = 0;
-    if (!(H > 0.0) || !isfinite(H)) {
-        ds_log(d, DS_ERROR, "logStatusError", "communicationStepSize: got %g; expected a finite number > 0", H);
-        return DS_ERROR;
-    }
-    if (!isfinite(t) || fabs(t - d->S[1]) > 1e-9 * (1.0 + fabs(t))) {
-        ds_log(d, DS_ERROR, "logStatusError", "currentCommunicationPoint: got %.17g; expected the FMU time %.17g", t, d->S[1]);
-        return DS_ERROR;
-    }
+    if (ds_check_step_args(d, t, H) != DS_OK) return DS_ERROR;
     if (check_params(d) != DS_OK) { ds_set_mode(d, DS_MODE_ERROR); return DS_ERROR; }
     /* the rollback copy (~5 n doubles) only when the step can need it: before a consistent
        acceleration, or before a try that is not the whole communication step (a single accepted
@@ -1308,13 +1221,9 @@ static int do_step_body(DSInstance *d, double t, double H) {
 
 DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_log_fn log, void *log_env,
                    int logging_on) {
-    DSInstance *d = (DSInstance *)calloc(1, sizeof(DSInstance));
+    DSInstance *d = ds_alloc_instance(instance_name, log, log_env, logging_on);
     int n;
     if (!d) return NULL;
-    d->log = log; d->log_env = log_env; d->logging_on = logging_on;
-    d->name = (char *)malloc(strlen(instance_name ? instance_name : "drillstring") + 1);
-    if (!d->name) { free(d); return NULL; }
-    strcpy(d->name, instance_name ? instance_name : "drillstring");
     if (load_model(d, resource_location) != DS_OK) { ds_free(d); return NULL; }
     n = d->M.n;
     layout(d);
@@ -1335,11 +1244,8 @@ DSInstance *ds_new(const char *instance_name, const char *resource_location, ds_
     if (!d->Ceff) { free(d->Keff); d->Keff = NULL; }
     d->keyValid = 0;
     d->prof = getenv("DS_DEBUG") != NULL;
-    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp || !d->work) {
-        ds_log(d, DS_FATAL, "logStatusFatal", "out of memory");
-        ds_free(d);
-        return NULL;
-    }
+    if (!d->S || !d->S0 || !d->x1 || !d->v1 || !d->R || !d->da || !d->f || !d->tmp || !d->tmp2 || !d->cO || !d->xp || !d->work)
+        return ds_out_of_memory(d);
     ds_reset(d);
     return d;
 }

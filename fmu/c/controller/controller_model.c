@@ -36,21 +36,7 @@ struct DSInstance {
 #define VAL(d, vr) ((d)->S[O_VAL + (vr) - 1])
 
 /* ------------------------------------------------------------------ logging, modes */
-void ds_log(DSInstance *d, int status, const char *category, const char *fmt, ...) {
-    char buf[1024];
-    va_list ap;
-    if (!d || !d->log) return;
-    if (!d->logging_on && status == DS_OK) return;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    d->log(d->log_env, d->name, status, category, buf);
-}
-
-void ds_set_logging(DSInstance *d, int on) { d->logging_on = on; }
-int ds_mode(const DSInstance *d) { return (int)d->S[O_MODE]; }
-void ds_set_mode(DSInstance *d, int mode) { d->S[O_MODE] = (double)mode; }
-double ds_time(const DSInstance *d) { return d->S[O_TIME]; }
+#include "ds_log.h" /* mode at S[O_MODE] = S[0], time at S[O_TIME] = S[1] */
 
 /* ------------------------------------------------------------------ the control law */
 static int soft(const DSInstance *d) { return VAL(d, VR_MODE) == 1.0; }
