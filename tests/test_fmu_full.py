@@ -13,7 +13,7 @@ from fmpy.validation import validate_fmu
 from drillstring.fmu.export import package_full_fmu
 from drillstring.fmu.full import coarser_case, from_band, full_case, to_band
 from drillstring.fmu.validation.full_order import equilibrium, integrate
-from drillstring.fmu.validation.reference import default_params
+from drillstring.fmu.validation.reference import default_params, wall_forces
 from drillstring.fmu.validation.slave import open_slave, unzip
 from drillstring.model.case_load import load_case
 from drillstring.model.pipeline import build_model
@@ -278,3 +278,56 @@ def test_kicked_3d_run_with_1ms_steps_agrees_with_50us_steps_at_the_contacts(tmp
     assert P_ref < 0.05  # the reference stays below 5 % of the clearance
     assert abs(F - F_ref) < 0.03 * F_ref
     assert abs(P - P_ref) < 0.03 * P_ref
+
+
+def test_full_fmu_finds_the_200rpm_equilibrium_by_pseudo_transient_continuation_agreeing_with_python(tmp_path):
+    """paper-3d on the 9.5 m mesh at 200 rpm / 10 kN, where plain Newton and the k_c continuation
+    stall (residual 20-40 kN: the string at 200 rpm lies on the casing wall far from its
+    quasi-static angle, nodes cross the wall and the tangent has nearly neutral directions): the
+    third stage, pseudo-transient continuation (``equilibrium_ptc``), finds the equilibrium of the
+    FMU's own laws. Precondition: the FMU's log names that stage (the first two failed). Then, as
+    at 60 rpm, the residual is below 1e-9 of the loads + 1e-6 N and the accelerations read off the
+    outputs over 0.2 s stay at their round-off (bounds of the 60 rpm test; measured 1.8e-12 m/s^2
+    at the bit, 1.1e-10 at lateral_2, 8.1e-5 rad/s^2, 5e-3 N/s^2 in the surface torque; the same
+    FMU failed there before this stage: residual 21.1 kN after 540 Newton iterations). The
+    Python mirror (``full_order.equilibrium``, the same three stages with the same tangent: the
+    analytic wall law, the bit law by forward differences) reaches the same equilibrium: both stop
+    within the residual tolerance r_tol of it, so their outputs differ by round-off and r_tol
+    over the tangent's stiffness (measured 1e-11 relative: asserted 1e-6)."""
+    fm, ts, prof = full_case("paper-3d", element_length=9.5)
+    path = package_full_fmu(fm, tmp_path / "p.fmu", 2, profile=prof)
+    om, wob = 200 * np.pi / 30, 1e4
+    s = open_slave(unzip(path, tmp_path / "eq"))
+    s.fmu.setDebugLogging(True, ["logEvents"])
+    s.init(omega_td_set=om, wob_set=wob)
+    logged = [m for m in s.messages if "initial equilibrium" in m]
+    y0 = np.array(s.get(*STAY))
+    _, y = s.run(0.2, 1e-3, STAY)
+    names = ("torque_surface", "hook_load", "bit_u", "bit_v", "contact_force_max") + tuple(
+        f"{q}_{k + 1}" for q in ("lateral", "contact_force") for k in range(ts.n_out))
+    s.free()
+    assert len(logged) == 1 and "with pseudo-transient continuation" in logged[0]
+    k = {n: i for i, n in enumerate(STAY)}
+    y = np.vstack([y0, y])
+    acc = np.abs(np.diff(y, 2, axis=0)).max(axis=0) / 1e-6
+    assert 0 < y[0, k["equilibrium_residual"]] <= 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
+    assert max(acc[k["bit_u"]], acc[k["bit_v"]], acc[k["lateral_2"]]) < 1e-8
+    assert acc[k["omega_bit"]] < 1e-3
+    assert max(acc[k["wob"]], acc[k["torque_surface"]]) < 1.0
+    # the Python mirror
+    p = default_params(fm, omega_td_set=om, wob_set=wob)
+    x = equilibrium(ts, p, tol=1e-9, atol=1e-6)
+    yc = open_slave(unzip(path, tmp_path / "c"))
+    yc.init(omega_td_set=om, wob_set=wob)
+    c = dict(zip(names, yc.get(*names)))
+    yc.free()
+    y3 = (ts.P_c @ x).reshape(-1, 3)
+    r = np.hypot(ts.c_static[:, 0] + y3[:, 0], ts.c_static[:, 1] + y3[:, 1])
+    N = np.maximum(wall_forces(ts, p, y3, np.zeros_like(y3), om)[1], 0.0)
+    b = ts.bit_static + ts.P_bit @ x
+    py = {"torque_surface": ts.T_s + ts.T_row @ x, "hook_load": ts.H_s + ts.H_row @ x, "bit_u": b[0], "bit_v": b[1],
+          "contact_force_max": N.max()}
+    for j, i in enumerate(ts.out_idx):
+        py[f"lateral_{j + 1}"], py[f"contact_force_{j + 1}"] = r[i], N[i]
+    for n in names:
+        assert abs(c[n] - py[n]) <= 1e-6 * max(abs(py[n]), 1e-3 if "lateral" in n or "bit" in n else 1.0), n

@@ -1121,6 +1121,59 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit, double tol, doubl
     return nr <= tol ? 0 : 1;
 }
 
+/* Pseudo-transient continuation (Psi-tc, Kelley & Keyes 1998) of the same equilibrium g(x) = 0 from
+   the current x: the steps of implicit Euler on the pseudo-dynamics M dx/dtau = -g(x),
+   (M / dtau + K - J_x) dx = -g(x), x += dx, with the pseudo-time step dtau [s^2] grown by switched
+   evolution relaxation, dtau *= |g_old| / |g_new|, at least by PTC_GROW when |g| fell and at most by
+   PTC_GROW_MAX; a step that more than doubles |g| (or is not finite) is rejected and retried with
+   dtau / 4. As dtau grows the steps become Newton's. Unlike Newton's line search along a fixed
+   direction, M / dtau bounds every step at the pseudo-dynamics' time scale, so the nodes that cross
+   the wall (1814 stops switching from 0 to k_c over ~5e-11 m on paper-3d) and the nearly neutral
+   directions of the string on the wall at 200 rpm (the smallest eigenvalue of K - J_x ~2 N/m against
+   k_c = 1e9 N/m) do not stall it (docs/fmu-validation.md §5). Same arguments and result as
+   equilibrium_at; maxit counts the factorisations (rejected steps included). */
+#define PTC_TAU0 1e-6
+#define PTC_GROW 1.5
+#define PTC_GROW_MAX 10.0
+#define PTC_ITERS 6000
+static int equilibrium_ptc(DSInstance *d, double Om, int maxit, double tol, double *res, int *iters, double *AB,
+                           int *ipiv) {
+    FModel *M = &d->M;
+    int n = M->n, i, it;
+    double *x = d->S + d->o_x, *zero = d->v1, *A = d->S + d->o_lu, *R = d->R, *dx = d->da, *R0 = d->tmp;
+    double nr, nt, tau = PTC_TAU0;
+    memset(zero, 0, sizeof(double) * n);
+    d->S[d->o_jvalid] = 0.0;
+    g_of(d, x, zero, Om, 0.0, R);
+    nr = sqrt(dot(n, R, R));
+    *res = nr;
+    for (it = 0; it < maxit && nr > tol; it++) {
+        double g;
+        ++*iters;
+        assemble(d, A, x, zero, Om, 1.0 / tau, 0.0, 1.0, NULL);
+        if (band_lu_piv(A, n, M->bw, AB, ipiv) != 0) { tau *= 0.25; continue; }
+        for (i = 0; i < n; i++) dx[i] = -R[i];
+        band_solve_piv(AB, ipiv, n, M->bw, dx);
+        memcpy(d->x1, x, sizeof(double) * n);
+        memcpy(R0, R, sizeof(double) * n);
+        for (i = 0; i < n; i++) x[i] = d->x1[i] + dx[i];
+        g_of(d, x, zero, Om, 0.0, R);
+        nt = sqrt(dot(n, R, R));
+        if (!(nt <= 2.0 * nr)) { /* rejected (also NaN): back to the step start */
+            memcpy(x, d->x1, sizeof(double) * n);
+            memcpy(R, R0, sizeof(double) * n);
+            tau *= 0.25;
+            continue;
+        }
+        g = nr / nt;
+        if (nt < nr && g < PTC_GROW) g = PTC_GROW;
+        tau *= g > PTC_GROW_MAX ? PTC_GROW_MAX : g;
+        nr = nt;
+        *res = nr;
+    }
+    return nr <= tol ? 0 : 1;
+}
+
 /* The equilibrium at the initial speed, from x = 0 (the quasi-static state, where the static
    friction mu_s of the quasi-static solver acts instead of the transient mu(v_g)). Newton first;
    when it fails (hundreds of stops whose stiffness switches from 0 to k_c over 1/(pi lam_k) ~ 5e-11 m:
@@ -1129,8 +1182,11 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit, double tol, doubl
    each stage from the equilibrium of the softer one (a failed stage retried with the square root
    of the factor; a failed first stage with s = 1e-3, 1e-2, 0.1); k_c restored exactly afterwards.
    Converged when the residual |g| is below 1e-9 |f_bias| + 1e-6 N (or the full Newton step is
-   negligible). *res the final residual [N], *iters the Newton iterations, *start the first
-   continuation factor (0: plain Newton). 0: converged, 1: not. */
+   negligible). When that fails too, by pseudo-transient continuation from x = 0 (equilibrium_ptc).
+   Where plain Newton or the k_c continuation converges, their equilibrium is returned as before.
+   *res the final residual [N], *iters the Newton iterations (pseudo-transient steps included),
+   *start the first continuation factor (0: plain Newton, -1: pseudo-transient continuation).
+   0: converged, 1: not. */
 #define PLAIN_ITERS 300
 static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out) {
     FModel *M = &d->M;
@@ -1167,6 +1223,12 @@ static int equilibrium(DSInstance *d, double *res, int *iters, double *start_out
         }
     }
     memcpy(M->kc, kc0, sizeof(double) * nc);
+    if (r != 0) {
+        /* both stalled (paper-3d at 200 rpm / 10 kN): pseudo-transient continuation from x = 0 */
+        *start_out = -1.0;
+        memset(x, 0, sizeof(double) * n);
+        r = equilibrium_ptc(d, Om, PTC_ITERS, tol, res, iters, AB, ipiv);
+    }
     free(kc0);
     free(ipiv);
     return r;
@@ -1194,14 +1256,14 @@ static int exit_init_body(DSInstance *d) {
         if (equilibrium(d, &res, &iters, &start) != 0) {
             ds_log(d, DS_ERROR, "logStatusError",
                    "initial equilibrium at omega = %g rad/s not found: residual %.3g N (%.3g of the static loads "
-                   "%.3g N) after %d Newton iterations with k_c continuation; set init_equilibrium = 0 to start "
-                   "from the quasi-static state", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), fb, iters);
+                   "%.3g N) after %d Newton iterations with k_c and pseudo-transient continuation; set "
+                   "init_equilibrium = 0 to start from the quasi-static state", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), fb, iters);
             return DS_ERROR;
         }
         d->S[d->o_fout + 5] = res;
         ds_log(d, DS_OK, "logEvents", "initial equilibrium at omega = %g rad/s: residual %.3g N (%.3g of the static "
                "loads), %d Newton iterations%s", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), iters,
-               start > 0.0 ? " with k_c continuation" : "");
+               start > 0.0 ? " with k_c continuation" : start < 0.0 ? " with pseudo-transient continuation" : "");
     }
     k = (int)VAL(d, VR_KICK_MODE);
     if (k >= 1) d->S[d->o_v + k - 1] = VAL(d, VR_KICK_QD);

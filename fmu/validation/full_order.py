@@ -36,6 +36,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from drillstring.model.assembly import dof_selector
+from drillstring.model.contact import ContactLaw, transient_wall_tangent
 
 from ..reduce import transient_system
 from ..transient import TransientSystem
@@ -144,14 +145,16 @@ def _local_jacobians(ts: TransientSystem, p: Params, x, v, Om, du=1e-9, dv=1e-6)
     Bx[:, 2] = (fb(b[2] + hw, bd[2], bd[3]) - fb(b[2] - hw, bd[2], bd[3])) / (2 * hw)
     Bv[:, 2] = (fb(b[2], bd[2] + dv, bd[3]) - fb(b[2], bd[2] - dv, bd[3])) / (2 * dv)
     Bv[:, 3] = (fb(b[2], bd[2], bd[3] + dv) - fb(b[2], bd[2], bd[3] - dv)) / (2 * dv)
+    return _through_selectors(ts, Dx, Bx), _through_selectors(ts, Dv, Bv)
+
+
+def _through_selectors(ts: TransientSystem, D, B):
+    """``P_c^T blockdiag(D) P_c + P_bit^T B P_bit`` for the local tangents ``D (nc, 3, 3)``,
+    ``B (4, 4)`` (sparse or dense like the system)."""
     if ts.sparse:
-        Jx = ts.P_c.T @ sp.block_diag(list(Dx), format="csr") @ ts.P_c + ts.P_bit.T @ sp.csr_matrix(Bx) @ ts.P_bit
-        Jv = ts.P_c.T @ sp.block_diag(list(Dv), format="csr") @ ts.P_c + ts.P_bit.T @ sp.csr_matrix(Bv) @ ts.P_bit
-        return Jx, Jv
-    P = ts.P_c.reshape(nc, 3, -1)
-    Jx = np.einsum("jan,jab,jbm->nm", P, Dx, P) + ts.P_bit.T @ Bx @ ts.P_bit
-    Jv = np.einsum("jan,jab,jbm->nm", P, Dv, P) + ts.P_bit.T @ Bv @ ts.P_bit
-    return Jx, Jv
+        return ts.P_c.T @ sp.block_diag(list(D), format="csr") @ ts.P_c + ts.P_bit.T @ sp.csr_matrix(B) @ ts.P_bit
+    P = ts.P_c.reshape(ts.nc, 3, -1)
+    return np.einsum("jan,jab,jbm->nm", P, D, P) + ts.P_bit.T @ B @ ts.P_bit
 
 
 def _factor(A):
@@ -332,8 +335,78 @@ def _newton(ts: TransientSystem, p: Params, Om: float, x0, tol: float, max_iter:
     return x, bool(np.linalg.norm(R) <= tol * r0), float(np.linalg.norm(R)), max_iter
 
 
+#: pseudo-transient continuation of the equilibrium, as ``fmu/c/full_model.c`` ``equilibrium_ptc``:
+#: first pseudo-time step [s^2], least growth of a step that lowered the residual, largest growth,
+#: factorisations (rejected steps included)
+PTC_TAU0, PTC_GROW, PTC_GROW_MAX, PTC_ITERS = 1e-6, 1.5, 10.0, 6000
+
+
+def _static_tangent(ts: TransientSystem, p: Params, x, Om):
+    """``J_x = d f_nl / d x`` at ``(x, x' = 0, Omega)`` as the full-order core assembles it: the
+    analytic wall tangent (:func:`drillstring.model.contact.transient_wall_tangent`, the cores'
+    ``law_body``) and the bit law by forward differences with a 1e-9 m step (``bit_tangent``)."""
+    y3 = (ts.P_c @ x).reshape(-1, 3)
+    law = ContactLaw(k_c=ts.k_c, lam_k=ts.lam_k, c_c=p.contact_damping_scale * ts.c_c, lam_c=ts.lam_c, v_r=ts.v_r)
+    wt = transient_wall_tangent(ts.c_static[:, 0] + y3[:, 0], ts.c_static[:, 1] + y3[:, 1], ts.j0, ts.R_e,
+                                p.mu_scale * ts.mu_s, p.mu_scale * ts.mu_d, law, Om)
+    w = ts.bit_static[2] + (ts.P_bit @ x)[2]
+    hw = 1e-9
+    W0, T0 = bit_forces(ts, p, w, 0.0, Om)
+    W1, T1 = bit_forces(ts, p, w + hw, 0.0, Om)
+    B = np.zeros((4, 4))
+    B[2, 2], B[3, 2] = -(W1 - W0) / hw, -(T1 - T0) / hw
+    return _through_selectors(ts, -wt.K, B)
+
+
+def _pseudo_transient(ts: TransientSystem, p: Params, Om: float, x0, r_tol: float, max_iter: int = PTC_ITERS):
+    """Pseudo-transient continuation (Psi-tc, Kelley & Keyes 1998) of ``R(x) = (K0 + Omega^2 K2) x
+    - f_nl(x, 0, Omega) = 0`` from ``x0`` (the full-order core's ``equilibrium_ptc``, step for step):
+    implicit Euler on the pseudo-dynamics ``M dx/dtau = -R(x)``,
+
+    .. math::
+
+        (M / \\Delta\\tau + K - J_x)\\, \\Delta x = -R(x), \\qquad x \\leftarrow x + \\Delta x,
+
+    with ``Delta tau`` [s^2] from ``PTC_TAU0``, grown by switched evolution relaxation
+    ``Delta tau *= |R_old| / |R_new|`` (at least ``PTC_GROW`` when ``|R|`` fell, at most
+    ``PTC_GROW_MAX``); a step that more than doubles ``|R|`` is rejected and retried with
+    ``Delta tau / 4``. Large ``Delta tau`` makes it Newton. Returns ``(x, converged, |R| [N],
+    factorisations)``, converged when ``|R| <= r_tol`` [N].
+    """
+    P = np.vstack([ts.P_c, ts.P_bit]) if not ts.sparse else sp.vstack([ts.P_c, ts.P_bit], format="csr")
+    K = ts.K0 + Om**2 * ts.K2
+    z = np.zeros(ts.n)
+
+    def res(x):
+        return K @ x - ts.f_bias - P.T @ _local_forces(ts, p, P @ np.column_stack([x, z]), Om)[0]
+
+    x = z.copy() if x0 is None else np.array(x0, float)
+    R = res(x)
+    nr, tau, it = float(np.linalg.norm(R)), PTC_TAU0, 0
+    while it < max_iter and nr > r_tol:
+        it += 1
+        try:
+            dx = -_factor(ts.M / tau + K - _static_tangent(ts, p, x, Om))(R)
+        except (RuntimeError, sla.LinAlgError):  # singular (the core: a zero pivot)
+            tau *= 0.25
+            continue
+        xt = x + dx
+        Rt = res(xt)
+        nt = float(np.linalg.norm(Rt))
+        if not nt <= 2.0 * nr:  # rejected (also NaN)
+            tau *= 0.25
+            continue
+        g = nr / nt if nt > 0 else np.inf
+        if nt < nr:
+            g = max(g, PTC_GROW)
+        tau *= min(g, PTC_GROW_MAX)
+        x, R, nr = xt, Rt, nt
+    return x, nr <= r_tol, nr, it
+
+
 def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: float = 1e-12, max_iter: int = 60,
-                continuation: bool = True, plain_iter: int = 300):
+                continuation: bool = True, plain_iter: int = 300, atol: float = 0.0,
+                pseudo_transient: bool = True):
     """Equilibrium ``x`` of ``(K0 + Omega^2 K2) x = f_nl(x, 0, Omega)`` at constant speed (the
     FMU's ``init_equilibrium``), by Newton with backtracking on the residual norm, converged when
     ``|R| <= tol |f_bias|`` (or the full Newton step is below ``tol (|x| + q_ref)``).
@@ -343,12 +416,16 @@ def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: fl
     §7). When it fails and ``continuation``: continuation in the stop stiffness as
     the full-order core (``fmu/c/full_model.c``): ``k_c`` scaled by ``s = 1e-4, 30 s, ..., 1``, each
     stage from the equilibrium of the softer one (a failed stage retried with the square root of
-    the factor; a failed first stage with ``s = 1e-3, 1e-2, 0.1``).
+    the factor; a failed first stage with ``s = 1e-3, 1e-2, 0.1``). When that fails too and
+    ``pseudo_transient``: pseudo-transient continuation from ``x = 0`` (:func:`_pseudo_transient`,
+    the core's third stage), converged when ``|R| <= tol |f_bias| + atol`` (the core's criterion
+    is ``tol = 1e-9``, ``atol = 1e-6`` N). Where Newton or the continuation converges, its
+    equilibrium is returned as before.
 
     Raises
     ------
     RuntimeError
-        when Newton does not converge (with the residual).
+        when none converges (with the residual).
     """
     Om = float(p.omega_td_set if Om is None else Om)
     x, ok, r, _ = _newton(ts, p, Om, None, tol, plain_iter)
@@ -371,4 +448,10 @@ def equilibrium(ts: TransientSystem, p: Params, Om: float | None = None, tol: fl
         if ok:
             return x
         start *= 10.0
-    raise RuntimeError(f"equilibrium: Newton did not converge with k_c continuation; residual {r:.3g} N")
+    if not pseudo_transient:
+        raise RuntimeError(f"equilibrium: Newton did not converge with k_c continuation; residual {r:.3g} N")
+    x, ok, r, _ = _pseudo_transient(ts, p, Om, None, tol * np.linalg.norm(ts.f_bias) + atol)
+    if ok:
+        return x
+    raise RuntimeError(f"equilibrium: Newton did not converge with k_c and pseudo-transient continuation; "
+                       f"residual {r:.3g} N")
