@@ -282,8 +282,8 @@ def test_kicked_3d_run_with_1ms_steps_agrees_with_50us_steps_at_the_contacts(tmp
 
 def test_full_fmu_finds_the_200rpm_equilibrium_by_pseudo_transient_continuation_agreeing_with_python(tmp_path):
     """paper-3d on the 9.5 m mesh at 200 rpm / 10 kN, where plain Newton and the k_c continuation
-    stall (residual 20-40 kN: the string at 200 rpm lies on the casing wall far from its
-    quasi-static angle, nodes cross the wall and the tangent has nearly neutral directions): the
+    stall (residual 21 kN: the string at 200 rpm lies on the casing wall turned by up to 3 rad from
+    its quasi-static angle, and a Cartesian step along the wall leaves the wall's circle): the
     third stage, pseudo-transient continuation (``equilibrium_ptc``), finds the equilibrium of the
     FMU's own laws. Precondition: the FMU's log names that stage (the first two failed). Then, as
     at 60 rpm, the residual is below 1e-9 of the loads + 1e-6 N and the accelerations read off the

@@ -1126,12 +1126,13 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit, double tol, doubl
    (M / dtau + K - J_x) dx = -g(x), x += dx, with the pseudo-time step dtau [s^2] grown by switched
    evolution relaxation, dtau *= |g_old| / |g_new|, at least by PTC_GROW when |g| fell and at most by
    PTC_GROW_MAX; a step that more than doubles |g| (or is not finite) is rejected and retried with
-   dtau / 4. As dtau grows the steps become Newton's. Unlike Newton's line search along a fixed
-   direction, M / dtau bounds every step at the pseudo-dynamics' time scale, so the nodes that cross
-   the wall (1814 stops switching from 0 to k_c over ~5e-11 m on paper-3d) and the nearly neutral
-   directions of the string on the wall at 200 rpm (the smallest eigenvalue of K - J_x ~2 N/m against
-   k_c = 1e9 N/m) do not stall it (docs/fmu-validation.md §5). Same arguments and result as
-   equilibrium_at; maxit counts the factorisations (rejected steps included). */
+   dtau / 4. As dtau grows the steps become Newton's. Unlike Newton's line search along one
+   linearised direction, M / dtau bounds every step at the pseudo-dynamics' time scale: on paper-3d
+   at 200 rpm the upper string rolls round the casing wall by up to 3 rad, and a slide s along the
+   wall leaves its circle by s^2 / (2 j0) in the Cartesian dofs (24 kN at k_c = 1e9 N/m for 2.5 mm in
+   casing 1), while nodes cross the wall (stiffness 0 to k_c over ~5e-11 m): Newton advances by
+   millimetres per iteration there, Psi-tc converges (docs/fmu-validation.md §5). Same arguments and
+   result as equilibrium_at; maxit counts the factorisations (rejected steps included). */
 #define PTC_TAU0 1e-6
 #define PTC_GROW 1.5
 #define PTC_GROW_MAX 10.0
