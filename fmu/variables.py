@@ -156,7 +156,8 @@ FULL_DESCRIPTIONS = {
     "kick_qd": "initial velocity of the dof kick_mode [m/s or rad/s]",
     "energy": "mechanical energy of the FE motion in the frame turning at Omega (kinetic + elastic + contact - load work)",
     "init_equilibrium": "1: start from the full-order equilibrium of the transient laws at the initial speed (Newton, "
-                        "k_c continuation; Error if not found, residual in equilibrium_residual); 0: start at x = 0",
+                        "k_c continuation, pseudo-transient continuation; Error if not found, residual in "
+                        "equilibrium_residual); 0: start at x = 0",
 }
 
 #: Number of variables whose value reference is the same in every export.

@@ -387,7 +387,7 @@ def _pseudo_transient(ts: TransientSystem, p: Params, Om: float, x0, r_tol: floa
         it += 1
         try:
             dx = -_factor(ts.M / tau + K - _static_tangent(ts, p, x, Om))(R)
-        except (RuntimeError, sla.LinAlgError):  # singular (the core: a zero pivot)
+        except (RuntimeError, sla.LinAlgError, sla.LinAlgWarning):  # singular (the core: a zero pivot)
             tau *= 0.25
             continue
         xt = x + dx
