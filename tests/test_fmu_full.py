@@ -331,3 +331,19 @@ def test_full_fmu_finds_the_200rpm_equilibrium_by_pseudo_transient_continuation_
         py[f"lateral_{j + 1}"], py[f"contact_force_{j + 1}"] = r[i], N[i]
     for n in names:
         assert abs(c[n] - py[n]) <= 1e-6 * max(abs(py[n]), 1e-3 if "lateral" in n or "bit" in n else 1.0), n
+
+
+def test_pseudo_transient_continuation_reaches_newtons_equilibrium_on_academic_1(a1):
+    """academic-1 (the tube on its mid-span stop), where plain Newton converges: the pseudo-transient
+    stage of the start (``full_order._pseudo_transient``, the core's ``equilibrium_ptc``) from the
+    quasi-static state reaches the same equilibrium, an independent path to the same root. Both
+    stop within r_tol = 1e-9 |f_bias| + 1e-6 N (3.7e-6 N) of it, so they differ by at most
+    |(K - J_x)^-1| 2 r_tol: measured 7.4e-12 m after 45 steps (|x| up to 3.8e-4 m); asserted 1e-9 m."""
+    from drillstring.fmu.validation.full_order import _pseudo_transient
+    fm, ts, _ = a1[0][0.0]
+    p = default_params(fm)
+    r_tol = 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
+    x_n = equilibrium(ts, p, tol=1e-9, atol=1e-6)
+    x_p, ok, r, steps = _pseudo_transient(ts, p, fm.Omega0, None, r_tol)
+    assert ok and r <= r_tol and steps > 1
+    assert np.abs(x_p - x_n).max() < 1e-9
