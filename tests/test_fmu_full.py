@@ -347,3 +347,22 @@ def test_pseudo_transient_continuation_reaches_newtons_equilibrium_on_academic_1
     x_p, ok, r, steps = _pseudo_transient(ts, p, fm.Omega0, None, r_tol)
     assert ok and r <= r_tol and steps > 1
     assert np.abs(x_p - x_n).max() < 1e-9
+
+
+def test_full_fmu_start_that_finds_no_equilibrium_is_an_error_naming_the_residual(tmp_path):
+    """paper-3d on the 9.5 m mesh at 200 rpm / 10 kN with five times the wall friction
+    (``mu_scale = 5``): none of the three stages converges (measured: 34 kN after 6540 iterations),
+    and the FMU does not start from the last iterate: ExitInitializationMode returns Error and the
+    log says why, with the residual above the tolerance and the way out (``init_equilibrium = 0``)."""
+    import re
+    fm, ts, prof = full_case("paper-3d", element_length=9.5)
+    path = package_full_fmu(fm, tmp_path / "p.fmu", 2, profile=prof)
+    s = open_slave(unzip(path, tmp_path / "u"))
+    s.fmu.setDebugLogging(True, ["logStatusError"])
+    with pytest.raises(FMICallException):
+        s.init(omega_td_set=200 * np.pi / 30, wob_set=1e4, mu_scale=5.0)
+    said = [m for m in s.messages if "initial equilibrium" in m]
+    s.free()
+    assert len(said) == 1 and "not found" in said[0] and "init_equilibrium = 0" in said[0]
+    r = float(re.search(r"residual ([0-9.e+-]+) N", said[0]).group(1))
+    assert r > 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6

@@ -1258,7 +1258,8 @@ static int exit_init_body(DSInstance *d) {
             ds_log(d, DS_ERROR, "logStatusError",
                    "initial equilibrium at omega = %g rad/s not found: residual %.3g N (%.3g of the static loads "
                    "%.3g N) after %d Newton iterations with k_c and pseudo-transient continuation; set "
-                   "init_equilibrium = 0 to start from the quasi-static state", d->S[d->o_om], res, res / (fb > 0.0 ? fb : 1.0), fb, iters);
+                   "init_equilibrium = 0 to start from the quasi-static state", d->S[d->o_om], res,
+                   res / (fb > 0.0 ? fb : 1.0), fb, iters);
             return DS_ERROR;
         }
         d->S[d->o_fout + 5] = res;
