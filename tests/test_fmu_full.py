@@ -13,7 +13,7 @@ from fmpy.validation import validate_fmu
 from drillstring.fmu.export import package_full_fmu
 from drillstring.fmu.full import coarser_case, from_band, full_case, to_band
 from drillstring.fmu.validation.full_order import equilibrium, integrate
-from drillstring.fmu.validation.reference import default_params
+from drillstring.fmu.validation.reference import default_params, wall_forces
 from drillstring.fmu.validation.slave import open_slave, unzip
 from drillstring.model.case_load import load_case
 from drillstring.model.pipeline import build_model
@@ -278,3 +278,91 @@ def test_kicked_3d_run_with_1ms_steps_agrees_with_50us_steps_at_the_contacts(tmp
     assert P_ref < 0.05  # the reference stays below 5 % of the clearance
     assert abs(F - F_ref) < 0.03 * F_ref
     assert abs(P - P_ref) < 0.03 * P_ref
+
+
+def test_full_fmu_finds_the_200rpm_equilibrium_by_pseudo_transient_continuation_agreeing_with_python(tmp_path):
+    """paper-3d on the 9.5 m mesh at 200 rpm / 10 kN, where plain Newton and the k_c continuation
+    stall (residual 21 kN: the string at 200 rpm lies on the casing wall turned by up to 3 rad from
+    its quasi-static angle, and a Cartesian step along the wall leaves the wall's circle): the
+    third stage, pseudo-transient continuation (``equilibrium_ptc``), finds the equilibrium of the
+    FMU's own laws. Precondition: the FMU's log names that stage (the first two failed). Then, as
+    at 60 rpm, the residual is below 1e-9 of the loads + 1e-6 N and the accelerations read off the
+    outputs over 0.2 s stay at their round-off (bounds of the 60 rpm test; measured 1.8e-12 m/s^2
+    at the bit, 1.1e-10 at lateral_2, 8.1e-5 rad/s^2, 5e-3 N/s^2 in the surface torque; the same
+    FMU failed there before this stage: residual 21.1 kN after 540 Newton iterations). The
+    Python mirror (``full_order.equilibrium``, the same three stages with the same tangent: the
+    analytic wall law, the bit law by forward differences) reaches the same equilibrium: both stop
+    within the residual tolerance r_tol of it, so their outputs differ by round-off and r_tol
+    over the tangent's stiffness (measured 1e-11 relative: asserted 1e-6)."""
+    fm, ts, prof = full_case("paper-3d", element_length=9.5)
+    path = package_full_fmu(fm, tmp_path / "p.fmu", 2, profile=prof)
+    om, wob = 200 * np.pi / 30, 1e4
+    s = open_slave(unzip(path, tmp_path / "eq"))
+    s.fmu.setDebugLogging(True, ["logEvents"])
+    s.init(omega_td_set=om, wob_set=wob)
+    logged = [m for m in s.messages if "initial equilibrium" in m]
+    y0 = np.array(s.get(*STAY))
+    _, y = s.run(0.2, 1e-3, STAY)
+    names = ("torque_surface", "hook_load", "bit_u", "bit_v", "contact_force_max") + tuple(
+        f"{q}_{k + 1}" for q in ("lateral", "contact_force") for k in range(ts.n_out))
+    s.free()
+    assert len(logged) == 1 and "with pseudo-transient continuation" in logged[0]
+    k = {n: i for i, n in enumerate(STAY)}
+    y = np.vstack([y0, y])
+    acc = np.abs(np.diff(y, 2, axis=0)).max(axis=0) / 1e-6
+    assert 0 < y[0, k["equilibrium_residual"]] <= 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
+    assert max(acc[k["bit_u"]], acc[k["bit_v"]], acc[k["lateral_2"]]) < 1e-8
+    assert acc[k["omega_bit"]] < 1e-3
+    assert max(acc[k["wob"]], acc[k["torque_surface"]]) < 1.0
+    # the Python mirror
+    p = default_params(fm, omega_td_set=om, wob_set=wob)
+    x = equilibrium(ts, p, tol=1e-9, atol=1e-6)
+    yc = open_slave(unzip(path, tmp_path / "c"))
+    yc.init(omega_td_set=om, wob_set=wob)
+    c = dict(zip(names, yc.get(*names)))
+    yc.free()
+    y3 = (ts.P_c @ x).reshape(-1, 3)
+    r = np.hypot(ts.c_static[:, 0] + y3[:, 0], ts.c_static[:, 1] + y3[:, 1])
+    N = np.maximum(wall_forces(ts, p, y3, np.zeros_like(y3), om)[1], 0.0)
+    b = ts.bit_static + ts.P_bit @ x
+    py = {"torque_surface": ts.T_s + ts.T_row @ x, "hook_load": ts.H_s + ts.H_row @ x, "bit_u": b[0], "bit_v": b[1],
+          "contact_force_max": N.max()}
+    for j, i in enumerate(ts.out_idx):
+        py[f"lateral_{j + 1}"], py[f"contact_force_{j + 1}"] = r[i], N[i]
+    for n in names:
+        assert abs(c[n] - py[n]) <= 1e-6 * max(abs(py[n]), 1e-3 if "lateral" in n or "bit" in n else 1.0), n
+
+
+def test_pseudo_transient_continuation_reaches_newtons_equilibrium_on_academic_1(a1):
+    """academic-1 (the tube on its mid-span stop), where plain Newton converges: the pseudo-transient
+    stage of the start (``full_order._pseudo_transient``, the core's ``equilibrium_ptc``) from the
+    quasi-static state reaches the same equilibrium, an independent path to the same root. Both
+    stop within r_tol = 1e-9 |f_bias| + 1e-6 N (3.7e-6 N) of it, so they differ by at most
+    |(K - J_x)^-1| 2 r_tol: measured 7.4e-12 m after 45 steps (|x| up to 3.8e-4 m); asserted 1e-9 m."""
+    from drillstring.fmu.validation.full_order import _pseudo_transient
+    fm, ts, _ = a1[0][0.0]
+    p = default_params(fm)
+    r_tol = 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
+    x_n = equilibrium(ts, p, tol=1e-9, atol=1e-6)
+    x_p, ok, r, steps = _pseudo_transient(ts, p, fm.Omega0, None, r_tol)
+    assert ok and r <= r_tol and steps > 1
+    assert np.abs(x_p - x_n).max() < 1e-9
+
+
+def test_full_fmu_start_that_finds_no_equilibrium_is_an_error_naming_the_residual(tmp_path):
+    """paper-3d on the 9.5 m mesh at 200 rpm / 10 kN with five times the wall friction
+    (``mu_scale = 5``): none of the three stages converges (measured: 34 kN after 6540 iterations),
+    and the FMU does not start from the last iterate: ExitInitializationMode returns Error and the
+    log says why, with the residual above the tolerance and the way out (``init_equilibrium = 0``)."""
+    import re
+    fm, ts, prof = full_case("paper-3d", element_length=9.5)
+    path = package_full_fmu(fm, tmp_path / "p.fmu", 2, profile=prof)
+    s = open_slave(unzip(path, tmp_path / "u"))
+    s.fmu.setDebugLogging(True, ["logStatusError"])
+    with pytest.raises(FMICallException):
+        s.init(omega_td_set=200 * np.pi / 30, wob_set=1e4, mu_scale=5.0)
+    said = [m for m in s.messages if "initial equilibrium" in m]
+    s.free()
+    assert len(said) == 1 and "not found" in said[0] and "init_equilibrium = 0" in said[0]
+    r = float(re.search(r"residual ([0-9.e+-]+) N", said[0]).group(1))
+    assert r > 1e-9 * np.linalg.norm(ts.f_bias) + 1e-6
