@@ -50,7 +50,8 @@ from .reduced import ReducedModel
 from .transient import TransientSystem
 
 __all__ = ["ReducedModel", "reduce_for_transient", "reduce_case", "select_candidates", "contact_zones",
-           "zone_loads", "transient_system", "transient_basis", "wall_stiffness", "project", "MARGIN", "ZONE_LENGTH"]
+           "zone_loads", "transient_system", "transient_basis", "wall_stiffness", "project", "MARGIN", "ZONE_LENGTH",
+           "BASIS", "INTERFACE_MARGIN", "INTERFACE_FREQUENCY"]
 
 #: Candidate margin: a node with a stop is a contact candidate when its static gap
 #: ``G_s > -MARGIN j0`` (docs/fmu.md, "Contact candidates and zones").
@@ -68,6 +69,17 @@ SHAPE_STIFFNESS = "K_b"
 #: the unshifted static response swings the soft pipe spans between tool joints, 1e2-1e4 times the
 #: zone's effective mass; the shift confines it to the zone).
 ZONE_FREQUENCY = 100.0
+#: Basis construction: ``"modes"`` (the lowest modes, lift-off and zone vectors of the module
+#: docstring) or ``"interface"`` (:func:`_interface_vectors`: fixed-interface modes with the normal
+#: displacement of every near candidate held, and one constraint mode per near candidate).
+BASIS = "modes"
+#: ``"interface"`` basis: the interface is every candidate with static gap ``G_s > -INTERFACE_MARGIN j0``
+#: (0: the stops in static contact; None: the candidate margin).
+INTERFACE_MARGIN = 0.0
+#: ``"interface"`` basis: every fixed-interface mode below this frequency [Hz] is kept (at least
+#: ``n_modes``): the full order's least-stable roots lie below 2.5 Hz on short-3d and paper-3d
+#: (docs/fmu-validation.md §7.1), the rolling modes there need the fixed-interface modes up to it.
+INTERFACE_FREQUENCY = 3.0
 
 
 def select_candidates(mesh, static, margin: float, max_candidates: int | None = None):
@@ -320,7 +332,9 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
                          n_static: int = 16, n_torsion: int = 3, n_axial: int = 2,
                          margin: float = MARGIN, max_candidates: int | None = None, n_out: int = 5,
                          k_bit: float = 1e8, c_bit: float = 1e5, shape_stiffness: str = SHAPE_STIFFNESS,
-                         full_order: bool = False):
+                         full_order: bool = False, basis: str = BASIS,
+                         interface_margin: float | None = INTERFACE_MARGIN,
+                         interface_frequency: float = INTERFACE_FREQUENCY):
     """Reduce a LinearModel to a :class:`ReducedModel` and the profile data.
 
     The unreduced equations are :func:`transient_system`; this builds the basis ``T`` (module
@@ -356,7 +370,8 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
                           max_candidates=max_candidates, n_out=n_out, k_bit=k_bit, c_bit=c_bit)
     T, w2, c_ax = transient_basis(lm, ts, n_modes, zone_length=zone_length, zone_frequency=zone_frequency,
                                   n_static=n_static, n_torsion=n_torsion, n_axial=n_axial, margin=margin,
-                                  shape_stiffness=shape_stiffness)
+                                  shape_stiffness=shape_stiffness, basis=basis,
+                                  interface_margin=interface_margin, interface_frequency=interface_frequency)
     if full_order:  # identity basis on the free dofs: the same equations unreduced (validation)
         T = np.eye(ts.n)
         w2 = np.zeros(ts.n)
@@ -396,13 +411,16 @@ def profile_data(mesh, static, shapes: np.ndarray, ts, rm: ReducedModel, w2: np.
 
 def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
                     zone_frequency: float = ZONE_FREQUENCY, n_static: int = 16, n_torsion: int = 3,
-                    n_axial: int = 2, margin: float = MARGIN, shape_stiffness: str = SHAPE_STIFFNESS):
+                    n_axial: int = 2, margin: float = MARGIN, shape_stiffness: str = SHAPE_STIFFNESS,
+                    basis: str = BASIS, interface_margin: float | None = INTERFACE_MARGIN,
+                    interface_frequency: float = INTERFACE_FREQUENCY):
     """The basis ``T (n_free, n)`` of the module docstring for the system ``ts``.
 
     Returns
     -------
     T : (n_free, n) M-orthonormal, diagonalising ``K_t``; w2 : (n,) its ``omega^2`` [rad^2/s^2];
-    c_ax : axial static compliance ``(K_a + K_geo + K_b)^-1`` at the bit w [m/N] (contacts closed;
+    c_ax : axial static compliance at the bit w [m/N] with the contacts closed, ``(K_a + K_geo + K_b)^-1``
+    (``"interface"`` basis or ``shape_stiffness="wall"``: ``(K_a + K_geo + K_w)^-1``, as the full order;
     0 when the bit w is held).
     """
 
@@ -418,14 +436,23 @@ def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
         Kb = (lm.K_a + lm.K_geo + lm.K_b).tocsr()
     else:
         raise ValueError(f"shape_stiffness: got {shape_stiffness!r}; expected 'wall' or 'K_b'")
-    Phi = (_lowest_modes(Kb, M, min(n_modes, nf - 1)) if shape_stiffness == "wall"
-           else modal_basis(lm, min(n_modes, nf - 1)).Phi)
 
     def free_pos(nodes, name):  # positions in the free dofs of dof ``name`` at the nodes not held
         p = pos[dof(nodes, name)]
         return p[p >= 0]
 
     all_nodes = np.arange(mesh.n_nodes)
+    if basis == "interface":
+        V = _interface_vectors(lm, ts, n_modes, interface_frequency,
+                               margin if interface_margin is None else interface_margin,
+                               [_subspace_modes(Kb, M, free_pos(all_nodes, "theta_z"), n_torsion),
+                                _subspace_modes(Kb, M, free_pos(all_nodes, "w"), n_axial)])
+        # c_ax with the wall law's frictionless tangent, as the full order's (fmu.full.full_system)
+        return _finish(lm, ts, V, (Kt + wall_stiffness(ts)).tocsr())
+    if basis != "modes":
+        raise ValueError(f"basis: got {basis!r}; expected 'modes' or 'interface'")
+    Phi = (_lowest_modes(Kb, M, min(n_modes, nf - 1)) if shape_stiffness == "wall"
+           else modal_basis(lm, min(n_modes, nf - 1)).Phi)
     parts = [Phi,
              _subspace_modes(Kb, M, free_pos(all_nodes, "theta_z"), n_torsion),
              _subspace_modes(Kb, M, free_pos(all_nodes, "w"), n_axial)]
@@ -460,6 +487,14 @@ def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
         X = X - V @ (V.T @ (M @ X))
         X = X / np.sqrt(np.maximum(np.einsum("ij,ij->j", X, M @ X), 1e-300))  # M-norm 1 (scale-free rank test)
         V = np.column_stack([V, X])
+    return _finish(lm, ts, V, Kb)
+
+
+def _finish(lm, ts, V, Kb):
+    """M-orthonormalise ``V`` on ``K_t`` and compute ``c_ax`` with the stiffness ``Kb`` (:func:`transient_basis`)."""
+    mesh, M, Kt, nf = lm.mesh, ts.M, ts.K0, ts.n
+    pos = free_index(mesh.n_dofs, ts.free)
+    bit = mesh.n_nodes - 1
     T, w2 = _m_orthonormal(V, M, Kt, tangential=_tangential_rows(ts))
     # the quasi-static axial compliance at the bit with the contacts closed (K_b): the wall holds
     # the string laterally while the hook moves it (K_a + K_geo alone lets a curved string
@@ -471,6 +506,85 @@ def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
         e_w[bit_w] = 1.0
         c_ax = float(spla.splu(Kb.tocsc()).solve(e_w)[bit_w])
     return T, w2, c_ax
+
+
+def _interface_vectors(lm, ts, n_modes: int, f_cut: float, margin: float, more) -> np.ndarray:
+    """The vectors of the ``"interface"`` basis (:data:`BASIS`; docs/fmu.md, "Reduced basis").
+
+    The near candidates ``j`` (static gap ``G_s > -margin j0``, off the centre) with their static
+    normals ``n_j`` (``c_static``) are the interface: ``C x = 0`` holds the normal displacement
+    ``n_j^T (u_j, v_j)`` of every one of them, ``Z`` (sparse, ``C Z = 0``) keeps all other free dofs
+    and the tangential direction ``t_j`` of each interface node. With ``K_s = K_a + K_geo + K_tan``,
+    ``K_tan = sum_j (N_j / r_j) t_j t_j^T`` the wall's rolling stiffness at the static state
+    (:func:`wall_stiffness` without its normal part):
+
+    1. the fixed-interface modes: the lowest modes of ``(Z^T K_s Z, Z^T M Z)`` -- the string
+       rolling along the wall, none moving a stop normally (Craig-Bampton) --, at least ``n_modes``
+       and every one below ``f_cut`` [Hz];
+    2. one constraint mode per interface node: unit normal displacement of ``j``, the others' zero,
+       the rest statically condensed, ``psi_j = e_j - Z (Z^T K_s Z)^-1 Z^T K_s e_j``: the wall's normal
+       stiffness k_c acts on these coordinates only, one stop each;
+    3. the ``more`` vectors (torsional and axial modes, no lateral motion) and the static corrections
+       for the bit loads (u, v, w, theta_z) and the spin-up load ``M 1_theta`` with the interface held,
+       ``Z (Z^T K_s Z)^-1 Z^T e``.
+
+    Returns
+    -------
+    (n_free, m) vectors (not orthonormal).
+    """
+    mesh, M, nf = lm.mesh, ts.M, ts.n
+    pos = free_index(mesh.n_dofs, ts.free)
+    cand = np.asarray(ts.cand_nodes)
+    G = lm.static.radial_displacement - mesh.clearance
+    uv = np.asarray(ts.c_static)[:, :2]
+    r = np.linalg.norm(uv, axis=1)
+    p_uv = pos[dofs(cand, ("u", "v"))] if cand.size else np.zeros((0, 2), int)
+    inter = np.flatnonzero((G[cand] > -margin * mesh.clearance[cand]) & (r > 1e-3 * mesh.clearance[cand])
+                           & np.all(p_uv >= 0, axis=1))
+    nrm = uv[inter] / r[inter, None]
+    tan = np.column_stack([-nrm[:, 1], nrm[:, 0]])
+    pu, pv = p_uv[inter, 0], p_uv[inter, 1]
+    keep = np.setdiff1d(np.arange(nf), np.concatenate([pu, pv]))
+    ni = inter.size
+    Z = sp.csr_matrix((np.concatenate([np.ones(keep.size), tan[:, 0], tan[:, 1]]),
+                       (np.concatenate([keep, pu, pv]),
+                        np.concatenate([np.arange(keep.size), keep.size + np.arange(ni), keep.size + np.arange(ni)]))),
+                      shape=(nf, keep.size + ni))
+    # rolling stiffness N/r along the wall at the interface nodes
+    Gs = r[inter] - ts.j0[inter]
+    x = np.pi * ts.lam_k[inter] * Gs
+    N = 0.5 * ts.k_c[inter] * ((2 / np.pi) * np.arctan(x) + 1) * Gs
+    kt = np.maximum(N, 0.0) / r[inter]
+    Ktan = sp.csr_matrix((np.concatenate([kt * tan[:, 0] ** 2, kt * tan[:, 0] * tan[:, 1], kt * tan[:, 0] * tan[:, 1],
+                                          kt * tan[:, 1] ** 2]),
+                          (np.concatenate([pu, pu, pv, pv]), np.concatenate([pu, pv, pu, pv]))), shape=(nf, nf))
+    Ks = (ts.K0 + Ktan).tocsr()
+    Kz = (Z.T @ Ks @ Z).tocsc()
+    Mz = (Z.T @ M @ Z).tocsc()
+    k = min(max(n_modes, 1), Kz.shape[0] - 1)
+    while True:
+        Y = _lowest_modes(Kz, Mz, k)
+        w2 = np.einsum("ij,ij->j", Y, Kz @ Y) / np.einsum("ij,ij->j", Y, Mz @ Y)
+        if w2.max() >= (2 * np.pi * f_cut) ** 2 or k == Kz.shape[0] - 1:
+            break
+        k = min(2 * k, Kz.shape[0] - 1)
+    Y = Y[:, (np.arange(Y.shape[1]) < n_modes) | (w2 < (2 * np.pi * f_cut) ** 2)]
+    Phi = Z @ Y
+    solve = spla.splu(Kz).solve
+    E = np.zeros((nf, ni))
+    E[pu, np.arange(ni)] = nrm[:, 0]
+    E[pv, np.arange(ni)] = nrm[:, 1]
+    Psi = E - Z @ solve(np.asarray(Z.T @ (Ks @ E))) if ni else E
+    bit = mesh.n_nodes - 1
+    loads = []
+    for name in ("u", "v", "w", "theta_z"):
+        if pos[dof(bit, name)] >= 0:
+            e = np.zeros(nf)
+            e[pos[dof(bit, name)]] = 1.0
+            loads.append(e)
+    loads.append(ts.r_theta)
+    S = Z @ solve(np.asarray(Z.T @ np.column_stack(loads)))
+    return np.column_stack([Phi, *more, S, Psi])
 
 
 def _lowest_modes(K, M, k: int) -> np.ndarray:

@@ -43,7 +43,14 @@ from ..transient import TransientSystem
 from .full_order import _local_jacobians
 from .reference import Params
 
-__all__ = ["Spectrum", "linearise", "spectrum", "mode_character"]
+__all__ = ["Spectrum", "linearise", "spectrum", "mode_character", "compare_roots", "ALPHA_TOL", "FREQ_TOL",
+           "TORSION_TOL"]
+
+#: Tolerances of :func:`compare_roots` (docs/fmu-validation.md §7.1): growth rate [Hz], relative
+#: frequency (with a floor of ``ALPHA_TOL`` Hz for real and near-real roots) and torsional energy fraction.
+ALPHA_TOL = 0.02
+FREQ_TOL = 0.05
+TORSION_TOL = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,3 +182,48 @@ def mode_character(X, free, md, T=None, M=None):
     amp = np.zeros((int(node.max()) + 1, X.shape[1]))
     np.add.at(amp, node[lat], np.abs(X[lat]) ** 2)
     return frac, np.asarray(md)[np.argmax(amp, axis=0)]
+
+
+def compare_roots(red, full, alpha_tol: float = ALPHA_TOL, freq_tol: float = FREQ_TOL,
+                  torsion_tol: float = TORSION_TOL, complete=(-np.inf, np.inf)):
+    """Does a reduced spectrum match the full-order one (docs/fmu-validation.md §7.1)?
+
+    ``red``, ``full`` (k, 4): rows (alpha [Hz], f [Hz], torsional energy fraction, MD) per root, as
+    :func:`mode_character` and :class:`Spectrum` give them. Two criteria:
+
+    1. no spurious unstable root: every reduced root with ``alpha > alpha_tol`` (growing faster
+       than the tolerance: a root within ``alpha_tol`` of neutral is neutral within the tolerance)
+       has a full-order root with ``|Delta alpha| <= alpha_tol``, ``|Delta f| <= max(freq_tol f,
+       alpha_tol)`` and torsional fractions within ``torsion_tol`` (the same kind of mode);
+    2. the least-stable roots agree: ``|max alpha_red - max alpha_full| <= alpha_tol``.
+
+    ``complete`` (:attr:`Spectrum.complete` of the full-order spectrum) [Hz]: a reduced root outside
+    ``[a_lo + alpha_tol, a_hi - alpha_tol]`` without a partner is not counted as spurious (the
+    full-order list need not hold its partner there) but reported as unchecked.
+
+    Returns
+    -------
+    (ok, message) : bool and a one-line account (the largest growth rates, the spurious roots).
+    """
+    red, full = np.asarray(red, float), np.asarray(full, float)
+    spurious, unchecked = [], 0
+    lo, hi = complete[0] + alpha_tol, complete[1] - alpha_tol
+    for a, f, tor, md in red[red[:, 0] > alpha_tol]:
+        near = ((np.abs(full[:, 0] - a) <= alpha_tol) & (np.abs(full[:, 1] - f) <= max(freq_tol * f, alpha_tol))
+                & (np.abs(full[:, 2] - tor) <= torsion_tol))
+        if near.any():
+            continue
+        if lo <= a <= hi:
+            spurious.append(f"{a:+.3f}/{f:.3f} tor {tor:.2f} MD {md:.0f}")
+        else:
+            unchecked += 1
+    am_r, am_f = float(red[:, 0].max()), float(full[:, 0].max())
+    lead = abs(am_r - am_f) <= alpha_tol
+    msg = (f"largest growth rate reduced {am_r:+.3f} Hz, full {am_f:+.3f} Hz "
+           f"({'within' if lead else 'beyond'} {alpha_tol:g} Hz); "
+           + (f"{len(spurious)} spurious unstable root(s): " + "; ".join(spurious[:4]) if spurious
+              else "no spurious unstable root")
+           + (f"; {unchecked} unpartnered root(s) outside the full order's complete band "
+              f"[{complete[0]:+.3f}, {complete[1]:+.3f}] Hz" if unchecked else ""))
+    return (lead and not spurious), msg
+
