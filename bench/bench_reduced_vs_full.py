@@ -16,8 +16,9 @@ Usage: ``python bench/bench_reduced_vs_full.py [CASE] [--element-length M] [--du
 [--runs reduced,full,full2]``. ``--cache DIR`` keeps every run's record in ``DIR`` (an ``.npz`` named by
 the case, mesh, model, point, duration and parameters; a reduced run also by ``--basis``) and reuses it:
 the long full-order runs do not depend on the basis, so they can run once, in the background, while the
-basis changes (the names do not follow the source code: a new folder after a change of the cores); ``--runs`` restricts which runs are made (the others are read from the cache or skipped).
-``--jobs 2`` runs the
+basis changes (the names do not follow the source code: a new folder after a change of the cores);
+``--runs`` restricts which runs are made (the others are read from the cache or skipped). ``--stability``
+prints the linear stability of both models instead (docs/fmu-validation.md §7.1). ``--jobs 2`` runs the
 points in parallel processes (one core each). ``--yardstick-rtol R`` runs the full order a second
 time with the integrator tolerance ``rtol = R`` (default 1e-4) and prints it against the first:
 in a chaotic regime two full-order runs differ by as much as that, the fair yardstick of a target.
@@ -165,7 +166,7 @@ def stability(case, points, basis_kw, modes, f_max, cache, n_show):
             return _roots(sp_, free, md, M), sp_.complete
 
         try:
-            xr = equilibrium(ts_r, p, Om, tol=EQ_TOL, plain_iter=60)  # as the reduced core: 60 plain Newton steps first
+            xr = equilibrium(ts_r, p, Om, tol=EQ_TOL, plain_iter=300)  # as the reduced core: 300 plain Newton steps first
         except RuntimeError as err:
             print(f"\n== {rpm:g} rpm / {wob:g} kN: reduced: {err}")
             verdicts.append(False)
@@ -185,7 +186,8 @@ def stability(case, points, basis_kw, modes, f_max, cache, n_show):
         same = ok_b and dist(xb, xf) < 1e-3
         rb, band_b = (rf, band) if same else (full_roots(xb) if ok_b else (None, None))
         print(f"\n== {rpm:g} rpm / {wob:g} kN, roots with f <= {f_max:g} Hz: reduced {rr.shape[0]}, full order "
-              f"{rf.shape[0]} (complete for alpha in [{band[0]:+.3f}, {band[1]:+.3f}] Hz); |T q_e - x_e|_M / |x_e|_M = {dist(T @ xr, xf):.3f} (own starts)"
+              f"{rf.shape[0]} (complete for alpha in [{band[0]:+.3f}, {band[1]:+.3f}] Hz); "
+              f"|T q_e - x_e|_M / |x_e|_M = {dist(T @ xr, xf):.3f} (own starts)"
               + ("; the same branch" if same else f"; full order from T q_e: " + (
                   f"{rb.shape[0]} roots, |T q_e - x_b|/|x_b| = {dist(T @ xr, xb):.3f}" if ok_b
                   else f"no equilibrium (residual {res:.3g} N)")))
@@ -193,8 +195,8 @@ def stability(case, points, basis_kw, modes, f_max, cache, n_show):
               + ("" if same or rb is None else f" {'full, reduced branch':<32}"))
         for i in range(n_show):
             row = [r for r in (rr, rf) + (() if same or rb is None else (rb,))]
-            print("   " + " ".join(f"{(f'{r[i, 0]:+.3f}/{r[i, 1]:.3f} {r[i, 2]:.2f} {r[i, 3]:.0f}' if i < r.shape[0] else ''):<32}"
-                                   for r in row))
+            cells = [f"{r[i, 0]:+.3f}/{r[i, 1]:.3f} {r[i, 2]:.2f} {r[i, 3]:.0f}" if i < r.shape[0] else "" for r in row]
+            print("   " + " ".join(f"{c:<32}" for c in cells))
         ok, msg = compare_roots(rr, rf, complete=band)
         print(f"   own starts: {'ok' if ok else 'MISS'}: {msg}")
         if not same and rb is not None:

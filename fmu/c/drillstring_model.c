@@ -1517,11 +1517,15 @@ static int equilibrium_at(DSInstance *d, double Om, int maxit) {
    each stage from the equilibrium of the softer one (a failed stage is retried with the square
    root of the factor; start 1e-4, else 1e-3, 1e-2, 0.1); soft stops let the nodes slide, the
    stiffer stages then only press them back out of the wall. k_c is restored exactly afterwards. */
+#define EQ_PLAIN_ITERS 300 /* plain Newton first, as the full-order core (PLAIN_ITERS, fmu/c/full_model.c) */
 static int equilibrium(DSInstance *d) {
     DSModel *M = &d->M;
     int n = M->n, nc = M->nc, j, r = 1;
     double *q = d->S + d->o_q, Om = d->S[d->o_om], start, *kc0, *qs = d->xp;
-    if (equilibrium_at(d, Om, 60) == 0) return 0;
+    /* where the string has several equilibria (docs/fmu-validation.md §7.1) both cores start on the
+       one plain Newton reaches from the quasi-static state: short-3d at 60 rpm needs 77-85 plain
+       iterations (the interface basis), and with 60 the continuation found another branch */
+    if (equilibrium_at(d, Om, EQ_PLAIN_ITERS) == 0) return 0;
     kc0 = (double *)malloc(sizeof(double) * (size_t)(nc + 1));
     if (!kc0) return 1;
     memcpy(kc0, M->kc, sizeof(double) * nc);
