@@ -20,6 +20,12 @@ The transient is written in ``delta = delta_s + T q`` about the quasi-static sta
    zone_frequency``: they move each zone with about its physical effective mass
    (docs/fmu-validation.md §6),
 
+(``basis="modes"``, the default :data:`BASIS`), or, with ``basis="interface"``, a Craig-Bampton
+basis with the normal displacement of the stops in static contact as the interface
+(:func:`_interface_vectors`: fixed-interface modes up to :data:`INTERFACE_FREQUENCY`, one
+constraint mode per stop, the torsional and axial modes and the static corrections of 2-3 with the
+interface held; docs/fmu.md, "Reduced basis"; docs/fmu-validation.md §7), ``c_ax`` then with the
+wall law's frictionless tangent as the full order's; either basis is
 then M-orthonormalised and diagonalised on ``K_a + K_geo`` (so ``m = I`` and ``k0`` is diagonal
 when ``K_geo`` is symmetric). The transient stiffness is ``K(Omega) = K_a + K_geo + Omega^2 K_fe``:
 no node is held by a linear (bilateral) spring. The damping is ``C(Omega) = C_ad + Omega G`` plus
@@ -358,6 +364,10 @@ def reduce_for_transient(case, lm, n_modes: int = 24, *, static_problem=None, K_
     n_out : int, output nodes equally spaced along MD (added to the candidates)
     k_bit, c_bit : float, default axial bit-rock stiffness [N/m] and damping [N s/m]
     shape_stiffness : ``"wall"`` or ``"K_b"``, the stiffness of the basis shapes (:data:`SHAPE_STIFFNESS`)
+    basis : ``"modes"`` (default) or ``"interface"`` (:data:`BASIS`, module docstring)
+    interface_margin : float or None, ``"interface"``: the interface is every candidate with static gap
+        ``G_s > -interface_margin j0`` (default 0: the stops in static contact; None: ``margin``)
+    interface_frequency : float, ``"interface"``: every fixed-interface mode below it is kept [Hz]
     full_order : bool, use the identity basis on the free dofs (dense; small cases only), i.e.
         the same transient equations unreduced, to measure the reduction error (the sparse
         full-order integrator of ``fmu/validation/full_order.py`` is the fast way to do this)
