@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
 import pytest
+
+from drillstring.cli.export_fmu import BASES, BASIS_KW, DEFAULT_MODES
 
 STATIC_KEYS = {
     "nodes": {"md", "xyz", "u", "v", "w", "theta_x", "theta_y", "theta_z", "radial_displacement", "clearance",
@@ -130,10 +133,33 @@ def test_compare_refuses_a_damaged_mcap_in_one_line(tmp_path, damage):
 
 
 def test_export_fmu_help_default_is_the_fmu_default():
-    from drillstring.cli.export_fmu import DEFAULT_MODES
     from drillstring.fmu.reduced import DEFAULT_MODES as FMU_DEFAULT
 
     assert DEFAULT_MODES == FMU_DEFAULT
+
+
+def test_export_fmu_basis_option_exports_the_interface_basis_and_is_refused_for_the_full_model(tmp_path):
+    """``--basis interface`` exports the reduced model of ``reduce_case(..., basis="interface",
+    margin=1e9)`` (its coordinate count: one ``q_k`` variable per coordinate in the model
+    description), not the default basis, whose count on academic-1 differs; with ``--model full``
+    it is a one-line error naming the option (exit 2)."""
+    import zipfile
+
+    from drillstring.fmu.reduce import reduce_case
+
+    def n_coords(path):
+        xml = zipfile.ZipFile(path).read("modelDescription.xml").decode()
+        return len(set(re.findall(r'name="q_([0-9]+)"', xml)))
+
+    want = {b: reduce_case("academic-1", n_modes=DEFAULT_MODES, **BASIS_KW[b])[0].n for b in BASES}
+    assert want["interface"] != want["modes"]  # precondition: the two bases differ here
+    for b in BASES:
+        out = run("export-fmu", "academic-1", "--out", str(tmp_path / f"{b}.fmu"), "--basis", b)
+        assert out.returncode == 0, out.stderr
+        assert n_coords(tmp_path / f"{b}.fmu") == want[b]
+    out = run("export-fmu", "academic-1", "--out", str(tmp_path / "f.fmu"), "--basis", "interface", "--model", "full")
+    assert out.returncode == 2 and not (tmp_path / "f.fmu").exists()
+    assert out.stderr.strip().splitlines() == ["drillstring: error: --basis: got interface; expected only with --model reduced"]
 
 
 def test_campbell_of_a_renamed_case_takes_its_defaults_from_the_content_and_lists_every_critical_speed(tmp_path):
