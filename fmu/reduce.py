@@ -467,15 +467,7 @@ def transient_basis(lm, ts, n_modes: int, *, zone_length: float = ZONE_LENGTH,
              _subspace_modes(Kb, M, free_pos(all_nodes, "theta_z"), n_torsion),
              _subspace_modes(Kb, M, free_pos(all_nodes, "w"), n_axial)]
     solve = _factor(Kt, Kb)
-    bit = mesh.n_nodes - 1
-    loads = []
-    for name in ("u", "v", "w", "theta_z"):
-        if pos[dof(bit, name)] >= 0:
-            e = np.zeros(nf)
-            e[pos[dof(bit, name)]] = 1.0
-            loads.append(e)
-    loads.append(ts.r_theta)
-    parts.append(np.column_stack([solve(e) for e in loads]))
+    parts.append(np.column_stack([solve(e) for e in _bit_loads(mesh, pos, nf, ts).T]))
     V = np.column_stack(parts)
     V, _ = _m_orthonormal(V, M, Kb)
     cand = ts.cand_nodes
@@ -585,6 +577,13 @@ def _interface_vectors(lm, ts, n_modes: int, f_cut: float, margin: float, more) 
     E[pu, np.arange(ni)] = nrm[:, 0]
     E[pv, np.arange(ni)] = nrm[:, 1]
     Psi = E - Z @ solve(np.asarray(Z.T @ (Ks @ E))) if ni else E
+    S = Z @ solve(np.asarray(Z.T @ _bit_loads(mesh, pos, nf, ts)))
+    return np.column_stack([Phi, *more, S, Psi])
+
+
+def _bit_loads(mesh, pos, nf: int, ts) -> np.ndarray:
+    """The loads of the static corrections ``(nf, <= 5)``: unit loads on the bit's free u, v, w,
+    theta_z dofs and the inertial spin-up load ``r_theta = M 1_theta`` (module docstring, 3)."""
     bit = mesh.n_nodes - 1
     loads = []
     for name in ("u", "v", "w", "theta_z"):
@@ -593,8 +592,7 @@ def _interface_vectors(lm, ts, n_modes: int, f_cut: float, margin: float, more) 
             e[pos[dof(bit, name)]] = 1.0
             loads.append(e)
     loads.append(ts.r_theta)
-    S = Z @ solve(np.asarray(Z.T @ np.column_stack(loads)))
-    return np.column_stack([Phi, *more, S, Psi])
+    return np.column_stack(loads)
 
 
 def _lowest_modes(K, M, k: int) -> np.ndarray:
