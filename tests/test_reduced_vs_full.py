@@ -12,7 +12,10 @@ communication step, imposed top-drive speed), as ``bench/bench_reduced_vs_full.p
 The reduced model is the interface basis (``basis="interface"``, every stop a candidate:
 docs/fmu.md, "Reduced basis"); with the contact-zone basis of issue 11 item 2 (the export default)
 the test fails: stick-slip flag, torque 6.5 % and p99 85 % off (docs/fmu-validation.md §7.3).
-The whirl flag is not matched yet (:func:`test_reduced_fmu_has_the_full_order_whirl_flag`, an expected failure).
+The whirl flag is not asserted: the reduced run's largest bit lateral displacement depends on the
+round-off of its basis (measured 1.11 mm with one BLAS thread, 3.52 mm with two: a chaotic run),
+the full order's does not (1.30 mm both), so the flag is not a reproducible target here
+(docs/fmu-validation.md §7.3).
 """
 from __future__ import annotations
 
@@ -33,8 +36,8 @@ RPM, WOB_KN = 60.0, 40.0
 DURATION = 6.0  # [s]; statistics over the second half
 #: the reduced basis of the test (docs/fmu.md, "Reduced basis")
 BASIS = {"basis": "interface", "margin": 1e9}
-#: the targets meaningful on a short run (run_stats.TARGETS): regime (stick-slip; whirl: the xfail test
-#: below), mean bit speed and torque, p99 contact force
+#: the targets meaningful on a short run (run_stats.TARGETS): regime (stick-slip; whirl: not reproducible,
+#: module docstring), mean bit speed and torque, p99 contact force
 CHECKED = ("stick_slip", "omega_bit_mean", "torque_mean", "contact_force_p99")
 
 
@@ -78,16 +81,6 @@ def test_reduced_fmu_meets_the_targets_of_the_full_order_on_a_coarse_3d_well(run
     assert set(CHECKED) <= set(TARGETS)
     bad = {k: (stats["reduced"][k], stats["full"][k], cmp[k][:2]) for k in CHECKED if not cmp[k][2]}
     assert not bad, bad
-
-
-@pytest.mark.xfail(strict=True, reason="the reduced bit stays within 1.11 mm of the centre (clearance 1.00 mm), the "
-                   "full-order bit presses 0.2-0.3 mm into the wall (p90 1.21 mm, max 1.30 mm): whirl flag 0 "
-                   "against 1 (docs/fmu-validation.md §7.3)")
-def test_reduced_fmu_has_the_full_order_whirl_flag(runs):
-    """The whirl flag (largest bit lateral displacement above 1.25 x the bit clearance over 3-6 s)
-    of the reduced run equals the full order's."""
-    stats, cmp = runs
-    assert cmp["whirl"][2], (stats["reduced"]["lateral_max"], stats["full"]["lateral_max"])
 
 
 def test_interface_basis_linear_stability_matches_the_full_order_at_its_equilibrium():
