@@ -5,6 +5,11 @@ from drillstring.cli.paths import output_dir
 
 import time
 
+#: Readings of the static contacts (``--contact-model`` of campbell, compare and run); the same as
+#: :data:`drillstring.model.linearize.CONTACT_MODELS` (tests/test_cli.py checks), written here so that
+#: ``--help`` does not import the model stage.
+CONTACT_MODELS = ("isotropic", "tangent", "transient")
+
 
 def add_parser(sub) -> None:
     """Register ``drillstring campbell CASE --out DIR [--speeds A:B:N] [--modes N] [--orders 1,3] [--full-order] [--contact-model M]``."""
@@ -23,7 +28,7 @@ def add_parser(sub) -> None:
     p.add_argument("--orders", default="1", help="excitation orders k of the lines f = k rpm/60, e.g. 1,3")
     p.add_argument("--full-order", action="store_true", help="also solve the unreduced problem at 3 speeds")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("--contact-model", default="isotropic", choices=("isotropic", "tangent", "transient"),
+    p.add_argument("--contact-model", default="isotropic", choices=CONTACT_MODELS,
                    help="reading of the static contacts (docs/campbell.md): isotropic (default, the paper's: held "
                         "in both lateral directions), tangent (radially only), transient (the linearised transient "
                         "wall law: tangent, contact damping and kinetic friction, per speed)")

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drillstring.cli.campbell import CONTACT_MODELS
+
 from drillstring.cli.paths import output_dir
 
 
@@ -22,7 +24,7 @@ def add_parser(sub) -> None:
     p.add_argument("--fmax", type=float, default=None,
                    help="highest frequency analysed [Hz] (default 1.5 x the highest branch at the run's speed)")
     p.add_argument("--peaks", type=int, default=6, help="peaks per signal (default 6)")
-    p.add_argument("--contact-model", default=None, choices=("isotropic", "tangent", "transient"),
+    p.add_argument("--contact-model", default=None, choices=CONTACT_MODELS,
                    help="require the Campbell to have this reading of the static contacts (drillstring campbell "
                         "--contact-model; transient: the linearised wall law of the FMU, for kicked full-order runs)")
     p.set_defaults(func=run)

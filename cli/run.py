@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drillstring.cli.campbell import CONTACT_MODELS
+
 
 def _parse_set(items) -> dict:
     from drillstring.fmu.fmi_unit import RunError
@@ -64,7 +66,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--modes", type=int, default=None, help="modes of the exported FMU")
     p.add_argument("--campbell", default=None,
                    help="folder with campbell.json (computed there if missing); enables compare")
-    p.add_argument("--contact-model", default=None, choices=("isotropic", "tangent", "transient"),
+    p.add_argument("--contact-model", default=None, choices=CONTACT_MODELS,
                    help="with --campbell: the reading of the static contacts (drillstring campbell --contact-model): "
                         "a missing Campbell is computed with it (default isotropic), a given one must have it "
                         "(default: any), as drillstring compare --contact-model")
@@ -105,15 +107,14 @@ def run(args) -> int:
         raise RunError(f"--contact-model: got {args.contact_model!r} without --campbell; expected "
                        f"--campbell DIR --contact-model {args.contact_model}")
     cdir = Path(args.campbell) if args.campbell else None
+    campbell = None
     if cdir is not None and (cdir / "campbell.json").is_file():  # refused before any export
-        require_contact_model(load_campbell(cdir), args.contact_model)
+        campbell = require_contact_model(load_campbell(cdir), args.contact_model)
     fmu_path = Path(args.fmu) if args.fmu else cached_fmu(args.case, out.parent / ".fmu-cache",
                                                           args.fmi, args.modes)
-    campbell = None
-    if cdir is not None:
-        if not (cdir / "campbell.json").is_file():
-            run_campbell(args.case, cdir, n_modes=args.modes, contact_model=args.contact_model or "isotropic")
-        campbell = require_contact_model(load_campbell(cdir), args.contact_model)
+    if cdir is not None and campbell is None:
+        run_campbell(args.case, cdir, n_modes=args.modes, contact_model=args.contact_model or "isotropic")
+        campbell = load_campbell(cdir)
     params = _parse_set(args.set)
     sinks = ()
     if args.live:

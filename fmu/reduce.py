@@ -308,19 +308,25 @@ def transient_system(case, lm, *, static_problem=None, K_a_full=None, margin: fl
     )
 
 
-def wall_stiffness(ts: TransientSystem) -> sp.csr_matrix:
-    """Frictionless stiffness of the wall law (eq. 2) at the static positions ``c_static`` of the
-    candidates, on the free dofs: per node ``dN/dG n n^T + (N/r) (I - n n^T)`` on (u, v), with
-    ``N = K_c(G) G``, ``dN/dG = K_c + G dK_c/dG``, ``K_c = k_c/2 [(2/pi) atan(pi lam_k G) + 1]``
-    [N/m]."""
+def _static_wall_law(ts: TransientSystem):
+    """The frictionless wall law (eq. 2) at the candidates' static positions ``c_static``: normals
+    ``n (nc, 2)``, radii ``r`` [m] (at least 1e-15), ``dN/dG = K_c + G dK_c/dG`` [N/m] and ``N = K_c(G) G``
+    [N], ``K_c = k_c/2 [(2/pi) atan(pi lam_k G) + 1]``, ``G = r - j0``."""
     uv = np.asarray(ts.c_static)[:, :2]
     r = np.maximum(np.linalg.norm(uv, axis=1), 1e-15)
     nrm = uv / r[:, None]
     G = r - ts.j0
     x = np.pi * ts.lam_k * G
     Kc = 0.5 * ts.k_c * ((2 / np.pi) * np.arctan(x) + 1)
-    kn = Kc + G * ts.k_c * ts.lam_k / (1 + x**2)
-    N = Kc * G
+    return nrm, r, Kc + G * ts.k_c * ts.lam_k / (1 + x**2), Kc * G
+
+
+def wall_stiffness(ts: TransientSystem) -> sp.csr_matrix:
+    """Frictionless stiffness of the wall law (eq. 2) at the static positions ``c_static`` of the
+    candidates, on the free dofs: per node ``dN/dG n n^T + (N/r) (I - n n^T)`` on (u, v), with
+    ``N = K_c(G) G``, ``dN/dG = K_c + G dK_c/dG``, ``K_c = k_c/2 [(2/pi) atan(pi lam_k G) + 1]``
+    [N/m]."""
+    nrm, r, kn, N = _static_wall_law(ts)
     blocks = kn[:, None, None] * nrm[:, :, None] * nrm[:, None, :] + (N / r)[:, None, None] * (
         np.eye(2)[None] - nrm[:, :, None] * nrm[:, None, :])
     S = sp.csr_matrix(ts.P_c)
@@ -553,10 +559,8 @@ def _interface_vectors(lm, ts, n_modes: int, f_cut: float, margin: float, more) 
                         np.concatenate([np.arange(keep.size), keep.size + np.arange(ni), keep.size + np.arange(ni)]))),
                       shape=(nf, keep.size + ni))
     # rolling stiffness N/r along the wall at the interface nodes
-    Gs = r[inter] - ts.j0[inter]
-    x = np.pi * ts.lam_k[inter] * Gs
-    N = 0.5 * ts.k_c[inter] * ((2 / np.pi) * np.arctan(x) + 1) * Gs
-    kt = np.maximum(N, 0.0) / r[inter]
+    _, r_s, _, N_s = _static_wall_law(ts)
+    kt = np.maximum(N_s[inter], 0.0) / r_s[inter]
     Ktan = sp.csr_matrix((np.concatenate([kt * tan[:, 0] ** 2, kt * tan[:, 0] * tan[:, 1], kt * tan[:, 0] * tan[:, 1],
                                           kt * tan[:, 1] ** 2]),
                           (np.concatenate([pu, pu, pv, pv]), np.concatenate([pu, pv, pu, pv]))), shape=(nf, nf))

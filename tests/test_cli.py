@@ -132,6 +132,13 @@ def test_compare_refuses_a_damaged_mcap_in_one_line(tmp_path, damage):
     assert not (tmp_path / "cmp" / "compare.json").exists()
 
 
+def test_contact_model_choices_are_the_model_stages_readings():
+    from drillstring.cli.campbell import CONTACT_MODELS
+    from drillstring.model.linearize import CONTACT_MODELS as MODEL_READINGS
+
+    assert CONTACT_MODELS == MODEL_READINGS
+
+
 def test_export_fmu_help_default_is_the_fmu_default():
     from drillstring.fmu.reduced import DEFAULT_MODES as FMU_DEFAULT
 

@@ -303,15 +303,23 @@ def integrate(ts: TransientSystem, p: Params, t_end: float, dt_out: float, *, x0
                      n_reject=counts["reject"])
 
 
-def _newton(ts: TransientSystem, p: Params, Om: float, x0, tol: float, max_iter: int):
-    """Newton with backtracking on ``|R|`` from ``x0``: ``(x, converged, |R|, iterations)``."""
+def _static_residual(ts: TransientSystem, p: Params, Om: float):
+    """``K = K0 + Omega^2 K2`` and the residual ``R(x) = K x - f_bias - f_nl(x, 0, Omega)`` [N] of the
+    equilibrium at constant speed (:func:`equilibrium`; the wall and bit laws through the selectors)."""
     P = np.vstack([ts.P_c, ts.P_bit]) if not ts.sparse else sp.vstack([ts.P_c, ts.P_bit], format="csr")
     K = ts.K0 + Om**2 * ts.K2
     z = np.zeros(ts.n)
 
     def res(x):
-        loc = _local_forces(ts, p, P @ np.column_stack([x, z]), Om)[0]
-        return K @ x - ts.f_bias - P.T @ loc
+        return K @ x - ts.f_bias - P.T @ _local_forces(ts, p, P @ np.column_stack([x, z]), Om)[0]
+
+    return K, res
+
+
+def _newton(ts: TransientSystem, p: Params, Om: float, x0, tol: float, max_iter: int):
+    """Newton with backtracking on ``|R|`` from ``x0``: ``(x, converged, |R|, iterations)``."""
+    K, res = _static_residual(ts, p, Om)
+    z = np.zeros(ts.n)
 
     x = z.copy() if x0 is None else np.array(x0, float)
     R = res(x)
@@ -373,12 +381,8 @@ def _pseudo_transient(ts: TransientSystem, p: Params, Om: float, x0, r_tol: floa
     ``Delta tau / 4``. Large ``Delta tau`` makes it Newton. Returns ``(x, converged, |R| [N],
     factorisations)``, converged when ``|R| <= r_tol`` [N].
     """
-    P = np.vstack([ts.P_c, ts.P_bit]) if not ts.sparse else sp.vstack([ts.P_c, ts.P_bit], format="csr")
-    K = ts.K0 + Om**2 * ts.K2
+    K, res = _static_residual(ts, p, Om)
     z = np.zeros(ts.n)
-
-    def res(x):
-        return K @ x - ts.f_bias - P.T @ _local_forces(ts, p, P @ np.column_stack([x, z]), Om)[0]
 
     x = z.copy() if x0 is None else np.array(x0, float)
     R = res(x)
